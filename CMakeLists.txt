@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.18)
+project(formation VERSION 0.1.0 LANGUAGES CXX)
+
+# One core target (formation::core) that the Python module, the robot app, the tests
+# and the benchmarks all link. Everything else is optional.
+option(FORMATION_BUILD_PYTHON "Build the formation_cpp Python module (needs pybind11 >= 2.12)" OFF)
+option(FORMATION_BUILD_APPS "Build the on-robot app in apps/" ON)
+option(FORMATION_BUILD_TESTS "Build the GoogleTest suite and register it with ctest" ON)
+option(FORMATION_BUILD_BENCH "Build the C++ benchmarks in bench/" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+add_subdirectory(cpp)
+
+if(FORMATION_BUILD_PYTHON)
+  add_subdirectory(cpp/bindings)
+endif()
+
+if(FORMATION_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+
+if(FORMATION_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/cpp)
+endif()
+
+if(FORMATION_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,122 @@
+#pragma once
+//! @file controller.hpp
+//! The acceleration-window predictive l-phi formation controller (paper section III,
+//! eqs. 6-10 and steps 1-5), and the refinement that removes its steady-state deadband.
+
+#include <cstddef>
+#include <vector>
+
+#include "formation/types.hpp"
+
+namespace formation {
+
+//! Which search the controller runs.
+enum class Method {
+  //! The paper exactly as written: a samples_v x samples_omega grid of constant
+  //! accelerations, cost V of eq. (8) with the raw (metre, radian) errors, the best grid
+  //! point wins. weight_l, weight_phi, phi_as_arc, terminal_weight and refine_levels are
+  //! ignored (taken as 1, 1, false, 1 and 0).
+  Paper = 0,
+  //! The default: the same grid, then refine_levels finer grids centred on the best point
+  //! so far (each half the span of the one before), and the configured cost weights.
+  Refined = 1,
+};
+
+const char* to_string(Method m) noexcept;
+
+//! Everything the controller needs, with units. validate() names the offending field.
+struct ControllerConfig {
+  double period = 0.1;   //!< [s] control period delta; velocities are held over it
+  int horizon = 10;      //!< m: number of periods predicted (1 is the paper's one-step [16])
+  int samples_v = 21;    //!< grid points over [-a_max, a_max] (>= 2)
+  int samples_omega = 21;  //!< grid points over [-alpha_max, alpha_max] (>= 2)
+  Limits limits;         //!< velocity and acceleration limits
+  Method method = Method::Refined;
+  //! Weight of e_l^2 in the cost [1/m^2 of cost unit]. The paper: 1.
+  double weight_l = 1.0;
+  //! Weight of the phi term. With phi_as_arc the term is weight_phi * (l_d * e_phi)^2, the
+  //! squared arc length in metres, so both terms share a unit; without it the paper's raw
+  //! weight_phi * e_phi^2 in rad^2.
+  double weight_phi = 1.0;
+  bool phi_as_arc = true;
+  //! Weight of the terminal term (k + m) against the mean of the intermediate terms of
+  //! eq. (8). The paper: 1.
+  double terminal_weight = 1.0;
+  //! Number of finer search levels after the grid (Method::Refined). Level k searches a
+  //! refine_samples^2 grid spanning +-1 cell of the previous level around its best point.
+  int refine_levels = 4;
+  int refine_samples = 5;  //!< points per axis of a refinement level (odd, >= 3)
+
+  //! Throws formation::Error naming the first invalid field and its value.
+  void validate() const;
+};
+
+//! What a control step returns.
+struct StepResult {
+  Twist2 twist;          //!< velocity to apply during the next period
+  double cost = 0.0;     //!< V of eq. (8) for the chosen plan (0 when not Ok)
+  double accel = 0.0;    //!< [m/s^2] chosen linear acceleration of the plan
+  double alpha = 0.0;    //!< [rad/s^2] chosen angular acceleration of the plan
+  Status status = Status::Ok;
+  int evaluations = 0;   //!< candidate plans scored
+  double solve_time = 0.0;  //!< [s] wall time of the step
+};
+
+//! The predictive controller. Construction validates the config and sizes every buffer;
+//! step() then allocates nothing, never throws and never returns NaN.
+class FormationController {
+ public:
+  explicit FormationController(const ControllerConfig& config);
+
+  //! One control period (paper steps 1-4).
+  //! @param leader       L's pose in F's body frame (from the mark, or ground truth)
+  //! @param leader_twist L's velocity as received; held constant over the horizon
+  //! @param own_twist    F's current velocity (the one applied during the last period)
+  //! @param slot         desired (l_d, phi_d)
+  //! A non-finite input gives Status::InvalidInput and a command that decelerates from
+  //! own_twist (or from the last command if own_twist itself is not finite) towards zero
+  //! within the acceleration limits.
+  StepResult step(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
+                  const Slot& slot) noexcept;
+
+  //! The cost V of eq. (8) of one constant-acceleration plan (accel [m/s^2],
+  //! alpha [rad/s^2]), in double precision with libm. For tests and diagnostics.
+  double plan_cost(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
+                   const Slot& slot, double accel, double alpha) const noexcept;
+
+  //! The velocity sequence of eq. (10) for a plan: out[i] = velocity during period k+1+i.
+  //! Each component is clipped to its own limit (the paper's eq. (10) clips omega against
+  //! v: a typo) and the first step respects the acceleration window.
+  void velocity_sequence(const Twist2& own_twist, double accel, double alpha,
+                         Twist2* out) const noexcept;
+
+  const ControllerConfig& config() const noexcept { return config_; }
+  //! The command returned by the last step (zero before the first).
+  const Twist2& last_command() const noexcept { return last_; }
+  void reset() noexcept { last_ = Twist2{}; }
+
+ private:
+  struct Frame;  // per-step precomputation shared by all candidates
+  // Scores the tensor grid accels x alphas; returns the best index pair and its cost.
+  void score_grid(const float* accels, int n_a, const float* alphas, int n_w,
+                  int* best_a, int* best_w, float* best_cost) noexcept;
+  StepResult fallback(const Twist2& own_twist) noexcept;
+  void clip_window(double v0, double w0, double* v1, double* w1) const noexcept;
+
+  ControllerConfig config_;
+  Twist2 last_;
+  int lanes_ = 0;  // samples padded to the SIMD width
+  // Buffers sized once in the constructor (struct-of-arrays, float).
+  std::vector<float> leader_x_, leader_y_, leader_c_, leader_s_;  // per step
+  std::vector<float> step_w_;     // per step: weight of that step's term in eq. (8)
+  std::vector<float> v_seq_;      // [step][lane] v(k+i) per linear-acceleration lane
+  std::vector<float> arc_dx_, arc_dy_;  // [step][omega lane] unit-speed displacement
+  std::vector<float> acc_x_, acc_y_, acc_cost_;  // [lane]
+  std::vector<float> grid_a_, grid_w_, ref_a_, ref_w_;
+  std::vector<double> head_;      // [omega lane] heading scratch
+  // Per-step context of the current solve.
+  double v0_ = 0.0, w0_ = 0.0, l_d_ = 0.0, phi_d_ = 0.0, phi_scale2_ = 0.0, wl_ = 1.0;
+  float ud_c_ = 1.0f, ud_s_ = 0.0f;
+};
+
+}  // namespace formation

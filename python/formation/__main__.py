@@ -1,0 +1,5 @@
+import sys
+
+from formation.cli import main
+
+sys.exit(main())
