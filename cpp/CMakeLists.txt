@@ -6,12 +6,18 @@ add_library(formation_core STATIC
   src/predictor.cpp
   src/geometry.cpp
   src/controller.cpp
-  src/fast_math.cpp
+  src/controller_kernel_generic.cpp
 )
 add_library(formation::core ALIAS formation_core)
+# The controller's candidate loop is built twice on x86-64 and chosen at run time, so one
+# binary runs everywhere and still uses AVX2+FMA where the CPU has them.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  target_sources(formation_core PRIVATE src/controller_kernel_avx2.cpp)
+  set_source_files_properties(src/controller_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+endif()
 target_include_directories(formation_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 # Link only the OpenCV modules in use (FIELD_NOTES: not ${OpenCV_LIBS}).
 target_link_libraries(formation_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc)
 target_compile_options(formation_core PRIVATE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -O3 -fno-math-errno>)
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -O3 -fno-math-errno -fno-trapping-math>)

@@ -90,13 +90,15 @@ class FormationController {
   void velocity_sequence(const Twist2& own_twist, double accel, double alpha,
                          Twist2* out) const noexcept;
 
+  //! Velocity of period k+i (i >= 1) of a plan, eq. (10).
+  Twist2 velocity_at(const Twist2& own_twist, double accel, double alpha, int i) const noexcept;
+
   const ControllerConfig& config() const noexcept { return config_; }
   //! The command returned by the last step (zero before the first).
   const Twist2& last_command() const noexcept { return last_; }
   void reset() noexcept { last_ = Twist2{}; }
 
  private:
-  struct Frame;  // per-step precomputation shared by all candidates
   // Scores the tensor grid accels x alphas; returns the best index pair and its cost.
   void score_grid(const float* accels, int n_a, const float* alphas, int n_w,
                   int* best_a, int* best_w, float* best_cost) noexcept;
@@ -111,9 +113,10 @@ class FormationController {
   std::vector<float> step_w_;     // per step: weight of that step's term in eq. (8)
   std::vector<float> v_seq_;      // [step][lane] v(k+i) per linear-acceleration lane
   std::vector<float> arc_dx_, arc_dy_;  // [step][omega lane] unit-speed displacement
+  std::vector<float> box_v_lo_, box_v_hi_, box_w_lo_, box_w_hi_;  // [step] velocity boxes
   std::vector<float> acc_x_, acc_y_, acc_cost_;  // [lane]
   std::vector<float> grid_a_, grid_w_, ref_a_, ref_w_;
-  std::vector<double> head_;      // [omega lane] heading scratch
+  std::vector<float> head_;       // [omega lane] heading scratch
   // Per-step context of the current solve.
   double v0_ = 0.0, w0_ = 0.0, l_d_ = 0.0, phi_d_ = 0.0, phi_scale2_ = 0.0, wl_ = 1.0;
   float ud_c_ = 1.0f, ud_s_ = 0.0f;

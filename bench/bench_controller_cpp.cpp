@@ -1,0 +1,79 @@
+// Microseconds per follower step of the C++ controller, single thread, on varied
+// realistic inputs. Usage: bench_controller_cpp [steps_per_config]
+// Prints one line per configuration: name, us/step (median of 7 repetitions), evaluations.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <vector>
+
+#include "formation/controller.hpp"
+
+using namespace formation;
+
+namespace {
+
+struct Input {
+  Pose2 leader;
+  Twist2 leader_twist, own_twist;
+  Slot slot;
+};
+
+std::vector<Input> make_inputs(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Input> in(n);
+  for (auto& s : in) {
+    const double d = 0.5 + u(rng), b = -3.1 + 6.2 * u(rng);
+    s.leader = Pose2{d * std::cos(b), d * std::sin(b), -0.5 + u(rng)};
+    s.leader_twist = Twist2{0.3 * u(rng), -0.3 + 0.6 * u(rng)};
+    s.own_twist = Twist2{0.6 * u(rng), -1.0 + 2.0 * u(rng)};
+    s.slot = Slot{0.8, (u(rng) < 0.5 ? 150.0 : 220.0) * M_PI / 180.0};
+  }
+  return in;
+}
+
+double us_per_step(FormationController& c, const std::vector<Input>& in, int* evals) {
+  std::vector<double> reps;
+  double sink = 0.0;
+  for (int rep = 0; rep < 7; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const auto& s : in) {
+      const StepResult r = c.step(s.leader, s.leader_twist, s.own_twist, s.slot);
+      sink += r.twist.v;
+      *evals = r.evaluations;
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    reps.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count() / in.size());
+  }
+  std::sort(reps.begin(), reps.end());
+  if (sink == 12345.678) std::puts("");  // keep the loop
+  return reps[reps.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int n = argc > 1 ? std::max(10, std::atoi(argv[1])) : 2000;
+  const auto inputs = make_inputs(n, 7);
+  struct Case { const char* name; Method method; int m, samples; };
+  const Case cases[] = {
+      {"refined 21x21 m=10", Method::Refined, 10, 21}, {"paper   21x21 m=10", Method::Paper, 10, 21},
+      {"refined 21x21 m=1 ", Method::Refined, 1, 21},  {"refined 21x21 m=3 ", Method::Refined, 3, 21},
+      {"refined 21x21 m=20", Method::Refined, 20, 21}, {"paper   11x11 m=10", Method::Paper, 10, 11},
+  };
+  std::printf("%-20s %10s %12s\n", "config", "us/step", "evaluations");
+  for (const Case& k : cases) {
+    ControllerConfig cfg;
+    cfg.method = k.method;
+    cfg.horizon = k.m;
+    cfg.samples_v = cfg.samples_omega = k.samples;
+    FormationController c(cfg);
+    int evals = 0;
+    const double us = us_per_step(c, inputs, &evals);
+    std::printf("%-20s %10.2f %12d\n", k.name, us, evals);
+  }
+  return 0;
+}

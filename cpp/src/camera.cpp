@@ -1,0 +1,141 @@
+// Camera model and its YAML readers (ROS camera_info and OpenCV FileStorage).
+#include "formation/camera.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/core/persistence.hpp>
+
+#include "formation/types.hpp"
+
+namespace formation {
+
+void Camera::validate() const {
+  auto bad = [](const char* key, const char* what) { throw Error(std::string("Camera.") + key + ": " + what); };
+  if (!(std::isfinite(fx) && fx > 0)) bad("fx", "must be a positive number of pixels");
+  if (!(std::isfinite(fy) && fy > 0)) bad("fy", "must be a positive number of pixels");
+  if (!std::isfinite(cx)) bad("cx", "must be finite");
+  if (!std::isfinite(cy)) bad("cy", "must be finite");
+  if (width <= 0 || width > 20000) bad("width", "must be 1..20000");
+  if (height <= 0 || height > 20000) bad("height", "must be 1..20000");
+  for (double d : dist)
+    if (!std::isfinite(d) || std::abs(d) > 100) bad("dist", "coefficients must be finite (|d| <= 100)");
+}
+
+bool Camera::is_pinhole() const noexcept {
+  for (double d : dist)
+    if (d != 0.0) return false;
+  return true;
+}
+
+void Camera::project_normalized(double x, double y, double* u, double* v) const noexcept {
+  const double k1 = dist[0], k2 = dist[1], p1 = dist[2], p2 = dist[3], k3 = dist[4];
+  const double r2 = x * x + y * y;
+  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  const double xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+  const double yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+  *u = fx * xd + cx;
+  *v = fy * yd + cy;
+}
+
+void Camera::undistort_pixel(double u, double v, double* x, double* y) const noexcept {
+  const double xd = (u - cx) / fx, yd = (v - cy) / fy;
+  double xn = xd, yn = yd;
+  if (!is_pinhole()) {
+    // Fixed-point iteration as cv::undistortPoints, then Newton-free polishing.
+    for (int it = 0; it < 20; ++it) {
+      const double k1 = dist[0], k2 = dist[1], p1 = dist[2], p2 = dist[3], k3 = dist[4];
+      const double r2 = xn * xn + yn * yn;
+      const double icdist = 1.0 / (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)));
+      const double dx = 2.0 * p1 * xn * yn + p2 * (r2 + 2.0 * xn * xn);
+      const double dy = p1 * (r2 + 2.0 * yn * yn) + 2.0 * p2 * xn * yn;
+      const double nx = (xd - dx) * icdist, ny = (yd - dy) * icdist;
+      const bool done = std::abs(nx - xn) < 1e-12 && std::abs(ny - yn) < 1e-12;
+      xn = nx;
+      yn = ny;
+      if (done) break;
+    }
+  }
+  *x = xn;
+  *y = yn;
+}
+
+namespace {
+
+[[noreturn]] void fail(const std::string& path, const std::string& what) {
+  throw Error(path + ": " + what);
+}
+
+std::vector<double> read_matrix(const cv::FileNode& node, const std::string& path,
+                                const std::string& key) {
+  if (node.empty()) fail(path, key + ": missing");
+  std::vector<double> out;
+  cv::FileNode data = node.isMap() ? node["data"] : node;
+  if (node.isMap() && data.empty()) fail(path, key + ".data: missing");
+  if (!data.isSeq()) fail(path, key + ": expected a list of numbers");
+  for (auto it = data.begin(); it != data.end(); ++it) {
+    if (!(*it).isReal() && !(*it).isInt()) fail(path, key + ": expected numbers");
+    out.push_back(static_cast<double>(*it));
+  }
+  return out;
+}
+
+int read_int(const cv::FileStorage& fs, const char* key, const std::string& path) {
+  cv::FileNode n = fs[key];
+  if (n.empty()) fail(path, std::string(key) + ": missing");
+  if (!n.isInt() && !n.isReal()) fail(path, std::string(key) + ": expected an integer");
+  return static_cast<int>(static_cast<double>(n));
+}
+
+}  // namespace
+
+Camera Camera::from_yaml(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail(path, "cannot open");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string text = ss.str();
+  // ROS camera_info files have no %YAML directive; OpenCV's parser wants one.
+  if (text.rfind("%YAML", 0) != 0) text = "%YAML:1.0\n---\n" + text;
+  cv::FileStorage fs;
+  try {
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  } catch (const cv::Exception& e) {
+    fail(path, std::string("not a readable YAML file: ") + e.err);
+  }
+  if (!fs.isOpened()) fail(path, "not a readable YAML file");
+  Camera c;
+  c.width = read_int(fs, "image_width", path);
+  c.height = read_int(fs, "image_height", path);
+  const auto K = read_matrix(fs["camera_matrix"], path, "camera_matrix");
+  if (K.size() != 9) fail(path, "camera_matrix: expected 9 numbers (3 x 3)");
+  c.fx = K[0];
+  c.fy = K[4];
+  c.cx = K[2];
+  c.cy = K[5];
+  if (K[1] != 0.0) fail(path, "camera_matrix: skew must be 0");
+  cv::FileNode model = fs["distortion_model"];
+  if (!model.empty()) {
+    const std::string m = static_cast<std::string>(model);
+    if (m != "plumb_bob" && m != "rational_polynomial")
+      fail(path, "distortion_model: only plumb_bob is supported, got \"" + m + "\"");
+  }
+  cv::FileNode dn = fs["distortion_coefficients"];
+  if (!dn.empty()) {
+    const auto D = read_matrix(dn, path, "distortion_coefficients");
+    if (D.size() < 4) fail(path, "distortion_coefficients: expected 4 or 5 numbers");
+    if (D.size() > 5)
+      for (size_t i = 5; i < D.size(); ++i)
+        if (D[i] != 0.0) fail(path, "distortion_coefficients: only plumb_bob (5) is supported");
+    for (size_t i = 0; i < 5 && i < D.size(); ++i) c.dist[i] = D[i];
+  }
+  try {
+    c.validate();
+  } catch (const Error& e) {
+    fail(path, e.what());
+  }
+  return c;
+}
+
+}  // namespace formation

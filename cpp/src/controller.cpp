@@ -1,0 +1,368 @@
+#include "formation/controller.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "controller_kernel.hpp"
+#include "formation/fast_math.hpp"
+#include "formation/geometry.hpp"
+#include "formation/predictor.hpp"
+
+namespace formation {
+
+namespace {
+
+constexpr int kSimdFloats = 8;  // one AVX register of floats; lanes are padded to this
+
+int pad_lanes(int n) { return (n + kSimdFloats - 1) / kSimdFloats * kSimdFloats; }
+
+template <typename T>
+std::string describe(const char* field, T value, const char* problem) {
+  std::ostringstream os;
+  os << "ControllerConfig." << field << " = " << value << ": " << problem;
+  return os.str();
+}
+
+double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+// The box velocity k+i may lie in: the limits, widened towards the start velocity when it
+// lies outside them, so that a robot started beyond a limit returns into it at the
+// highest acceleration rather than jumping (the acceleration window always wins).
+void velocity_box(double x0, double x_lo, double x_hi, double rate_dt_i, double* lo,
+                  double* hi) {
+  *lo = std::min(x_lo, x0 + rate_dt_i);
+  *hi = std::max(x_hi, x0 - rate_dt_i);
+}
+
+}  // namespace
+
+const char* to_string(Method m) noexcept {
+  switch (m) {
+    case Method::Paper: return "paper";
+    case Method::Refined: return "refined";
+  }
+  return "unknown";
+}
+
+void Limits::validate() const {
+  auto check = [](const char* field, double value, bool ok, const char* problem) {
+    if (!ok) {
+      std::ostringstream os;
+      os << "Limits." << field << " = " << value << ": " << problem;
+      throw Error(os.str());
+    }
+  };
+  check("v_min", v_min, std::isfinite(v_min), "must be finite");
+  check("v_max", v_max, std::isfinite(v_max), "must be finite");
+  check("v_max", v_max, v_max >= v_min, "must be >= v_min");
+  check("omega_max", omega_max, std::isfinite(omega_max) && omega_max >= 0.0,
+        "must be finite and >= 0");
+  check("a_max", a_max, std::isfinite(a_max) && a_max > 0.0, "must be finite and > 0");
+  check("alpha_max", alpha_max, std::isfinite(alpha_max) && alpha_max > 0.0,
+        "must be finite and > 0");
+}
+
+void ControllerConfig::validate() const {
+  if (!(std::isfinite(period) && period > 0.0))
+    throw Error(describe("period", period, "must be finite and > 0 [s]"));
+  if (horizon < 1 || horizon > 1000)
+    throw Error(describe("horizon", horizon, "must be in [1, 1000] periods"));
+  if (samples_v < 2 || samples_v > 1001)
+    throw Error(describe("samples_v", samples_v, "must be in [2, 1001]"));
+  if (samples_omega < 2 || samples_omega > 1001)
+    throw Error(describe("samples_omega", samples_omega, "must be in [2, 1001]"));
+  limits.validate();
+  if (method != Method::Paper && method != Method::Refined)
+    throw Error(describe("method", static_cast<int>(method), "unknown method"));
+  if (!(std::isfinite(weight_l) && weight_l >= 0.0))
+    throw Error(describe("weight_l", weight_l, "must be finite and >= 0"));
+  if (!(std::isfinite(weight_phi) && weight_phi >= 0.0))
+    throw Error(describe("weight_phi", weight_phi, "must be finite and >= 0"));
+  if (weight_l + weight_phi <= 0.0)
+    throw Error(describe("weight_l + weight_phi", weight_l + weight_phi, "must be > 0"));
+  if (!(std::isfinite(terminal_weight) && terminal_weight >= 0.0))
+    throw Error(describe("terminal_weight", terminal_weight, "must be finite and >= 0"));
+  if (refine_levels < 0 || refine_levels > 20)
+    throw Error(describe("refine_levels", refine_levels, "must be in [0, 20]"));
+  if (refine_samples < 3 || refine_samples > 101 || refine_samples % 2 == 0)
+    throw Error(describe("refine_samples", refine_samples, "must be odd and in [3, 101]"));
+}
+
+FormationController::FormationController(const ControllerConfig& config) : config_(config) {
+  config_.validate();
+  if (config_.method == Method::Paper) {
+    config_.weight_l = 1.0;
+    config_.weight_phi = 1.0;
+    config_.phi_as_arc = false;
+    config_.terminal_weight = 1.0;
+    config_.refine_levels = 0;
+  }
+  const int m = config_.horizon;
+  const int n_max = std::max({config_.samples_v, config_.samples_omega, config_.refine_samples});
+  lanes_ = pad_lanes(n_max);
+  leader_x_.assign(m, 0.0f);
+  leader_y_.assign(m, 0.0f);
+  leader_c_.assign(m, 0.0f);
+  leader_s_.assign(m, 0.0f);
+  step_w_.assign(m, 0.0f);
+  // eq. (8): the terminal term plus the mean of the m - 1 intermediate ones.
+  for (int i = 0; i + 1 < m; ++i) step_w_[i] = static_cast<float>(1.0 / (m - 1));
+  step_w_[m - 1] = static_cast<float>(config_.terminal_weight);
+  // [step][lane] tables; an omega lane's arcs are a column with stride lanes_.
+  v_seq_.assign(static_cast<std::size_t>(m) * lanes_, 0.0f);
+  arc_dx_.assign(static_cast<std::size_t>(m) * lanes_, 0.0f);
+  arc_dy_.assign(static_cast<std::size_t>(m) * lanes_, 0.0f);
+  acc_x_.assign(lanes_, 0.0f);
+  acc_y_.assign(lanes_, 0.0f);
+  acc_cost_.assign(lanes_, 0.0f);
+  grid_a_.assign(config_.samples_v, 0.0f);
+  grid_w_.assign(config_.samples_omega, 0.0f);
+  for (int k = 0; k < config_.samples_v; ++k)
+    grid_a_[k] = static_cast<float>(config_.limits.a_max *
+                                    (-1.0 + 2.0 * k / (config_.samples_v - 1)));
+  for (int k = 0; k < config_.samples_omega; ++k)
+    grid_w_[k] = static_cast<float>(config_.limits.alpha_max *
+                                    (-1.0 + 2.0 * k / (config_.samples_omega - 1)));
+  ref_a_.assign(config_.refine_samples, 0.0f);
+  ref_w_.assign(config_.refine_samples, 0.0f);
+  head_.assign(lanes_, 0.0f);
+  box_v_lo_.assign(m, 0.0f);
+  box_v_hi_.assign(m, 0.0f);
+  box_w_lo_.assign(m, 0.0f);
+  box_w_hi_.assign(m, 0.0f);
+}
+
+Twist2 FormationController::velocity_at(const Twist2& own_twist, double accel, double alpha,
+                                        int i) const noexcept {
+  // eq. (10): v(k+i) = v(k) + dv/dt * delta * i, each component clipped to its own limit
+  // (the paper clips omega against v, a typo).
+  const Limits& lim = config_.limits;
+  const double dt = config_.period;
+  double lo, hi;
+  Twist2 u;
+  velocity_box(own_twist.v, lim.v_min, lim.v_max, lim.a_max * dt * i, &lo, &hi);
+  u.v = clamp(own_twist.v + accel * dt * i, lo, hi);
+  velocity_box(own_twist.omega, -lim.omega_max, lim.omega_max, lim.alpha_max * dt * i, &lo, &hi);
+  u.omega = clamp(own_twist.omega + alpha * dt * i, lo, hi);
+  return u;
+}
+
+void FormationController::velocity_sequence(const Twist2& own_twist, double accel,
+                                            double alpha, Twist2* out) const noexcept {
+  for (int i = 1; i <= config_.horizon; ++i) out[i - 1] = velocity_at(own_twist, accel, alpha, i);
+}
+
+double FormationController::plan_cost(const Pose2& leader, const Twist2& leader_twist,
+                                      const Twist2& own_twist, const Slot& slot, double accel,
+                                      double alpha) const noexcept {
+  const int m = config_.horizon;
+  const double dt = config_.period;
+  const double s = config_.phi_as_arc ? slot.l : 1.0;
+  double cost = 0.0;
+  Pose2 f{}, l = leader;
+  for (int i = 1; i <= m; ++i) {
+    const Twist2 u = velocity_at(own_twist, accel, alpha, i);
+    f = predict(f, u, dt);
+    l = predict(l, leader_twist, dt);
+    const Slot meas = slot_from_relative(relative(f, l));
+    const SlotError e = slot_error(slot, meas);
+    const double term = config_.weight_l * e.e_l * e.e_l +
+                        config_.weight_phi * (s * e.e_phi) * (s * e.e_phi);
+    cost += (i == m ? config_.terminal_weight : 1.0 / (m - 1)) * term;
+  }
+  return cost;
+}
+
+void FormationController::clip_window(double v0, double w0, double* v1,
+                                      double* w1) const noexcept {
+  const Limits& lim = config_.limits;
+  const double dt = config_.period;
+  double lo, hi;
+  velocity_box(v0, lim.v_min, lim.v_max, lim.a_max * dt, &lo, &hi);
+  lo = std::max(lo, v0 - lim.a_max * dt);
+  hi = std::min(hi, v0 + lim.a_max * dt);
+  *v1 = clamp(*v1, lo, hi);
+  velocity_box(w0, -lim.omega_max, lim.omega_max, lim.alpha_max * dt, &lo, &hi);
+  lo = std::max(lo, w0 - lim.alpha_max * dt);
+  hi = std::min(hi, w0 + lim.alpha_max * dt);
+  *w1 = clamp(*w1, lo, hi);
+}
+
+StepResult FormationController::fallback(const Twist2& own_twist) noexcept {
+  // Decelerate towards zero at the highest rate the limits allow.
+  const Twist2 from = is_finite(own_twist) ? own_twist : last_;
+  const Limits& lim = config_.limits;
+  const double dv = lim.a_max * config_.period, dw = lim.alpha_max * config_.period;
+  StepResult r;
+  r.status = Status::InvalidInput;
+  r.twist.v = from.v > 0.0 ? std::max(0.0, from.v - dv) : std::min(0.0, from.v + dv);
+  r.twist.omega = from.omega > 0.0 ? std::max(0.0, from.omega - dw) : std::min(0.0, from.omega + dw);
+  last_ = r.twist;
+  return r;
+}
+
+void FormationController::score_grid(const float* accels, int n_a, const float* alphas,
+                                     int n_w, int* best_a, int* best_w,
+                                     float* best_cost) noexcept {
+  const int m = config_.horizon;
+  const int lanes = pad_lanes(n_a);
+  // Speeds per linear-acceleration lane and unit-speed arcs per angular-acceleration lane
+  // (eq. 10, eq. 4): the trig is n_w * m evaluations, shared by every linear acceleration.
+  kernel::PlanArgs p;
+  p.steps = m;
+  p.n_a = n_a;
+  p.lanes_a = lanes;
+  p.n_w = n_w;
+  p.stride_w = lanes_;
+  p.accels = accels;
+  p.alphas = alphas;
+  p.v_lo = box_v_lo_.data(); p.v_hi = box_v_hi_.data();
+  p.w_lo = box_w_lo_.data(); p.w_hi = box_w_hi_.data();
+  p.v0 = static_cast<float>(v0_);
+  p.w0 = static_cast<float>(w0_);
+  p.dt = static_cast<float>(config_.period);
+  p.v_seq = v_seq_.data();
+  p.arc_dx = arc_dx_.data();
+  p.arc_dy = arc_dy_.data();
+  p.head = head_.data();
+  kernel::fill_plans(p);
+
+  kernel::GridArgs g;
+  g.steps = m;
+  g.lanes = lanes;
+  g.v_seq = v_seq_.data();
+  g.arc_stride = lanes_;
+  g.lx = leader_x_.data(); g.ly = leader_y_.data();
+  g.lc = leader_c_.data(); g.ls = leader_s_.data();
+  g.step_w = step_w_.data();
+  g.l_d = static_cast<float>(l_d_);
+  g.ud_c = ud_c_; g.ud_s = ud_s_;
+  g.w_l = static_cast<float>(wl_);
+  g.w_phi = static_cast<float>(phi_scale2_);
+  g.x = acc_x_.data(); g.y = acc_y_.data(); g.cost = acc_cost_.data();
+  for (int j = 0; j < n_w; ++j) {
+    g.arc_dx = &arc_dx_[j];
+    g.arc_dy = &arc_dy_[j];
+    kernel::score_lanes(g);
+    for (int k = 0; k < n_a; ++k) {
+      if (acc_cost_[k] < *best_cost) {
+        *best_cost = acc_cost_[k];
+        *best_a = k;
+        *best_w = j;
+      }
+    }
+  }
+}
+
+StepResult FormationController::step(const Pose2& leader, const Twist2& leader_twist,
+                                     const Twist2& own_twist, const Slot& slot) noexcept {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!is_finite(leader) || !is_finite(leader_twist) || !is_finite(own_twist) ||
+      !is_finite(slot) || !(slot.l >= 0.0)) {
+    StepResult r = fallback(own_twist);
+    r.solve_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
+  const int m = config_.horizon;
+  const double dt = config_.period;
+  v0_ = own_twist.v;
+  w0_ = own_twist.omega;
+  l_d_ = slot.l;
+  phi_d_ = wrap_2pi(slot.phi);
+  wl_ = config_.weight_l;
+  const double s = config_.phi_as_arc ? slot.l : 1.0;
+  phi_scale2_ = config_.weight_phi * s * s;
+  ud_c_ = static_cast<float>(std::cos(phi_d_));
+  ud_s_ = static_cast<float>(std::sin(phi_d_));
+  {
+    const Limits& lim = config_.limits;
+    for (int i = 1; i <= m; ++i) {
+      double lo, hi;
+      velocity_box(v0_, lim.v_min, lim.v_max, lim.a_max * dt * i, &lo, &hi);
+      box_v_lo_[i - 1] = static_cast<float>(lo);
+      box_v_hi_[i - 1] = static_cast<float>(hi);
+      velocity_box(w0_, -lim.omega_max, lim.omega_max, lim.alpha_max * dt * i, &lo, &hi);
+      box_w_lo_[i - 1] = static_cast<float>(lo);
+      box_w_hi_[i - 1] = static_cast<float>(hi);
+    }
+  }
+
+  // The leader's received velocity held over the horizon: constant heading increment,
+  // so its poses follow from one rotation applied repeatedly (exact arcs, 3 trig calls).
+  {
+    const double half = 0.5 * leader_twist.omega * dt;
+    const double chord = leader_twist.v * dt * sinc(half);
+    const double cr = std::cos(2.0 * half), sr = std::sin(2.0 * half);
+    double c = std::cos(leader.theta), sn = std::sin(leader.theta);
+    const double ch = std::cos(half), sh = std::sin(half);
+    double x = leader.x, y = leader.y;
+    for (int i = 0; i < m; ++i) {
+      // mean heading of the period: theta + half
+      const double cm = c * ch - sn * sh, sm = sn * ch + c * sh;
+      x += chord * cm;
+      y += chord * sm;
+      const double c2 = c * cr - sn * sr, s2 = sn * cr + c * sr;
+      c = c2;
+      sn = s2;
+      leader_x_[i] = static_cast<float>(x);
+      leader_y_[i] = static_cast<float>(y);
+      leader_c_[i] = static_cast<float>(c);
+      leader_s_[i] = static_cast<float>(sn);
+    }
+  }
+
+  int best_a = 0, best_w = 0;
+  float best_cost = std::numeric_limits<float>::infinity();
+  score_grid(grid_a_.data(), config_.samples_v, grid_w_.data(), config_.samples_omega, &best_a,
+             &best_w, &best_cost);
+  int evaluations = config_.samples_v * config_.samples_omega;
+  double a_best = grid_a_[best_a], w_best = grid_w_[best_w];
+
+  if (config_.method == Method::Refined && config_.refine_levels > 0) {
+    const Limits& lim = config_.limits;
+    double h_a = 2.0 * lim.a_max / (config_.samples_v - 1);
+    double h_w = 2.0 * lim.alpha_max / (config_.samples_omega - 1);
+    const int n = config_.refine_samples;
+    for (int level = 0; level < config_.refine_levels; ++level) {
+      // n points spanning +-1 cell of the previous level around the best so far.
+      for (int k = 0; k < n; ++k) {
+        const double f = -1.0 + 2.0 * k / (n - 1);
+        ref_a_[k] = static_cast<float>(clamp(a_best + f * h_a, -lim.a_max, lim.a_max));
+        ref_w_[k] = static_cast<float>(clamp(w_best + f * h_w, -lim.alpha_max, lim.alpha_max));
+      }
+      int ba = -1, bw = -1;
+      float bc = best_cost;
+      score_grid(ref_a_.data(), n, ref_w_.data(), n, &ba, &bw, &bc);
+      evaluations += n * n;
+      if (ba >= 0 && bc < best_cost) {
+        best_cost = bc;
+        a_best = ref_a_[ba];
+        w_best = ref_w_[bw];
+      }
+      h_a *= 2.0 / (n - 1);
+      h_w *= 2.0 / (n - 1);
+    }
+  }
+
+  StepResult r;
+  if (!std::isfinite(best_cost)) {
+    // Inputs finite but so large that the search overflowed float: same safe stop.
+    r = fallback(own_twist);
+  } else {
+    r.twist = velocity_at(own_twist, a_best, w_best, 1);
+    clip_window(v0_, w0_, &r.twist.v, &r.twist.omega);
+    r.cost = best_cost;
+    r.accel = a_best;
+    r.alpha = w_best;
+    r.status = Status::Ok;
+    last_ = r.twist;
+  }
+  r.evaluations = evaluations;
+  r.solve_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace formation
