@@ -1,0 +1,65 @@
+# formation-robot: the on-robot app (cameras -> marks -> controller -> motor driver, with
+# velocities shared over Cyclone DDS on ROS 2 wire types). Debian 12 packages:
+# libyaml-cpp-dev, cyclonedds-dev, cyclonedds-tools (idlc), libopencv-dev, libgtest-dev.
+enable_language(C)                     # idlc generates C sources
+find_package(yaml-cpp REQUIRED)        # target: plain yaml-cpp (Debian 0.7 has no alias)
+find_package(CycloneDDS REQUIRED)      # CycloneDDS::ddsc and idlc_generate()
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(Threads REQUIRED)
+
+# C types for the ROS 2 messages (geometry_msgs::msg::dds_::TwistStamped_ and Twist_).
+idlc_generate(TARGET formation_robot_msgs FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/RosMsgs.idl
+              WARNINGS no-implicit-extensibility)
+
+# Motor drivers register themselves: a new driver is one new file in src/drivers/.
+file(GLOB FORMATION_ROBOT_DRIVERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/drivers/*.cpp)
+
+# An OBJECT library, not STATIC: the drivers' static registrations must not be dropped by
+# the linker, and the unit tests link the very same objects as the binary.
+add_library(formation_robot_objs OBJECT
+  src/config.cpp
+  src/driver.cpp
+  src/serial_port.cpp
+  src/can_bus.cpp
+  src/safety.cpp
+  src/dds_link.cpp
+  src/vision.cpp
+  src/app.cpp
+  ${FORMATION_ROBOT_DRIVERS}
+)
+target_include_directories(formation_robot_objs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(formation_robot_objs PUBLIC
+  formation::core formation_robot_msgs CycloneDDS::ddsc yaml-cpp
+  opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
+target_compile_options(formation_robot_objs PRIVATE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+
+# The mark detector lives in the core; until its implementation is part of formation_core
+# the app builds without the camera stage (a follower then fails at start, exit 2).
+get_target_property(_formation_core_sources formation_core SOURCES)
+list(FILTER _formation_core_sources INCLUDE REGEX "detector")
+if(_formation_core_sources)
+  target_compile_definitions(formation_robot_objs PUBLIC FORMATION_ROBOT_HAS_DETECTOR=1)
+else()
+  message(WARNING "formation-robot: formation_core has no detector yet; followers cannot run")
+endif()
+
+add_executable(formation-robot src/main.cpp)
+target_link_libraries(formation-robot PRIVATE formation_robot_objs)
+target_compile_definitions(formation-robot PRIVATE FORMATION_VERSION="${PROJECT_VERSION}")
+install(TARGETS formation-robot RUNTIME DESTINATION bin)
+
+if(FORMATION_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_executable(formation_robot_tests
+    tests/test_config.cpp
+    tests/test_framing.cpp
+    tests/test_safety.cpp
+  )
+  target_link_libraries(formation_robot_tests PRIVATE formation_robot_objs GTest::gtest_main)
+  target_compile_definitions(formation_robot_tests PRIVATE
+    FORMATION_ROBOT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
+  gtest_discover_tests(formation_robot_tests PROPERTIES LABELS robot DISCOVERY_TIMEOUT 30)
+endif()

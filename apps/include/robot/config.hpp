@@ -1,0 +1,144 @@
+#pragma once
+//! @file config.hpp
+//! The robot's one YAML file, parsed and validated at start. Every error names the key
+//! (dotted path), the value and the problem; main() maps ConfigError to exit code 2.
+//! User-facing angles are in degrees and their keys say so (`phi_deg`, `yaw_deg`);
+//! everything here is SI (metres, seconds, radians).
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include <formation/controller.hpp>
+#include <formation/types.hpp>
+
+namespace robot {
+
+//! A configuration error: `key` is the dotted path (`drive.wheel_radius_m`,
+//! `cameras[1].mount.yaw_deg`), `value` what the file said, `problem` what is wrong.
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string key, std::string value, std::string problem);
+  const std::string& key() const noexcept { return key_; }
+  const std::string& value() const noexcept { return value_; }
+  const std::string& problem() const noexcept { return problem_; }
+
+ private:
+  std::string key_, value_, problem_;
+};
+
+enum class Role { Leader, Follower };
+enum class LeaderSource { Script, CmdVel };
+
+//! One piece of a leader's scripted path: constant velocity for a duration.
+struct ScriptSegment {
+  double v = 0.0;           //!< [m/s]
+  double omega = 0.0;       //!< [rad/s]
+  double duration = 1.0;    //!< [s]
+};
+
+//! Where a camera is on the robot, in the robot's body frame.
+struct Mount {
+  double x = 0.0;    //!< [m] forward of the robot's centre
+  double y = 0.0;    //!< [m] left of the centre
+  double yaw = 0.0;  //!< [rad] optical axis direction, CCW from the robot's +x
+};
+
+struct CameraConfig {
+  std::string name;         //!< for logs; defaults to cam<index>
+  std::string source;       //!< /dev/videoN, a video file, or an image pattern (%d or *)
+  std::string camera_info;  //!< ROS camera_info or OpenCV FileStorage YAML
+  Mount mount;
+  int width = 0, height = 0;  //!< [px] requested capture size for /dev/video (0: driver's)
+};
+
+struct DriveConfig {
+  std::string driver = "null";     //!< null | odrive_ascii | odrive_can (registry name)
+  double wheel_radius = 0.05;      //!< [m]
+  double wheel_separation = 0.30;  //!< [m] between the wheels' contact points
+  double max_wheel_speed = 5.0;    //!< [turns/s] hard clamp before the driver
+  double direction[2] = {1.0, -1.0};  //!< sign per wheel (left, right): motor turns per wheel turn
+  // Serial (odrive_ascii, and the slcan adapter of odrive_can).
+  std::string port;                //!< /dev/ttyACM0, /dev/ttyUSB0, a pty
+  int baud = 115200;
+  int axes[2] = {0, 1};            //!< ODrive axis (motor) numbers for left, right
+  bool checksum = false;           //!< append `*<xor>` to ASCII commands
+  double watchdog_timeout = 0.5;   //!< [s] ODrive watchdog set at start (0: leave as is)
+  // CAN (odrive_can).
+  std::string can_interface = "socketcan";  //!< socketcan | slcan
+  std::string can_channel = "can0";         //!< interface name, or the adapter's port
+  int can_bitrate = 500000;                 //!< [bit/s]
+  int node_ids[2] = {0, 1};                 //!< CANSimple node id per wheel (0-63)
+  double heartbeat_timeout = 0.5;           //!< [s] without a heartbeat = fault (0: off)
+  // Error handling, for every driver.
+  double error_exit_after = 5.0;  //!< [s] of continuous driver failure before exiting non-zero
+  double retry_initial = 0.2;     //!< [s] first reconnect delay; doubles up to retry_max
+  double retry_max = 2.0;         //!< [s]
+};
+
+struct SafetyConfig {
+  double leader_lost_timeout = 0.5;  //!< [s] unseen longer than this: ramp to a stop
+  double velocity_stale = 2.5;       //!< [s] leader velocity older than this: ramp to a stop
+  bool require_leader_velocity = true;  //!< false: assume a still leader when none arrives
+  double cmd_vel_timeout = 0.5;      //!< [s] leader role: cmd_vel older than this: ramp to a stop
+};
+
+struct CommConfig {
+  bool enabled = true;
+  int domain = 0;                    //!< DDS domain id (ROS_DOMAIN_ID)
+  std::string cyclone_config;        //!< optional Cyclone XML file (sets CYCLONEDDS_URI)
+  double threshold_v = 0.01;         //!< [m/s] publish when |v - last published| exceeds
+  double threshold_omega = 0.02;     //!< [rad/s]
+  double republish_interval = 1.0;   //!< [s] republish an unchanged velocity this often
+  double lifespan = 2.0;             //!< [s] samples older than this are not delivered
+  double liveliness_lease = 1.0;     //!< [s] automatic liveliness lease
+  double max_incoming_v = 3.0;       //!< [m/s] incoming |v| beyond this is dropped
+  double max_incoming_omega = 6.0;   //!< [rad/s] incoming |omega| beyond this is dropped
+};
+
+struct LogConfig {
+  std::string path = "-";         //!< JSON lines file; "-" is stdout
+  double flush_interval = 1.0;    //!< [s]
+};
+
+struct RobotConfig {
+  std::string source_path;  //!< the YAML file this came from
+  int id = 0;
+  std::string ns;           //!< namespace, default robot<ID>
+  Role role = Role::Follower;
+  double period = 0.1;      //!< [s] control period
+  double duration = 0.0;    //!< [s] stop after this long (0: run until signalled)
+
+  // Follower.
+  int leader_id = -1;
+  std::string leader_ns;    //!< default robot<leader_id>
+  formation::Slot slot;
+  std::string mark_spec;    //!< MarkSpec sidecar JSON (geometry shared by every mark)
+  std::vector<CameraConfig> cameras;
+
+  // Leader.
+  LeaderSource leader_source = LeaderSource::Script;
+  std::vector<ScriptSegment> script;
+  bool script_loop = true;
+
+  formation::ControllerConfig controller;  //!< controller.limits are the robot's limits
+  DriveConfig drive;
+  SafetyConfig safety;
+  CommConfig comm;
+  LogConfig log;
+  bool dry_run = false;     //!< set by --dry-run: null driver
+};
+
+//! Parses and validates; throws ConfigError. Relative paths are resolved against the
+//! directory of `path`.
+RobotConfig load_config(const std::string& path);
+//! Same from a YAML string (`base_dir` resolves relative paths).
+RobotConfig parse_config(const std::string& yaml_text, const std::string& base_dir = ".");
+//! The resolved config as YAML (every default filled in), for --check.
+std::string to_yaml(const RobotConfig& cfg);
+
+const char* to_string(Role r) noexcept;
+
+}  // namespace robot

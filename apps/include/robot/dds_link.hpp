@@ -1,0 +1,72 @@
+#pragma once
+//! @file dds_link.hpp
+//! Robot-to-robot messages over Cyclone DDS with ROS 2 wire names and types:
+//!  - publishes its own velocity, geometry_msgs/msg/TwistStamped on
+//!    rt/<ns>/formation/velocity: reliable, transient-local, keep-last 1, automatic
+//!    liveliness, a lifespan; written only when it changed beyond a threshold, or when
+//!    republish_interval_s has passed (so that a late joiner within the lifespan gets it);
+//!  - a follower reads its leader's velocity topic and watches the writer's liveliness;
+//!  - a leader in cmd_vel mode reads geometry_msgs/msg/Twist on rt/<ns>/cmd_vel
+//!    (best effort, so that it matches both reliable and best-effort publishers).
+//! Incoming samples that are non-finite or beyond communication.max_incoming_* are dropped
+//! and counted. Nothing here blocks: take() is called once per control period.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <formation/types.hpp>
+
+#include "robot/config.hpp"
+
+namespace robot {
+
+struct DdsCounters {
+  uint64_t published = 0;       //!< velocity samples written
+  uint64_t received = 0;        //!< valid samples taken (velocity or cmd_vel)
+  uint64_t dropped = 0;         //!< incoming samples rejected (non-finite / out of range)
+  uint64_t liveliness_lost = 0; //!< times the leader's writer lost liveliness
+};
+
+class DdsLink {
+ public:
+  //! Creates the participant on cfg.domain (CYCLONEDDS_URI from cfg.cyclone_config) and
+  //! the velocity writer on rt/<ns>/formation/velocity. Throws std::runtime_error.
+  DdsLink(const CommConfig& cfg, const std::string& ns);
+  ~DdsLink();
+  DdsLink(const DdsLink&) = delete;
+  DdsLink& operator=(const DdsLink&) = delete;
+
+  //! Follower: reads rt/<leader_ns>/formation/velocity.
+  void subscribe_leader_velocity(const std::string& leader_ns);
+  //! Leader: reads rt/<ns>/cmd_vel.
+  void subscribe_cmd_vel(const std::string& ns);
+
+  //! Publishes `t` if it differs from the last published by more than the thresholds, or
+  //! if republish_interval_s passed since then. `now` [s] monotonic. True if written.
+  bool publish(const formation::Twist2& t, double now);
+  //! Takes every waiting sample; true and `out` = the newest valid one if there was any.
+  bool take_leader_velocity(formation::Twist2& out);
+  bool take_cmd_vel(formation::Twist2& out);
+  //! False once every writer of the leader's topic has lost liveliness (after having had
+  //! one); true before any writer was seen (staleness covers that case).
+  bool leader_alive();
+
+  const DdsCounters& counters() const noexcept { return counters_; }
+  std::string velocity_topic() const { return velocity_topic_; }
+
+ private:
+  bool accept(double v, double omega, const double* others, int n_others);
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  CommConfig cfg_;
+  std::string ns_, velocity_topic_;
+  DdsCounters counters_;
+  formation::Twist2 last_published_;
+  double last_publish_time_ = -1e9;
+  bool published_once_ = false;
+  bool had_writer_ = false;
+  bool alive_ = true;
+};
+
+}  // namespace robot

@@ -1,0 +1,456 @@
+#include "robot/app.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <memory>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include <formation/controller.hpp>
+#include <formation/geometry.hpp>
+#include <formation/predictor.hpp>
+
+#include "robot/dds_link.hpp"
+#include "robot/driver.hpp"
+#include "robot/json_line.hpp"
+#include "robot/safety.hpp"
+#include "robot/vision.hpp"
+
+namespace robot {
+
+using formation::Pose2;
+using formation::Twist2;
+
+namespace {
+
+double mono_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+void sleep_until(double t) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(t);
+  ts.tv_nsec = static_cast<long>((t - static_cast<double>(ts.tv_sec)) * 1e9);
+  // EINTR (a signal) returns early: the loop then sees the stop flag.
+  clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+}
+
+//! The leader's pose after one more period, in the follower's frame, when it was not seen:
+//! both robots are assumed to keep their velocities (paper eq. 4 for each).
+Pose2 coast(const Pose2& rel, const Twist2& leader, const Twist2& own, double dt) {
+  const Pose2 own_motion = formation::predict(Pose2{}, own, dt);
+  const Pose2 leader_motion = formation::predict(Pose2{}, leader, dt);
+  return formation::compose(formation::inverse(own_motion), formation::compose(rel, leader_motion));
+}
+
+struct Camera {
+  std::unique_ptr<FrameSource> source;
+  std::unique_ptr<MarkFinder> finder;
+  cv::Mat frame;
+};
+
+class LogFile {
+ public:
+  bool open(const std::string& path) {
+    if (path == "-") {
+      f_ = stdout;
+      return true;
+    }
+    f_ = std::fopen(path.c_str(), "a");
+    own_ = f_ != nullptr;
+    return own_;
+  }
+  ~LogFile() { close(); }
+  void write(const std::string& s) {
+    if (f_) std::fwrite(s.data(), 1, s.size(), f_);
+  }
+  void flush() {
+    if (f_) std::fflush(f_);
+  }
+  void close() {
+    flush();
+    if (own_ && f_) std::fclose(f_);
+    f_ = nullptr;
+    own_ = false;
+  }
+
+ private:
+  FILE* f_ = nullptr;
+  bool own_ = false;
+};
+
+}  // namespace
+
+void check_resources(const RobotConfig& cfg) {
+  (void)make_driver(cfg.dry_run ? DriveConfig{} : cfg.drive);
+  formation::FormationController ctrl(cfg.controller);
+  if (cfg.role == Role::Follower)
+    for (std::size_t i = 0; i < cfg.cameras.size(); ++i)
+      (void)make_mark_finder(cfg.cameras[i].camera_info, cfg.mark_spec,
+                             "cameras[" + std::to_string(i) + "]");
+}
+
+int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
+  const bool follower = cfg.role == Role::Follower;
+  DriveConfig drive_cfg = cfg.drive;
+  if (cfg.dry_run) drive_cfg.driver = "null";
+
+  // Setup: everything that can fail on a file or device fails here, before any motion.
+  LogFile log;
+  if (!log.open(cfg.log.path)) {
+    std::fprintf(stderr, "formation-robot: cannot open log %s: %s\n", cfg.log.path.c_str(),
+                 std::strerror(errno));
+    return kExitRuntime;
+  }
+  std::unique_ptr<MotorDriver> driver = make_driver(drive_cfg);
+  std::vector<Camera> cams;
+  if (follower) {
+    for (std::size_t i = 0; i < cfg.cameras.size(); ++i) {
+      Camera c;
+      c.finder = make_mark_finder(cfg.cameras[i].camera_info, cfg.mark_spec,
+                                  "cameras[" + std::to_string(i) + "]");
+      c.source = open_frame_source(cfg.cameras[i], static_cast<int>(i));
+      cams.push_back(std::move(c));
+    }
+  }
+  formation::FormationController ctrl(cfg.controller);
+  std::unique_ptr<DdsLink> dds;
+  if (cfg.comm.enabled) {
+    try {
+      dds = std::make_unique<DdsLink>(cfg.comm, cfg.ns);
+      if (follower) dds->subscribe_leader_velocity(cfg.leader_ns);
+      if (!follower && cfg.leader_source == LeaderSource::CmdVel) dds->subscribe_cmd_vel(cfg.ns);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "formation-robot: %s\n", e.what());
+      return kExitRuntime;
+    }
+  }
+  SafetyMonitor safety(cfg.role, cfg.leader_source, cfg.safety, cfg.controller.limits);
+
+  JsonLine j;
+  auto event = [&](double t, const char* what, const std::string& detail) {
+    j.begin();
+    j.num("t", t);
+    j.str("event", what);
+    j.str("detail", detail);
+    j.end();
+    log.write(j.text());
+    log.flush();
+    std::fprintf(stderr, "formation-robot: %s: %s\n", what, detail.c_str());
+  };
+
+  const double t_start = mono_now();
+  const double period = cfg.period;
+  event(0.0, "start",
+        std::string(to_string(cfg.role)) + " " + cfg.ns + ", driver " + driver->name() +
+            (dds ? ", velocity on " + dds->velocity_topic() : ", DDS off"));
+
+  // Driver state: faults are handled here, never by exiting at once.
+  bool driver_ok = false;
+  std::string driver_error;
+  double fault_since = 0.0, next_retry = 0.0, backoff = cfg.drive.retry_initial;
+  uint64_t driver_faults = 0;
+  {
+    DriverStatus st = driver->open();
+    driver_ok = st.ok;
+    if (!st.ok) {
+      driver_error = st.error;
+      fault_since = 0.0;
+      next_retry = backoff;
+      ++driver_faults;
+      event(0.0, "driver_error", st.error);
+    }
+  }
+
+  std::vector<MarkObservation> obs;  // buffers sized once: the loop allocates nothing
+  obs.reserve(16);
+  std::vector<char> got(cams.size(), 0);
+  Twist2 last_cmd, leader_twist;
+  Pose2 leader_rel;
+  bool have_rel = false, have_leader_twist = false;
+  uint64_t k = 0, overruns = 0, sanitized = 0, ctrl_invalid = 0;
+  SafetyMode prev_mode = safety.mode();
+  double deadline = t_start;
+  double prev_start = t_start;
+  int exit_code = kExitOk;
+  std::string end_reason = "signal";
+  double last_flush = 0.0;
+
+  while (!stop.load()) {
+    const double t0 = mono_now();
+    const double t = t0 - t_start;
+    const double late = t0 - deadline;  // [s] how far behind schedule this period starts
+    if (cfg.duration > 0.0 && t >= cfg.duration) {
+      end_reason = "duration";
+      break;
+    }
+
+    // 1. The newest frame of every camera.
+    int frames = 0;
+    std::fill(got.begin(), got.end(), 0);
+    for (std::size_t i = 0; i < cams.size(); ++i)
+      if (cams[i].source->grab(cams[i].frame)) {
+        got[i] = 1;
+        ++frames;
+      }
+    const double t1 = mono_now();
+
+    // 2. Marks, and the leader's among them (best quality wins across cameras).
+    obs.clear();
+    for (std::size_t i = 0; i < cams.size(); ++i) {
+      if (!got[i]) continue;
+      const std::size_t before = obs.size();
+      cams[i].finder->find(cams[i].frame, obs);
+      for (std::size_t n = before; n < obs.size(); ++n) obs[n].camera = static_cast<int>(i);
+    }
+    const MarkObservation* best = nullptr;
+    for (const auto& o : obs)
+      if (o.id == cfg.leader_id && (!best || o.quality > best->quality)) best = &o;
+    const bool seen = follower && best != nullptr;
+    const double t2 = mono_now();
+
+    // 3. Messages: the leader's velocity (follower) or cmd_vel (leader).
+    SafetyInputs in;
+    in.leader_seen = seen;
+    Twist2 incoming;
+    if (dds) {
+      if (follower && dds->take_leader_velocity(incoming)) {
+        leader_twist = incoming;
+        have_leader_twist = true;
+        in.velocity_received = true;
+      }
+      if (!follower && cfg.leader_source == LeaderSource::CmdVel && dds->take_cmd_vel(incoming)) {
+        leader_twist = incoming;  // for a leader: the teleop's command
+        in.velocity_received = true;
+      }
+      in.leader_alive = dds->leader_alive();
+    }
+    const double t3 = mono_now();
+
+    // 4. Safety, then the controller (follower) or the path (leader), then the gate.
+    SafetyMode mode = safety.update(t, in);
+    if (!driver_ok) mode = SafetyMode::DriverFault;
+    if (mode != prev_mode) {
+      event(t, "mode", std::string(to_string(prev_mode)) + " -> " + to_string(mode));
+      prev_mode = mode;
+    }
+    Twist2 desired;
+    formation::StepResult r;
+    bool stepped = false;
+    if (follower) {
+      if (seen) {
+        leader_rel = leader_in_robot(*best, cfg.cameras[best->camera].mount);
+        have_rel = true;
+      } else if (have_rel) {
+        leader_rel = coast(leader_rel, have_leader_twist ? leader_twist : Twist2{}, last_cmd, period);
+      }
+      if (!is_stopping(mode) && have_rel) {
+        const Twist2 lt = have_leader_twist ? leader_twist : Twist2{};
+        r = ctrl.step(leader_rel, lt, last_cmd, cfg.slot);
+        stepped = true;
+        if (r.status != formation::Status::Ok) ++ctrl_invalid;
+        desired = r.twist;
+      }
+    } else if (cfg.leader_source == LeaderSource::Script) {
+      double total = 0.0;
+      for (const auto& s : cfg.script) total += s.duration;
+      double ts = cfg.script_loop ? std::fmod(t, total) : t;
+      desired = Twist2{};
+      for (const auto& s : cfg.script) {
+        if (ts < s.duration) {
+          desired = Twist2{s.v, s.omega};
+          break;
+        }
+        ts -= s.duration;
+      }
+    } else {
+      desired = leader_twist;
+    }
+    Twist2 cmd = safety.gate(desired, last_cmd, period);
+    if (!driver_ok) cmd = Twist2{};  // a failed driver: the robot is not under control
+    const double t4 = mono_now();
+
+    // 5. Wheels and driver (sanitised: nothing non-finite or beyond the limit goes out).
+    WheelSpeeds w = wheel_speeds(cmd.v, cmd.omega, drive_cfg);
+    sanitized += static_cast<uint64_t>(sanitize(w, drive_cfg.max_wheel_speed));
+    if (driver_ok) {
+      DriverStatus st = driver->command(w);
+      if (!st.ok) {
+        driver_ok = false;
+        driver_error = st.error;
+        ++driver_faults;
+        fault_since = t;
+        backoff = cfg.drive.retry_initial;
+        next_retry = t + backoff;
+        (void)driver->command(WheelSpeeds{});  // zero, if the link still takes it
+        driver->shutdown();
+        driver->close();
+        event(t, "driver_error", st.error);
+        cmd = Twist2{};
+      }
+    } else if (t >= next_retry) {
+      DriverStatus st = driver->open();
+      if (st.ok) {
+        driver_ok = true;
+        event(t, "driver_recovered", std::string(driver->name()) + " reopened");
+        driver_error.clear();
+      } else {
+        driver_error = st.error;
+        driver->close();
+        backoff = std::min(2.0 * backoff, cfg.drive.retry_max);
+        next_retry = t + backoff;
+      }
+    }
+    if (!driver_ok && t - fault_since > cfg.drive.error_exit_after) {
+      event(t, "driver_failed", "no working driver for " + std::to_string(t - fault_since) +
+                                    " s (drive.error_exit_s): " + driver_error);
+      exit_code = kExitDriver;
+      end_reason = "driver";
+      break;
+    }
+    const double t5 = mono_now();
+
+    // 6. Share the velocity actually commanded.
+    bool published = false;
+    if (dds) published = dds->publish(cmd, t);
+    const double t6 = mono_now();
+
+    // 7. One JSON line.
+    j.begin();
+    j.num("t", t);
+    j.integer("k", static_cast<long long>(k));
+    j.num("dt", t0 - prev_start);
+    j.num("late_ms", 1e3 * late);
+    j.str("mode", to_string(mode));
+    j.open_object("stage_ms");
+    j.num("grab", 1e3 * (t1 - t0));
+    j.num("detect", 1e3 * (t2 - t1));
+    j.num("comm", 1e3 * (t3 - t2));
+    j.num("control", 1e3 * (t4 - t3));
+    j.num("driver", 1e3 * (t5 - t4));
+    j.num("publish", 1e3 * (t6 - t5));
+    j.num("total", 1e3 * (t6 - t0));
+    j.close_object();
+    if (follower) {
+      j.integer("frames", frames);
+      j.open_array("detections");
+      for (const auto& o : obs) {
+        j.open_object();
+        j.integer("cam", o.camera);
+        j.integer("id", o.id);
+        j.num("d", o.distance);
+        j.num("bearing", o.bearing);
+        j.num("azimuth", o.azimuth);
+        j.num("q", o.quality);
+        j.close_object();
+      }
+      j.close_array();
+      j.open_object("leader");
+      j.boolean("seen", seen);
+      j.num("unseen_s", safety.unseen_for(t));
+      if (have_rel) {
+        j.num("x", leader_rel.x);
+        j.num("y", leader_rel.y);
+        j.num("theta", leader_rel.theta);
+      }
+      j.num("v", have_leader_twist ? leader_twist.v : NAN);
+      j.num("omega", have_leader_twist ? leader_twist.omega : NAN);
+      j.boolean("alive", in.leader_alive);
+      j.close_object();
+      if (stepped) {
+        j.open_object("control");
+        j.str("status", formation::to_string(r.status));
+        j.num("cost", r.cost);
+        j.num("v", r.twist.v);
+        j.num("omega", r.twist.omega);
+        j.num("solve_ms", 1e3 * r.solve_time);
+        j.close_object();
+      }
+    } else {
+      j.open_object("desired");
+      j.num("v", desired.v);
+      j.num("omega", desired.omega);
+      j.close_object();
+    }
+    j.open_object("cmd");
+    j.num("v", cmd.v);
+    j.num("omega", cmd.omega);
+    j.close_object();
+    j.open_object("wheels");
+    j.num("left", w.left);
+    j.num("right", w.right);
+    j.close_object();
+    j.open_object("driver");
+    j.str("name", driver->name());
+    j.boolean("ok", driver_ok);
+    if (!driver_ok) j.str("error", driver_error);
+    j.raw("state", driver->state_json());
+    j.close_object();
+    if (dds) {
+      const auto& c = dds->counters();
+      j.open_object("dds");
+      j.boolean("published", published);
+      j.integer("n_published", static_cast<long long>(c.published));
+      j.integer("n_received", static_cast<long long>(c.received));
+      j.integer("n_dropped", static_cast<long long>(c.dropped));
+      j.integer("n_liveliness_lost", static_cast<long long>(c.liveliness_lost));
+      j.close_object();
+    }
+    j.integer("overruns", static_cast<long long>(overruns));
+    j.integer("sanitized", static_cast<long long>(sanitized));
+    j.integer("ctrl_invalid", static_cast<long long>(ctrl_invalid));
+    j.integer("driver_faults", static_cast<long long>(driver_faults));
+    j.end();
+    log.write(j.text());
+    if (t - last_flush >= cfg.log.flush_interval) {
+      log.flush();
+      last_flush = t;
+    }
+
+    last_cmd = cmd;
+    prev_start = t0;
+    ++k;
+    // Next period on the monotonic clock; a late period is counted, the schedule skips
+    // ahead instead of bursting to catch up.
+    deadline += period;
+    const double after = mono_now();
+    if (after > deadline) {
+      while (deadline <= after) {
+        deadline += period;
+        ++overruns;
+      }
+    }
+    sleep_until(deadline);
+  }
+
+  // Stop: zero, axes idle, flush.
+  const double t_end = mono_now() - t_start;
+  if (driver_ok) (void)driver->command(WheelSpeeds{});
+  driver->shutdown();
+  driver->close();
+  if (dds) dds->publish(Twist2{}, 1e12);  // followers see the leader stop
+  j.begin();
+  j.num("t", t_end);
+  j.str("event", "stop");
+  j.str("detail", end_reason);
+  j.integer("periods", static_cast<long long>(k));
+  j.integer("overruns", static_cast<long long>(overruns));
+  j.open_object("cmd");
+  j.num("v", 0.0);
+  j.num("omega", 0.0);
+  j.close_object();
+  j.integer("exit_code", exit_code);
+  j.end();
+  log.write(j.text());
+  log.close();
+  return exit_code;
+}
+
+}  // namespace robot

@@ -1,0 +1,520 @@
+#include "robot/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <formation/geometry.hpp>
+
+namespace robot {
+
+ConfigError::ConfigError(std::string key, std::string value, std::string problem)
+    : std::runtime_error("config error: " + key + " = " + (value.empty() ? "(missing)" : value) +
+                         ": " + problem),
+      key_(std::move(key)),
+      value_(std::move(value)),
+      problem_(std::move(problem)) {}
+
+const char* to_string(Role r) noexcept { return r == Role::Leader ? "leader" : "follower"; }
+
+namespace {
+
+constexpr double kDeg = formation::kPi / 180.0;
+
+std::string show(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "";
+  if (n.IsScalar()) return n.Scalar();
+  YAML::Emitter e;
+  e << YAML::Flow << n;
+  return e.c_str();
+}
+
+std::string join(const std::string& prefix, const std::string& key) {
+  return prefix.empty() ? key : prefix + "." + key;
+}
+
+//! A mapping being read: typed getters that name the key on error, and a check that
+//! nothing unknown (a typo) was left over.
+class Section {
+ public:
+  Section(YAML::Node node, std::string path) : node_(std::move(node)), path_(std::move(path)) {
+    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap())
+      throw ConfigError(path_.empty() ? "(top level)" : path_, show(node_), "must be a mapping");
+  }
+  bool has(const std::string& k) const {
+    return node_.IsDefined() && !node_.IsNull() && node_[k].IsDefined() && !node_[k].IsNull();
+  }
+  std::string key(const std::string& k) const { return join(path_, k); }
+  YAML::Node raw(const std::string& k) {
+    seen_.insert(k);
+    if (!has(k)) return YAML::Node();
+    return node_[k];
+  }
+
+  double number(const std::string& k, double def, double lo, double hi, bool lo_open = false) {
+    YAML::Node n = raw(k);
+    if (!n.IsDefined()) return check(k, def, "", lo, hi, lo_open);
+    if (!n.IsScalar()) throw ConfigError(key(k), show(n), "must be a number");
+    double v;
+    try {
+      v = n.as<double>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(key(k), show(n), "must be a number");
+    }
+    return check(k, v, show(n), lo, hi, lo_open);
+  }
+  double required_number(const std::string& k, double lo, double hi, bool lo_open = false) {
+    if (!has(k)) throw ConfigError(key(k), "", "is required");
+    return number(k, 0.0, lo, hi, lo_open);
+  }
+  int integer(const std::string& k, int def, int lo, int hi) {
+    YAML::Node n = raw(k);
+    if (!n.IsDefined()) return def;
+    long long v;
+    try {
+      v = n.as<long long>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(key(k), show(n), "must be an integer");
+    }
+    if (v < lo || v > hi)
+      throw ConfigError(key(k), show(n),
+                        "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return static_cast<int>(v);
+  }
+  bool boolean(const std::string& k, bool def) {
+    YAML::Node n = raw(k);
+    if (!n.IsDefined()) return def;
+    try {
+      return n.as<bool>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(key(k), show(n), "must be true or false");
+    }
+  }
+  std::string string(const std::string& k, const std::string& def) {
+    YAML::Node n = raw(k);
+    if (!n.IsDefined()) return def;
+    if (!n.IsScalar()) throw ConfigError(key(k), show(n), "must be a string");
+    return n.Scalar();
+  }
+  std::string choice(const std::string& k, const std::string& def,
+                     const std::vector<std::string>& allowed) {
+    std::string v = string(k, def);
+    for (const auto& a : allowed)
+      if (v == a) return v;
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    throw ConfigError(key(k), v, "must be one of: " + list);
+  }
+  //! A two-element list of numbers (left, right).
+  void pair(const std::string& k, double out[2], double lo, double hi) {
+    YAML::Node n = raw(k);
+    if (!n.IsDefined()) return;
+    if (!n.IsSequence() || n.size() != 2)
+      throw ConfigError(key(k), show(n), "must be a list of two numbers [left, right]");
+    for (int i = 0; i < 2; ++i) {
+      double v;
+      try {
+        v = n[i].as<double>();
+      } catch (const YAML::Exception&) {
+        throw ConfigError(key(k) + "[" + std::to_string(i) + "]", show(n[i]), "must be a number");
+      }
+      if (!std::isfinite(v) || v < lo || v > hi)
+        throw ConfigError(key(k) + "[" + std::to_string(i) + "]", show(n[i]),
+                          "must be in [" + fmt(lo) + ", " + fmt(hi) + "]");
+      out[i] = v;
+    }
+  }
+  void int_pair(const std::string& k, int out[2], int lo, int hi) {
+    double d[2] = {double(out[0]), double(out[1])};
+    pair(k, d, lo, hi);
+    for (int i = 0; i < 2; ++i) {
+      if (d[i] != std::floor(d[i]))
+        throw ConfigError(key(k) + "[" + std::to_string(i) + "]", fmt(d[i]), "must be an integer");
+      out[i] = static_cast<int>(d[i]);
+    }
+  }
+  Section sub(const std::string& k) { return Section(raw(k), key(k)); }
+
+  void done() const {
+    if (!node_.IsDefined() || node_.IsNull()) return;
+    for (const auto& kv : node_) {
+      std::string k = kv.first.as<std::string>();
+      if (!seen_.count(k)) throw ConfigError(key(k), show(kv.second), "unknown key (a typo?)");
+    }
+  }
+  const YAML::Node& node() const { return node_; }
+
+  static std::string fmt(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  }
+
+ private:
+  double check(const std::string& k, double v, const std::string& shown, double lo, double hi,
+               bool lo_open) {
+    std::string val = shown.empty() ? fmt(v) : shown;
+    if (!std::isfinite(v)) throw ConfigError(key(k), val, "must be finite");
+    if ((lo_open ? v <= lo : v < lo) || v > hi) {
+      std::string range = std::string(lo_open ? "(" : "[") + fmt(lo) + ", " + fmt(hi) + "]";
+      if (lo_open && lo == 0.0 && std::isinf(hi)) throw ConfigError(key(k), val, "must be > 0");
+      if (!lo_open && lo == 0.0 && std::isinf(hi)) throw ConfigError(key(k), val, "must be >= 0");
+      throw ConfigError(key(k), val, "must be in " + range);
+    }
+    return v;
+  }
+
+  YAML::Node node_;
+  std::string path_;
+  std::set<std::string> seen_;
+};
+
+constexpr double kInf = INFINITY;
+
+std::string resolve(const std::string& base, const std::string& p) {
+  if (p.empty() || p == "-" || p[0] == '/' || p.rfind("/dev/", 0) == 0) return p;
+  if (base.empty() || base == ".") return p;
+  return base + "/" + p;
+}
+
+bool file_exists(const std::string& p) {
+  std::ifstream f(p);
+  return f.good();
+}
+
+}  // namespace
+
+RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError("(file)", "line " + std::to_string(e.mark.line + 1), e.msg);
+  }
+  if (!root.IsDefined() || root.IsNull()) throw ConfigError("(file)", "", "is empty");
+  RobotConfig c;
+  Section top(root, "");
+
+  {
+    Section r = top.sub("robot");
+    if (!top.has("robot")) throw ConfigError("robot", "", "is required (robot.id, robot.role)");
+    if (!r.has("id")) throw ConfigError("robot.id", "", "is required");
+    c.id = r.integer("id", 0, 0, 255);  // mark IDs: 0..255
+    c.ns = r.string("namespace", "robot" + std::to_string(c.id));
+    if (c.ns.empty() || c.ns.find_first_of(" /\t") != std::string::npos)
+      throw ConfigError("robot.namespace", c.ns, "must be a non-empty name without '/' or spaces");
+    if (!r.has("role")) throw ConfigError("robot.role", "", "is required (leader or follower)");
+    c.role = r.choice("role", "follower", {"leader", "follower"}) == "leader" ? Role::Leader
+                                                                               : Role::Follower;
+    c.period = r.number("period_s", 0.1, 0.005, 2.0);
+    c.duration = r.number("duration_s", 0.0, 0.0, kInf);
+    r.done();
+  }
+
+  {
+    Section l = top.sub("limits");
+    formation::Limits& lim = c.controller.limits;
+    lim.v_min = l.number("v_min", lim.v_min, -10.0, 10.0);
+    lim.v_max = l.number("v_max", lim.v_max, -10.0, 10.0);
+    if (lim.v_max <= lim.v_min)
+      throw ConfigError("limits.v_max", Section::fmt(lim.v_max),
+                        "must be greater than limits.v_min (" + Section::fmt(lim.v_min) + ")");
+    lim.omega_max = l.number("omega_max", lim.omega_max, 0.0, 50.0, true);
+    lim.a_max = l.number("a_max", lim.a_max, 0.0, 50.0, true);
+    lim.alpha_max = l.number("alpha_max", lim.alpha_max, 0.0, 200.0, true);
+    l.done();
+  }
+
+  {
+    Section k = top.sub("controller");
+    auto& cc = c.controller;
+    cc.period = c.period;
+    cc.horizon = k.integer("horizon", cc.horizon, 1, 200);
+    cc.samples_v = k.integer("samples_v", cc.samples_v, 2, 201);
+    cc.samples_omega = k.integer("samples_omega", cc.samples_omega, 2, 201);
+    cc.method = k.choice("method", "refined", {"refined", "paper"}) == "paper"
+                    ? formation::Method::Paper
+                    : formation::Method::Refined;
+    cc.weight_l = k.number("weight_l", cc.weight_l, 0.0, kInf);
+    cc.weight_phi = k.number("weight_phi", cc.weight_phi, 0.0, kInf);
+    cc.phi_as_arc = k.boolean("phi_as_arc", cc.phi_as_arc);
+    cc.terminal_weight = k.number("terminal_weight", cc.terminal_weight, 0.0, kInf);
+    cc.refine_levels = k.integer("refine_levels", cc.refine_levels, 0, 20);
+    cc.refine_samples = k.integer("refine_samples", cc.refine_samples, 3, 51);
+    if (cc.refine_samples % 2 == 0)
+      throw ConfigError("controller.refine_samples", std::to_string(cc.refine_samples),
+                        "must be odd");
+    k.done();
+    try {
+      cc.validate();
+    } catch (const std::exception& e) {
+      throw ConfigError("controller", "", e.what());
+    }
+  }
+
+  {
+    Section f = top.sub("follower");
+    if (c.role == Role::Follower) {
+      if (!top.has("follower"))
+        throw ConfigError("follower", "", "is required when robot.role is follower");
+      if (!f.has("leader_id")) throw ConfigError("follower.leader_id", "", "is required");
+      c.leader_id = f.integer("leader_id", -1, 0, 255);
+      if (c.leader_id == c.id)
+        throw ConfigError("follower.leader_id", std::to_string(c.leader_id),
+                          "must differ from robot.id");
+      c.leader_ns = f.string("leader_namespace", "robot" + std::to_string(c.leader_id));
+      Section s = f.sub("slot");
+      if (!f.has("slot")) throw ConfigError("follower.slot", "", "is required (l_m, phi_deg)");
+      c.slot.l = s.required_number("l_m", 0.0, 100.0, true);
+      double phi_deg = s.required_number("phi_deg", -360.0, 360.0);
+      c.slot.phi = formation::wrap_2pi(phi_deg * kDeg);
+      s.done();
+      c.mark_spec = resolve(base_dir, f.string("mark_spec", ""));
+      f.done();
+    }
+    // A leader may carry a follower section it does not use (a shared template): ignored.
+  }
+
+  {
+    Section l = top.sub("leader");
+    if (c.role == Role::Leader) {
+      c.leader_source = l.choice("source", "script", {"script", "cmd_vel"}) == "cmd_vel"
+                            ? LeaderSource::CmdVel
+                            : LeaderSource::Script;
+      c.script_loop = l.boolean("loop", true);
+      YAML::Node segs = l.raw("script");
+      if (c.leader_source == LeaderSource::Script) {
+        if (!segs.IsDefined() || !segs.IsSequence() || segs.size() == 0)
+          throw ConfigError("leader.script", show(segs),
+                            "must be a non-empty list of {v, omega, duration_s} "
+                            "when leader.source is script");
+        for (std::size_t i = 0; i < segs.size(); ++i) {
+          Section s(segs[i], "leader.script[" + std::to_string(i) + "]");
+          const auto& lim = c.controller.limits;
+          ScriptSegment seg;
+          seg.v = s.number("v", 0.0, lim.v_min, lim.v_max);
+          seg.omega = s.number("omega", 0.0, -lim.omega_max, lim.omega_max);
+          seg.duration = s.required_number("duration_s", 0.0, kInf, true);
+          s.done();
+          c.script.push_back(seg);
+        }
+      }
+      l.done();
+    }
+  }
+
+  {
+    YAML::Node cams = top.raw("cameras");
+    if (cams.IsDefined() && !cams.IsSequence())
+      throw ConfigError("cameras", show(cams), "must be a list");
+    if (cams.IsDefined()) {
+      for (std::size_t i = 0; i < cams.size(); ++i) {
+        std::string p = "cameras[" + std::to_string(i) + "]";
+        Section s(cams[i], p);
+        CameraConfig cam;
+        cam.name = s.string("name", "cam" + std::to_string(i));
+        if (!s.has("source")) throw ConfigError(p + ".source", "", "is required");
+        cam.source = resolve(base_dir, s.string("source", ""));
+        if (!s.has("camera_info")) throw ConfigError(p + ".camera_info", "", "is required");
+        cam.camera_info = resolve(base_dir, s.string("camera_info", ""));
+        if (!file_exists(cam.camera_info))
+          throw ConfigError(p + ".camera_info", cam.camera_info, "file not found");
+        Section m = s.sub("mount");
+        cam.mount.x = m.number("x_m", 0.0, -10.0, 10.0);
+        cam.mount.y = m.number("y_m", 0.0, -10.0, 10.0);
+        cam.mount.yaw = formation::wrap_pi(m.number("yaw_deg", 0.0, -360.0, 360.0) * kDeg);
+        m.done();
+        cam.width = s.integer("width", 0, 0, 10000);
+        cam.height = s.integer("height", 0, 0, 10000);
+        s.done();
+        c.cameras.push_back(cam);
+      }
+    }
+    if (c.role == Role::Follower) {
+      if (c.cameras.empty())
+        throw ConfigError("cameras", show(cams), "a follower needs at least one camera");
+      if (c.mark_spec.empty())
+        throw ConfigError("follower.mark_spec", "", "is required (the mark sidecar JSON)");
+      if (!file_exists(c.mark_spec))
+        throw ConfigError("follower.mark_spec", c.mark_spec, "file not found");
+    }
+  }
+
+  {
+    Section d = top.sub("drive");
+    DriveConfig& dc = c.drive;
+    dc.driver = d.string("driver", dc.driver);
+    if (dc.driver.empty()) throw ConfigError("drive.driver", "", "must name a driver");
+    dc.wheel_radius = d.number("wheel_radius_m", dc.wheel_radius, 0.0, 5.0, true);
+    dc.wheel_separation = d.number("wheel_separation_m", dc.wheel_separation, 0.0, 10.0, true);
+    dc.max_wheel_speed = d.number("max_wheel_turns_s", dc.max_wheel_speed, 0.0, 1000.0, true);
+    d.pair("direction", dc.direction, -1.0, 1.0);
+    for (int i = 0; i < 2; ++i)
+      if (dc.direction[i] != 1.0 && dc.direction[i] != -1.0)
+        throw ConfigError("drive.direction[" + std::to_string(i) + "]",
+                          Section::fmt(dc.direction[i]), "must be 1 or -1");
+    dc.port = resolve(base_dir, d.string("port", dc.port));
+    dc.baud = d.integer("baud", dc.baud, 1200, 4000000);
+    d.int_pair("axes", dc.axes, 0, 1);
+    dc.checksum = d.boolean("checksum", dc.checksum);
+    dc.watchdog_timeout = d.number("watchdog_timeout_s", dc.watchdog_timeout, 0.0, 60.0);
+    {
+      Section cs = d.sub("can");
+      dc.can_interface = cs.choice("interface", dc.can_interface, {"socketcan", "slcan"});
+      dc.can_channel = cs.string("channel", dc.can_channel);
+      if (dc.can_interface == "slcan") dc.can_channel = resolve(base_dir, dc.can_channel);
+      dc.can_bitrate = cs.integer("bitrate", dc.can_bitrate, 10000, 1000000);
+      cs.done();
+    }
+    d.int_pair("node_ids", dc.node_ids, 0, 63);
+    if (dc.node_ids[0] == dc.node_ids[1] && d.has("node_ids"))
+      throw ConfigError("drive.node_ids", show(d.node()["node_ids"]),
+                        "the two wheels need different node ids");
+    dc.heartbeat_timeout = d.number("heartbeat_timeout_s", dc.heartbeat_timeout, 0.0, 60.0);
+    dc.error_exit_after = d.number("error_exit_s", dc.error_exit_after, 0.0, 3600.0);
+    dc.retry_initial = d.number("retry_initial_s", dc.retry_initial, 0.0, 60.0, true);
+    dc.retry_max = d.number("retry_max_s", dc.retry_max, dc.retry_initial, 600.0);
+    d.done();
+    if ((dc.driver == "odrive_ascii") && dc.port.empty())
+      throw ConfigError("drive.port", "", "is required for driver odrive_ascii");
+  }
+
+  {
+    Section s = top.sub("safety");
+    auto& sc = c.safety;
+    sc.leader_lost_timeout = s.number("leader_lost_timeout_s", sc.leader_lost_timeout, 0.0, 60.0);
+    sc.velocity_stale = s.number("velocity_stale_s", sc.velocity_stale, 0.0, 600.0, true);
+    sc.require_leader_velocity = s.boolean("require_leader_velocity", sc.require_leader_velocity);
+    sc.cmd_vel_timeout = s.number("cmd_vel_timeout_s", sc.cmd_vel_timeout, 0.0, 60.0, true);
+    s.done();
+  }
+
+  {
+    Section s = top.sub("communication");
+    auto& cc = c.comm;
+    cc.enabled = s.boolean("enabled", cc.enabled);
+    cc.domain = s.integer("domain", cc.domain, 0, 232);
+    cc.cyclone_config = resolve(base_dir, s.string("cyclone_config", ""));
+    if (!cc.cyclone_config.empty() && !file_exists(cc.cyclone_config))
+      throw ConfigError("communication.cyclone_config", cc.cyclone_config, "file not found");
+    cc.threshold_v = s.number("threshold_v", cc.threshold_v, 0.0, 10.0);
+    cc.threshold_omega = s.number("threshold_omega", cc.threshold_omega, 0.0, 10.0);
+    cc.republish_interval = s.number("republish_interval_s", cc.republish_interval, 0.0, 600.0, true);
+    cc.lifespan = s.number("lifespan_s", cc.lifespan, 0.0, 600.0, true);
+    cc.liveliness_lease = s.number("liveliness_lease_s", cc.liveliness_lease, 0.0, 600.0, true);
+    cc.max_incoming_v = s.number("max_incoming_v", cc.max_incoming_v, 0.0, 100.0, true);
+    cc.max_incoming_omega = s.number("max_incoming_omega", cc.max_incoming_omega, 0.0, 100.0, true);
+    s.done();
+    if (cc.lifespan <= cc.republish_interval)
+      throw ConfigError("communication.lifespan_s", Section::fmt(cc.lifespan),
+                        "must exceed communication.republish_interval_s (" +
+                            Section::fmt(cc.republish_interval) +
+                            "), or a late joiner may find no sample");
+    if (c.role == Role::Follower && c.safety.velocity_stale <= cc.republish_interval)
+      throw ConfigError("safety.velocity_stale_s", Section::fmt(c.safety.velocity_stale),
+                        "must exceed communication.republish_interval_s (" +
+                            Section::fmt(cc.republish_interval) + ")");
+  }
+
+  {
+    Section s = top.sub("log");
+    c.log.path = resolve(base_dir, s.string("path", c.log.path));
+    c.log.flush_interval = s.number("flush_interval_s", c.log.flush_interval, 0.0, 60.0);
+    s.done();
+  }
+
+  top.done();
+  return c;
+}
+
+RobotConfig load_config(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw ConfigError("--config", path, "cannot open the file");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  std::string dir = ".";
+  auto slash = path.find_last_of('/');
+  if (slash != std::string::npos) dir = path.substr(0, slash == 0 ? 1 : slash);
+  RobotConfig c = parse_config(ss.str(), dir);
+  c.source_path = path;
+  return c;
+}
+
+std::string to_yaml(const RobotConfig& c) {
+  using namespace YAML;
+  Emitter e;
+  e << BeginMap;
+  e << Key << "robot" << Value << BeginMap << Key << "id" << Value << c.id << Key << "namespace"
+    << Value << c.ns << Key << "role" << Value << to_string(c.role) << Key << "period_s" << Value
+    << c.period << Key << "duration_s" << Value << c.duration << EndMap;
+  const auto& l = c.controller.limits;
+  e << Key << "limits" << Value << BeginMap << Key << "v_min" << Value << l.v_min << Key << "v_max"
+    << Value << l.v_max << Key << "omega_max" << Value << l.omega_max << Key << "a_max" << Value
+    << l.a_max << Key << "alpha_max" << Value << l.alpha_max << EndMap;
+  const auto& k = c.controller;
+  e << Key << "controller" << Value << BeginMap << Key << "horizon" << Value << k.horizon << Key
+    << "samples_v" << Value << k.samples_v << Key << "samples_omega" << Value << k.samples_omega
+    << Key << "method" << Value << (k.method == formation::Method::Paper ? "paper" : "refined")
+    << Key << "weight_l" << Value << k.weight_l << Key << "weight_phi" << Value << k.weight_phi
+    << Key << "phi_as_arc" << Value << k.phi_as_arc << Key << "terminal_weight" << Value
+    << k.terminal_weight << Key << "refine_levels" << Value << k.refine_levels << Key
+    << "refine_samples" << Value << k.refine_samples << EndMap;
+  if (c.role == Role::Follower) {
+    e << Key << "follower" << Value << BeginMap << Key << "leader_id" << Value << c.leader_id
+      << Key << "leader_namespace" << Value << c.leader_ns << Key << "slot" << Value << BeginMap
+      << Key << "l_m" << Value << c.slot.l << Key << "phi_deg" << Value
+      << c.slot.phi / kDeg << EndMap << Key << "mark_spec" << Value << c.mark_spec << EndMap;
+    e << Key << "cameras" << Value << BeginSeq;
+    for (const auto& cam : c.cameras) {
+      e << BeginMap << Key << "name" << Value << cam.name << Key << "source" << Value << cam.source
+        << Key << "camera_info" << Value << cam.camera_info << Key << "mount" << Value << Flow
+        << BeginMap << Key << "x_m" << Value << cam.mount.x << Key << "y_m" << Value << cam.mount.y
+        << Key << "yaw_deg" << Value << cam.mount.yaw / kDeg << EndMap << Key << "width" << Value
+        << cam.width << Key << "height" << Value << cam.height << EndMap;
+    }
+    e << EndSeq;
+  } else {
+    e << Key << "leader" << Value << BeginMap << Key << "source" << Value
+      << (c.leader_source == LeaderSource::CmdVel ? "cmd_vel" : "script") << Key << "loop"
+      << Value << c.script_loop << Key << "script" << Value << BeginSeq;
+    for (const auto& s : c.script)
+      e << Flow << BeginMap << Key << "v" << Value << s.v << Key << "omega" << Value << s.omega
+        << Key << "duration_s" << Value << s.duration << EndMap;
+    e << EndSeq << EndMap;
+  }
+  const auto& d = c.drive;
+  e << Key << "drive" << Value << BeginMap << Key << "driver" << Value
+    << (c.dry_run ? std::string("null") : d.driver) << Key << "wheel_radius_m" << Value
+    << d.wheel_radius << Key << "wheel_separation_m" << Value << d.wheel_separation << Key
+    << "max_wheel_turns_s" << Value << d.max_wheel_speed << Key << "direction" << Value << Flow
+    << BeginSeq << d.direction[0] << d.direction[1] << EndSeq << Key << "port" << Value << d.port
+    << Key << "baud" << Value << d.baud << Key << "axes" << Value << Flow << BeginSeq << d.axes[0]
+    << d.axes[1] << EndSeq << Key << "checksum" << Value << d.checksum << Key
+    << "watchdog_timeout_s" << Value << d.watchdog_timeout << Key << "can" << Value << Flow
+    << BeginMap << Key << "interface" << Value << d.can_interface << Key << "channel" << Value
+    << d.can_channel << Key << "bitrate" << Value << d.can_bitrate << EndMap << Key << "node_ids"
+    << Value << Flow << BeginSeq << d.node_ids[0] << d.node_ids[1] << EndSeq << Key
+    << "heartbeat_timeout_s" << Value << d.heartbeat_timeout << Key << "error_exit_s" << Value
+    << d.error_exit_after << Key << "retry_initial_s" << Value << d.retry_initial << Key
+    << "retry_max_s" << Value << d.retry_max << EndMap;
+  const auto& s = c.safety;
+  e << Key << "safety" << Value << BeginMap << Key << "leader_lost_timeout_s" << Value
+    << s.leader_lost_timeout << Key << "velocity_stale_s" << Value << s.velocity_stale << Key
+    << "require_leader_velocity" << Value << s.require_leader_velocity << Key
+    << "cmd_vel_timeout_s" << Value << s.cmd_vel_timeout << EndMap;
+  const auto& m = c.comm;
+  e << Key << "communication" << Value << BeginMap << Key << "enabled" << Value << m.enabled << Key
+    << "domain" << Value << m.domain << Key << "cyclone_config" << Value << m.cyclone_config << Key
+    << "threshold_v" << Value << m.threshold_v << Key << "threshold_omega" << Value
+    << m.threshold_omega << Key << "republish_interval_s" << Value << m.republish_interval << Key
+    << "lifespan_s" << Value << m.lifespan << Key << "liveliness_lease_s" << Value
+    << m.liveliness_lease << Key << "max_incoming_v" << Value << m.max_incoming_v << Key
+    << "max_incoming_omega" << Value << m.max_incoming_omega << EndMap;
+  e << Key << "log" << Value << BeginMap << Key << "path" << Value << c.log.path << Key
+    << "flush_interval_s" << Value << c.log.flush_interval << EndMap;
+  e << EndMap;
+  return std::string(e.c_str()) + "\n";
+}
+
+}  // namespace robot

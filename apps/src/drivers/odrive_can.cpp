@@ -1,0 +1,156 @@
+#include "robot/odrive_can.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+
+namespace robot {
+
+namespace cansimple {
+
+namespace {
+void put_u32(uint8_t* d, uint32_t v) noexcept {
+  for (int i = 0; i < 4; ++i) d[i] = static_cast<uint8_t>(v >> (8 * i));
+}
+void put_f32(uint8_t* d, float f) noexcept {
+  uint32_t v;
+  std::memcpy(&v, &f, 4);
+  put_u32(d, v);
+}
+}  // namespace
+
+CanFrame set_input_vel(int node, float turns_s, float torque_ff) noexcept {
+  CanFrame f;
+  f.id = frame_id(node, kSetInputVel);
+  f.len = 8;
+  put_f32(f.data, turns_s);
+  put_f32(f.data + 4, torque_ff);
+  return f;
+}
+
+CanFrame set_axis_state(int node, uint32_t state) noexcept {
+  CanFrame f;
+  f.id = frame_id(node, kSetAxisState);
+  f.len = 4;
+  put_u32(f.data, state);
+  return f;
+}
+
+CanFrame clear_errors(int node) noexcept {
+  CanFrame f;
+  f.id = frame_id(node, kClearErrors);
+  f.len = 0;
+  return f;
+}
+
+bool parse_heartbeat(const CanFrame& f, Heartbeat& hb) noexcept {
+  if (f.rtr || cmd_of(f.id) != kHeartbeat || f.len < 5) return false;
+  hb.node = node_of(f.id);
+  hb.axis_error = static_cast<uint32_t>(f.data[0]) | static_cast<uint32_t>(f.data[1]) << 8 |
+                  static_cast<uint32_t>(f.data[2]) << 16 | static_cast<uint32_t>(f.data[3]) << 24;
+  hb.axis_state = f.data[4];
+  return true;
+}
+
+}  // namespace cansimple
+
+using namespace cansimple;
+
+OdriveCanDriver::OdriveCanDriver(const DriveConfig& cfg, std::unique_ptr<CanBus> bus, Clock clock)
+    : cfg_(cfg), bus_(std::move(bus)), clock_(std::move(clock)) {
+  if (!clock_)
+    clock_ = [] {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+          .count();
+    };
+  for (int i = 0; i < 2; ++i) axes_[i].node = cfg_.node_ids[i];
+}
+
+DriverStatus OdriveCanDriver::open() {
+  if (!bus_->open()) return DriverStatus::Fail(bus_->error());
+  opened_at_ = clock_();
+  for (auto& a : axes_) {
+    a.last_heartbeat = -1.0;
+    a.error = 0;
+    a.state = -1;
+    a.reached_closed_loop = false;
+    // After a fault, the retry clears the axis errors first (the fault was logged).
+    if (opened_once_ && !bus_->send(clear_errors(a.node))) return DriverStatus::Fail(bus_->error());
+    if (!bus_->send(set_input_vel(a.node, 0.0f)) ||
+        !bus_->send(set_axis_state(a.node, kClosedLoop)))
+      return DriverStatus::Fail(bus_->error());
+  }
+  opened_once_ = true;
+  return DriverStatus::Ok();
+}
+
+DriverStatus OdriveCanDriver::command(const WheelSpeeds& s) {
+  const double v[2] = {s.left, s.right};
+  for (int i = 0; i < 2; ++i)
+    if (!bus_->send(set_input_vel(axes_[i].node, static_cast<float>(v[i]))))
+      return DriverStatus::Fail(bus_->error());
+  return poll();
+}
+
+DriverStatus OdriveCanDriver::poll() {
+  CanFrame f;
+  Heartbeat hb;
+  const double now = clock_();
+  while (bus_->receive(f)) {
+    if (!parse_heartbeat(f, hb)) continue;
+    for (auto& a : axes_) {
+      if (a.node != hb.node) continue;
+      a.last_heartbeat = now;
+      a.error = hb.axis_error;
+      a.state = hb.axis_state;
+      if (a.state == static_cast<int>(kClosedLoop)) a.reached_closed_loop = true;
+    }
+  }
+  if (!bus_->healthy()) return DriverStatus::Fail(bus_->error());
+  char b[160];
+  for (const auto& a : axes_) {
+    if (a.error != 0) {
+      std::snprintf(b, sizeof b, "node %d: axis error 0x%08X (state %d)", a.node, a.error, a.state);
+      return DriverStatus::Fail(b);
+    }
+    if (a.reached_closed_loop && a.state != static_cast<int>(kClosedLoop)) {
+      std::snprintf(b, sizeof b, "node %d: left closed loop, axis state %d", a.node, a.state);
+      return DriverStatus::Fail(b);
+    }
+    if (cfg_.heartbeat_timeout > 0.0) {
+      double since = a.last_heartbeat < 0.0 ? now - opened_at_ : now - a.last_heartbeat;
+      if (since > cfg_.heartbeat_timeout) {
+        std::snprintf(b, sizeof b, "node %d: no heartbeat for %.2f s", a.node, since);
+        return DriverStatus::Fail(b);
+      }
+    }
+  }
+  return DriverStatus::Ok();
+}
+
+void OdriveCanDriver::shutdown() noexcept {
+  for (const auto& a : axes_) {
+    bus_->send(set_input_vel(a.node, 0.0f));
+    bus_->send(set_axis_state(a.node, kIdle));
+  }
+}
+
+void OdriveCanDriver::close() noexcept { bus_->close(); }
+
+std::string OdriveCanDriver::state_json() const {
+  char b[200];
+  std::snprintf(b, sizeof b,
+                "{\"nodes\":[%d,%d],\"state\":[%d,%d],\"error\":[%u,%u],\"hb_age\":[%.3f,%.3f]}",
+                axes_[0].node, axes_[1].node, axes_[0].state, axes_[1].state, axes_[0].error,
+                axes_[1].error,
+                axes_[0].last_heartbeat < 0 ? -1.0 : clock_() - axes_[0].last_heartbeat,
+                axes_[1].last_heartbeat < 0 ? -1.0 : clock_() - axes_[1].last_heartbeat);
+  return b;
+}
+
+REGISTER_MOTOR_DRIVER("odrive_can", [](const DriveConfig& c) {
+  return std::make_unique<OdriveCanDriver>(
+      c, make_can_bus(c.can_interface, c.can_channel, c.can_bitrate, c.baud));
+});
+
+}  // namespace robot

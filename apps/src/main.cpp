@@ -1,0 +1,130 @@
+//! formation-robot: the on-robot app. See docs/deployment.md.
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "robot/app.hpp"
+#include "robot/config.hpp"
+#include "robot/driver.hpp"
+
+#ifndef FORMATION_VERSION
+#define FORMATION_VERSION "0.0.0"
+#endif
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_signal(int) { g_stop.store(true); }
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: formation-robot --config ROBOT.yaml [--check] [--dry-run] [--duration S]\n"
+               "\n"
+               "Runs one robot of a leader-follower formation: cameras -> mark detection ->\n"
+               "predictive controller -> motor driver, velocities shared over Cyclone DDS as\n"
+               "ROS 2 geometry_msgs/msg/TwistStamped on rt/<ns>/formation/velocity.\n"
+               "\n"
+               "  --config PATH   the robot's YAML file (apps/config/*.yaml are examples)\n"
+               "  --check         validate the file and the files it names, print the resolved\n"
+               "                  config as YAML, exit 0 (2 on an error)\n"
+               "  --dry-run       run everything but the motors (the null driver)\n"
+               "  --duration S    stop after S seconds (overrides robot.duration_s)\n"
+               "  --log PATH      override log.path (\"-\" is stdout)\n"
+               "  --help          this text\n"
+               "  --version       print the version\n"
+               "\n"
+               "Exit codes: 0 stopped by SIGINT/SIGTERM or duration, 1 runtime failure,\n"
+               "2 configuration error (names the key), 3 driver failed for drive.error_exit_s.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config_path, log_override;
+  bool check = false, dry_run = false;
+  double duration = -1.0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* name) -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "formation-robot: %s needs a value\n", name);
+        std::exit(robot::kExitConfig);
+      }
+      return argv[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      usage(stdout);
+      return 0;
+    } else if (a == "--version") {
+      std::printf("formation-robot %s\n", FORMATION_VERSION);
+      return 0;
+    } else if (a == "--config") {
+      config_path = value("--config");
+    } else if (a.rfind("--config=", 0) == 0) {
+      config_path = a.substr(9);
+    } else if (a == "--check") {
+      check = true;
+    } else if (a == "--dry-run") {
+      dry_run = true;
+    } else if (a == "--duration") {
+      const std::string v = value("--duration");
+      char* end = nullptr;
+      duration = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end || !(duration > 0.0)) {
+        std::fprintf(stderr, "formation-robot: --duration %s: must be a number > 0\n", v.c_str());
+        return robot::kExitConfig;
+      }
+    } else if (a == "--log") {
+      log_override = value("--log");
+    } else {
+      std::fprintf(stderr, "formation-robot: unknown argument %s\n", a.c_str());
+      usage(stderr);
+      return robot::kExitConfig;
+    }
+  }
+  if (config_path.empty()) {
+    std::fprintf(stderr, "formation-robot: --config is required\n");
+    usage(stderr);
+    return robot::kExitConfig;
+  }
+
+  robot::RobotConfig cfg;
+  try {
+    cfg = robot::load_config(config_path);
+    cfg.dry_run = dry_run;
+    if (duration > 0.0) cfg.duration = duration;
+    if (!log_override.empty()) cfg.log.path = log_override;
+    robot::check_resources(cfg);
+  } catch (const robot::ConfigError& e) {
+    std::fprintf(stderr, "formation-robot: %s: %s\n", config_path.c_str(), e.what());
+    return robot::kExitConfig;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "formation-robot: %s: config error: %s\n", config_path.c_str(), e.what());
+    return robot::kExitConfig;
+  }
+  if (check) {
+    std::fputs(robot::to_yaml(cfg).c_str(), stdout);
+    return 0;
+  }
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);  // a vanished serial peer is an error code, not a death
+
+  try {
+    return robot::run(cfg, g_stop);
+  } catch (const robot::ConfigError& e) {
+    std::fprintf(stderr, "formation-robot: %s: %s\n", config_path.c_str(), e.what());
+    return robot::kExitConfig;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "formation-robot: fatal: %s\n", e.what());
+    return robot::kExitRuntime;
+  }
+}

@@ -1,0 +1,159 @@
+// Config validation: every error names the key, the value and the problem.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "robot/config.hpp"
+#include "robot/driver.hpp"
+
+using robot::ConfigError;
+using robot::parse_config;
+
+namespace {
+
+const std::string kLeader = R"(
+robot: {id: 1, role: leader}
+leader:
+  script:
+    - {v: 0.3, omega: 0.0, duration_s: 2}
+drive: {driver: "null"}
+)";
+
+std::string error_key(const std::string& yaml) {
+  try {
+    parse_config(yaml, FORMATION_ROBOT_CONFIG_DIR);
+  } catch (const ConfigError& e) {
+    return e.key();
+  }
+  return "(no error)";
+}
+
+}  // namespace
+
+TEST(Config, LeaderDefaults) {
+  auto c = parse_config(kLeader);
+  EXPECT_EQ(c.id, 1);
+  EXPECT_EQ(c.ns, "robot1");
+  EXPECT_EQ(c.role, robot::Role::Leader);
+  EXPECT_DOUBLE_EQ(c.period, 0.1);
+  ASSERT_EQ(c.script.size(), 1u);
+  EXPECT_DOUBLE_EQ(c.script[0].v, 0.3);
+  EXPECT_DOUBLE_EQ(c.controller.period, 0.1);
+}
+
+TEST(Config, ExampleFilesLoad) {
+  auto f = robot::load_config(std::string(FORMATION_ROBOT_CONFIG_DIR) + "/follower.yaml");
+  EXPECT_EQ(f.role, robot::Role::Follower);
+  EXPECT_EQ(f.leader_ns, "robot1");
+  EXPECT_NEAR(f.slot.phi, 150.0 * 3.14159265358979 / 180.0, 1e-9);
+  ASSERT_EQ(f.cameras.size(), 1u);
+  EXPECT_EQ(f.drive.driver, "odrive_can");
+  auto l = robot::load_config(std::string(FORMATION_ROBOT_CONFIG_DIR) + "/leader.yaml");
+  EXPECT_EQ(l.script.size(), 4u);
+  // The resolved config round-trips through --check's YAML.
+  auto again = parse_config(robot::to_yaml(l));
+  EXPECT_EQ(again.script.size(), 4u);
+  EXPECT_DOUBLE_EQ(again.controller.limits.a_max, l.controller.limits.a_max);
+}
+
+TEST(Config, ErrorsNameKeyValueAndProblem) {
+  try {
+    parse_config(kLeader + "drive_extra: 1\n");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "drive_extra");
+    EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos);
+  }
+  try {
+    parse_config(R"(
+robot: {id: 1, role: leader}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {wheel_radius_m: -0.05}
+)");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "drive.wheel_radius_m");
+    EXPECT_EQ(e.value(), "-0.05");
+    EXPECT_NE(e.problem().find("> 0"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("drive.wheel_radius_m = -0.05"), std::string::npos);
+  }
+}
+
+TEST(Config, EachKeyIsChecked) {
+  EXPECT_EQ(error_key("robot: {role: leader}"), "robot.id");
+  EXPECT_EQ(error_key("robot: {id: 300, role: leader}"), "robot.id");
+  EXPECT_EQ(error_key("robot: {id: 1, role: boss}"), "robot.role");
+  EXPECT_EQ(error_key("robot: {id: 1, role: leader, period_s: 0}"), "robot.period_s");
+  EXPECT_EQ(error_key("robot: {id: 1, role: leader}\nleader: {source: script}"), "leader.script");
+  EXPECT_EQ(error_key("robot: {id: 1, role: leader}\nleader: {script: [{v: 9, duration_s: 1}]}"),
+            "leader.script[0].v");
+  EXPECT_EQ(error_key(kLeader + "limits: {v_max: 1, v_min: 2}"), "limits.v_max");
+  EXPECT_EQ(error_key(kLeader + "limits: {a_max: .nan}"), "limits.a_max");
+  EXPECT_EQ(error_key(kLeader + "limits: {a_max: fast}"), "limits.a_max");
+  EXPECT_EQ(error_key(kLeader + "controller: {horizon: 0}"), "controller.horizon");
+  EXPECT_EQ(error_key(kLeader + "controller: {refine_samples: 4}"), "controller.refine_samples");
+  EXPECT_EQ(error_key(kLeader + "controller: {method: magic}"), "controller.method");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 1, role: leader}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {direction: [1, 0.5]}
+)"),
+            "drive.direction[1]");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 1, role: leader}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {driver: odrive_ascii}
+)"),
+            "drive.port");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 1, role: leader}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {node_ids: [3, 64]}
+)"),
+            "drive.node_ids[1]");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 1, role: leader}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {can: {interface: usb}}
+)"),
+            "drive.can.interface");
+  EXPECT_EQ(error_key(kLeader + "communication: {lifespan_s: 0.5, republish_interval_s: 1}"),
+            "communication.lifespan_s");
+  EXPECT_EQ(error_key("robot: {id: 2, role: follower}"), "follower");
+  EXPECT_EQ(error_key("robot: {id: 2, role: follower}\nfollower: {leader_id: 2}"),
+            "follower.leader_id");
+  EXPECT_EQ(error_key("robot: {id: 2, role: follower}\nfollower: {leader_id: 1, slot: {l_m: 0.8}}"),
+            "follower.slot.phi_deg");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 2, role: follower}
+follower: {leader_id: 1, slot: {l_m: 0.8, phi_deg: 180}, mark_spec: mark.json}
+cameras: [{source: /dev/video0, camera_info: missing.yaml}]
+)"),
+            "cameras[0].camera_info");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 2, role: follower}
+follower: {leader_id: 1, slot: {l_m: 0.8, phi_deg: 180}, mark_spec: mark.json}
+cameras: [{source: /dev/video0, camera_info: camera_front.yaml, mount: {yaw: 3}}]
+)"),
+            "cameras[0].mount.yaw");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 2, role: follower}
+follower: {leader_id: 1, slot: {l_m: 0.8, phi_deg: 180}, mark_spec: mark.json}
+cameras: []
+)"),
+            "cameras");
+  EXPECT_EQ(error_key("robot: [1, 2]"), "robot");
+  EXPECT_EQ(error_key("robot: {id: 1, role: leader\n"), "(file)");
+}
+
+TEST(Config, UnknownDriverNamesTheKey) {
+  auto c = parse_config(kLeader);
+  c.drive.driver = "roboclaw";
+  try {
+    robot::make_driver(c.drive);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "drive.driver");
+    EXPECT_NE(std::string(e.what()).find("odrive_can"), std::string::npos);  // lists known
+  }
+}
