@@ -28,8 +28,11 @@ add_library(formation_robot_objs OBJECT
   ${FORMATION_ROBOT_DRIVERS}
 )
 target_include_directories(formation_robot_objs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# The generated C sources are compiled once, here (PRIVATE: an INTERFACE target's sources
+# would otherwise be compiled again into every target linking these objects).
+target_link_libraries(formation_robot_objs PRIVATE formation_robot_msgs)
 target_link_libraries(formation_robot_objs PUBLIC
-  formation::core formation_robot_msgs CycloneDDS::ddsc yaml-cpp
+  formation::core CycloneDDS::ddsc yaml-cpp
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
 target_compile_options(formation_robot_objs PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)

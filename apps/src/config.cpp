@@ -46,15 +46,20 @@ class Section {
     return node_.IsDefined() && !node_.IsNull() && node_[k].IsDefined() && !node_[k].IsNull();
   }
   std::string key(const std::string& k) const { return join(path_, k); }
+  //! The node under `k` (check has(k) first: absent keys give a null node).
   YAML::Node raw(const std::string& k) {
     seen_.insert(k);
-    if (!has(k)) return YAML::Node();
+    if (!has(k)) return YAML::Node(YAML::NodeType::Null);
     return node_[k];
   }
+  void seen(const std::string& k) { seen_.insert(k); }
 
   double number(const std::string& k, double def, double lo, double hi, bool lo_open = false) {
+    if (!has(k)) {
+      seen(k);
+      return check(k, def, "", lo, hi, lo_open);
+    }
     YAML::Node n = raw(k);
-    if (!n.IsDefined()) return check(k, def, "", lo, hi, lo_open);
     if (!n.IsScalar()) throw ConfigError(key(k), show(n), "must be a number");
     double v;
     try {
@@ -69,8 +74,11 @@ class Section {
     return number(k, 0.0, lo, hi, lo_open);
   }
   int integer(const std::string& k, int def, int lo, int hi) {
+    if (!has(k)) {
+      seen(k);
+      return def;
+    }
     YAML::Node n = raw(k);
-    if (!n.IsDefined()) return def;
     long long v;
     try {
       v = n.as<long long>();
@@ -83,8 +91,11 @@ class Section {
     return static_cast<int>(v);
   }
   bool boolean(const std::string& k, bool def) {
+    if (!has(k)) {
+      seen(k);
+      return def;
+    }
     YAML::Node n = raw(k);
-    if (!n.IsDefined()) return def;
     try {
       return n.as<bool>();
     } catch (const YAML::Exception&) {
@@ -92,8 +103,11 @@ class Section {
     }
   }
   std::string string(const std::string& k, const std::string& def) {
+    if (!has(k)) {
+      seen(k);
+      return def;
+    }
     YAML::Node n = raw(k);
-    if (!n.IsDefined()) return def;
     if (!n.IsScalar()) throw ConfigError(key(k), show(n), "must be a string");
     return n.Scalar();
   }
@@ -108,8 +122,11 @@ class Section {
   }
   //! A two-element list of numbers (left, right).
   void pair(const std::string& k, double out[2], double lo, double hi) {
+    if (!has(k)) {
+      seen(k);
+      return;
+    }
     YAML::Node n = raw(k);
-    if (!n.IsDefined()) return;
     if (!n.IsSequence() || n.size() != 2)
       throw ConfigError(key(k), show(n), "must be a list of two numbers [left, right]");
     for (int i = 0; i < 2; ++i) {
@@ -283,9 +300,10 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
                             ? LeaderSource::CmdVel
                             : LeaderSource::Script;
       c.script_loop = l.boolean("loop", true);
+      const bool has_script = l.has("script");
       YAML::Node segs = l.raw("script");
       if (c.leader_source == LeaderSource::Script) {
-        if (!segs.IsDefined() || !segs.IsSequence() || segs.size() == 0)
+        if (!has_script || !segs.IsSequence() || segs.size() == 0)
           throw ConfigError("leader.script", show(segs),
                             "must be a non-empty list of {v, omega, duration_s} "
                             "when leader.source is script");
@@ -305,10 +323,10 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
   }
 
   {
+    const bool has_cams = top.has("cameras");
     YAML::Node cams = top.raw("cameras");
-    if (cams.IsDefined() && !cams.IsSequence())
-      throw ConfigError("cameras", show(cams), "must be a list");
-    if (cams.IsDefined()) {
+    if (has_cams && !cams.IsSequence()) throw ConfigError("cameras", show(cams), "must be a list");
+    if (has_cams) {
       for (std::size_t i = 0; i < cams.size(); ++i) {
         std::string p = "cameras[" + std::to_string(i) + "]";
         Section s(cams[i], p);
@@ -444,6 +462,7 @@ RobotConfig load_config(const std::string& path) {
 std::string to_yaml(const RobotConfig& c) {
   using namespace YAML;
   Emitter e;
+  e.SetDoublePrecision(9);
   e << BeginMap;
   e << Key << "robot" << Value << BeginMap << Key << "id" << Value << c.id << Key << "namespace"
     << Value << c.ns << Key << "role" << Value << to_string(c.role) << Key << "period_s" << Value

@@ -74,7 +74,7 @@ drive: {wheel_radius_m: -0.05}
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.key(), "drive.wheel_radius_m");
     EXPECT_EQ(e.value(), "-0.05");
-    EXPECT_NE(e.problem().find("> 0"), std::string::npos);
+    EXPECT_NE(e.problem().find("(0, 5]"), std::string::npos);
     EXPECT_NE(std::string(e.what()).find("drive.wheel_radius_m = -0.05"), std::string::npos);
   }
 }

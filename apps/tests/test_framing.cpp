@@ -20,7 +20,7 @@ TEST(Cansimple, KnownSetInputVelFrame) {
   ASSERT_EQ(f.len, 8);
   const uint8_t want[8] = {0x00, 0x00, 0x20, 0x40, 0, 0, 0, 0};
   for (int i = 0; i < 8; ++i) EXPECT_EQ(f.data[i], want[i]) << i;
-  EXPECT_EQ(slcan::encode(f), "t06D800002040000000000\r");
+  EXPECT_EQ(slcan::encode(f), "t06D80000204000000000\r");
 }
 
 TEST(Cansimple, AxisStateAndIds) {
@@ -30,7 +30,7 @@ TEST(Cansimple, AxisStateAndIds) {
   EXPECT_EQ(cansimple::frame_id(63, 0x1F), 0x7FFu);
   EXPECT_EQ(cansimple::node_of(0x06D), 3);
   EXPECT_EQ(cansimple::cmd_of(0x06D), 0x0Du);
-  EXPECT_EQ(slcan::encode(cansimple::clear_errors(2)), "t0580\r");
+  EXPECT_EQ(slcan::encode(cansimple::clear_errors(2)), "t058100\r");
 }
 
 TEST(Cansimple, HeartbeatParse) {
@@ -157,7 +157,7 @@ TEST(OdriveCan, ProtocolWithFakeBusAndClock) {
   ASSERT_TRUE(drv.command({2.5, -1.0}).ok);
   ASSERT_EQ(bus->sent.size(), 2u);
   EXPECT_EQ(bus->sent[0].id, 0x06Du);
-  EXPECT_EQ(slcan::encode(bus->sent[0]), "t06D800002040000000000\r");
+  EXPECT_EQ(slcan::encode(bus->sent[0]), "t06D80000204000000000\r");
 
   // Heartbeats keep it healthy; their absence for > timeout is a fault.
   now += 0.4;

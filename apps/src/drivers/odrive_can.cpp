@@ -39,7 +39,7 @@ CanFrame set_axis_state(int node, uint32_t state) noexcept {
 CanFrame clear_errors(int node) noexcept {
   CanFrame f;
   f.id = frame_id(node, kClearErrors);
-  f.len = 0;
+  f.len = 1;  // firmware 0.6: one `identify` byte (0: do not blink); 0.5 ignores it
   return f;
 }
 
