@@ -19,6 +19,9 @@ The search, in the follower's body frame at time k (follower at the origin, head
 * grid a_k = -a_max + 2 a_max k/(Na-1), alpha_j likewise over [-alpha_max, alpha_max];
 * velocity sequence (eq. 10, each component clipped to its own limit), i = 1..m:
   v_i = clip(v0 + a delta i, v_min, v_max), w_i = clip(w0 + alpha delta i, +-omega_max);
+  (the C++ widens that box towards v0/w0 when the current twist lies outside the limits,
+  so that it returns into them at the acceleration limit instead of jumping; the two
+  agree whenever own_twist is within the limits, the only case the cross-check uses);
 * exact-arc prediction per period (eq. 4) for follower and leader (leader twist held);
 * q_i = R(-thL_i)(pF_i - pL_i), l_i = |q_i|, phi_i = atan2(q_y, q_x),
   e_l = l_d - l_i, e_phi = wrap_pi(phi_d - phi_i);
@@ -127,7 +130,7 @@ def make_config(cfg: Any = None, **overrides) -> NumpyConfig:
     lim = src.pop("limits", None)
     if lim is not None:
         for name in _LIMIT_FIELDS:
-            val = lim[name] if isinstance(lim, Mapping) else getattr(lim, name, None)
+            val = lim.get(name) if isinstance(lim, Mapping) else getattr(lim, name, None)
             if val is not None and name not in overrides:
                 src.setdefault(name, val)
     for key, val in src.items():
