@@ -7,6 +7,7 @@ add_library(formation_core STATIC
   src/geometry.cpp
   src/controller.cpp
   src/controller_kernel_generic.cpp
+  src/camera.cpp src/mark.cpp src/detector.cpp
 )
 add_library(formation::core ALIAS formation_core)
 # The controller's candidate loop is built twice on x86-64 and chosen at run time, so one

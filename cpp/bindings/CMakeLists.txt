@@ -5,6 +5,7 @@ find_package(pybind11 2.12 CONFIG REQUIRED)
 pybind11_add_module(formation_cpp
   module.cpp
   core.cpp
+  vision.cpp
 )
 target_link_libraries(formation_cpp PRIVATE formation::core)
 target_compile_options(formation_cpp PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-O2>)

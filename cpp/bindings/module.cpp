@@ -6,6 +6,7 @@
 namespace py = pybind11;
 
 void bind_core(py::module_& m);
+void bind_vision(py::module_& m);
 
 PYBIND11_MODULE(formation_cpp, m) {
   m.doc() = "formation C++ core: exact-arc predictor, l-phi geometry, acceleration-window "
@@ -15,4 +16,5 @@ PYBIND11_MODULE(formation_cpp, m) {
   // names the field.
   py::register_exception<formation::Error>(m, "FormationError", PyExc_ValueError);
   bind_core(m);
+  bind_vision(m);
 }

@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include <opencv2/core/persistence.hpp>
+#include <opencv2/core.hpp>
 
 #include "formation/types.hpp"
 

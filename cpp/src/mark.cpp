@@ -4,7 +4,7 @@
 #include <cmath>
 #include <sstream>
 
-#include <opencv2/core/persistence.hpp>
+#include <opencv2/core.hpp>
 
 #include "formation/types.hpp"
 

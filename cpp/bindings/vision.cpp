@@ -1,0 +1,232 @@
+// Python bindings of the vision side: Camera, MarkSpec, MarkDetector (zero-copy, GIL
+// released), the mark texture and ring code.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <sstream>
+
+#include "formation/camera.hpp"
+#include "formation/detector.hpp"
+#include "formation/mark.hpp"
+#include "formation/types.hpp"
+
+namespace py = pybind11;
+using namespace formation;
+
+namespace {
+
+// A cv::Mat header over a numpy BGR image, after checking everything ourselves
+// (FIELD_NOTES: py::array_t would silently convert or copy).
+cv::Mat view_bgr(const py::array& a) {
+  if (a.dtype().kind() != 'u' || a.dtype().itemsize() != 1) {
+    throw py::type_error("image: expected a numpy array of dtype uint8 (BGR), got dtype " +
+                         std::string(py::str(a.dtype())));
+  }
+  if (a.ndim() != 3 || a.shape(2) != 3) {
+    std::ostringstream os;
+    os << "image: expected shape (height, width, 3) BGR, got (";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) os << (i ? ", " : "") << a.shape(i);
+    os << (a.ndim() == 1 ? ",)" : ")");
+    throw py::value_error(os.str());
+  }
+  if (a.shape(0) == 0 || a.shape(1) == 0) return cv::Mat();
+  if (!(a.flags() & py::array::c_style))
+    throw py::value_error("image: array must be C-contiguous (use numpy.ascontiguousarray)");
+  if (a.shape(0) > 100000 || a.shape(1) > 100000) throw py::value_error("image: too large");
+  return cv::Mat(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_8UC3,
+                 const_cast<void*>(a.data()));
+}
+
+std::string design_name(AzimuthDesign d) { return d == AzimuthDesign::Triangle ? "triangle" : "zigzag"; }
+
+}  // namespace
+
+void bind_vision(py::module_& m) {
+  py::class_<Camera>(m, "Camera", "Pinhole camera with OpenCV plumb_bob distortion (K and D of camera_info).")
+      .def(py::init([](double fx, double fy, double cx, double cy, int width, int height,
+                       std::vector<double> dist) {
+             Camera c;
+             c.fx = fx;
+             c.fy = fy;
+             c.cx = cx;
+             c.cy = cy;
+             c.width = width;
+             c.height = height;
+             if (dist.size() != 5 && dist.size() != 4 && !dist.empty())
+               throw Error("dist: expected [k1, k2, p1, p2, k3], got " + std::to_string(dist.size()) + " values");
+             for (size_t i = 0; i < dist.size(); ++i) c.dist[i] = dist[i];
+             c.validate();
+             return c;
+           }),
+           py::kw_only(), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
+           py::arg("width"), py::arg("height"), py::arg("dist") = std::vector<double>{})
+      .def_static("from_yaml", &Camera::from_yaml, py::arg("path"),
+                  "Reads a ROS camera_info YAML or an OpenCV FileStorage YAML.")
+      .def_readwrite("fx", &Camera::fx)
+      .def_readwrite("fy", &Camera::fy)
+      .def_readwrite("cx", &Camera::cx)
+      .def_readwrite("cy", &Camera::cy)
+      .def_readwrite("width", &Camera::width)
+      .def_readwrite("height", &Camera::height)
+      .def_property(
+          "dist", [](const Camera& c) { return std::vector<double>(c.dist.begin(), c.dist.end()); },
+          [](Camera& c, const std::vector<double>& d) {
+            if (d.size() != 5) throw Error("dist: expected 5 values");
+            for (int i = 0; i < 5; ++i) c.dist[i] = d[i];
+          })
+      .def("validate", &Camera::validate)
+      .def("project_normalized",
+           [](const Camera& c, double x, double y) {
+             double u, v;
+             c.project_normalized(x, y, &u, &v);
+             return py::make_tuple(u, v);
+           })
+      .def("undistort_pixel",
+           [](const Camera& c, double u, double v) {
+             double x, y;
+             c.undistort_pixel(u, v, &x, &y);
+             return py::make_tuple(x, y);
+           })
+      .def("__repr__", [](const Camera& c) {
+        std::ostringstream os;
+        os << "Camera(fx=" << c.fx << ", fy=" << c.fy << ", cx=" << c.cx << ", cy=" << c.cy
+           << ", width=" << c.width << ", height=" << c.height << ", dist=[" << c.dist[0] << ", "
+           << c.dist[1] << ", " << c.dist[2] << ", " << c.dist[3] << ", " << c.dist[4] << "])";
+        return os.str();
+      });
+
+  py::enum_<AzimuthDesign>(m, "AzimuthDesign")
+      .value("TRIANGLE", AzimuthDesign::Triangle)
+      .value("ZIGZAG", AzimuthDesign::Zigzag);
+
+  py::class_<MarkSpec>(m, "MarkSpec", "Geometry and layout of the identity mark (every ID shares it).")
+      .def(py::init([](py::kwargs kw) {
+        MarkSpec s;
+        for (auto item : kw) {
+          const std::string k = py::str(item.first);
+          py::handle v = item.second;
+          if (k == "radius_m") s.radius_m = v.cast<double>();
+          else if (k == "height_m") s.height_m = v.cast<double>();
+          else if (k == "base_height_m") s.base_height_m = v.cast<double>();
+          else if (k == "texture_width_px") s.texture_width_px = v.cast<int>();
+          else if (k == "texture_height_px") s.texture_height_px = v.cast<int>();
+          else if (k == "fine_periods") s.fine_periods = v.cast<int>();
+          else if (k == "edge_margin") s.edge_margin = v.cast<double>();
+          else if (k == "azimuth_design") {
+            const std::string d = v.cast<std::string>();
+            if (d == "triangle") s.azimuth_design = AzimuthDesign::Triangle;
+            else if (d == "zigzag") s.azimuth_design = AzimuthDesign::Zigzag;
+            else throw Error("azimuth_design: expected 'triangle' or 'zigzag', got '" + d + "'");
+          } else throw py::type_error("MarkSpec: unknown argument '" + k + "'");
+        }
+        s.validate();
+        return s;
+      }))
+      .def_static("from_json", &MarkSpec::from_json, py::arg("path"))
+      .def_readwrite("radius_m", &MarkSpec::radius_m)
+      .def_readwrite("height_m", &MarkSpec::height_m)
+      .def_readwrite("base_height_m", &MarkSpec::base_height_m)
+      .def_readwrite("texture_width_px", &MarkSpec::texture_width_px)
+      .def_readwrite("texture_height_px", &MarkSpec::texture_height_px)
+      .def_readwrite("fine_periods", &MarkSpec::fine_periods)
+      .def_readwrite("edge_margin", &MarkSpec::edge_margin)
+      .def_property(
+          "azimuth_design", [](const MarkSpec& s) { return design_name(s.azimuth_design); },
+          [](MarkSpec& s, const std::string& d) {
+            if (d == "triangle") s.azimuth_design = AzimuthDesign::Triangle;
+            else if (d == "zigzag") s.azimuth_design = AzimuthDesign::Zigzag;
+            else throw Error("azimuth_design: expected 'triangle' or 'zigzag'");
+          })
+      .def_property_readonly("zones", [](const MarkSpec& s) {
+        py::dict z;
+        z["top_colour"] = s.top_colour;
+        z["coarse_zone"] = s.coarse_zone;
+        z["guard_top"] = s.guard_top;
+        z["ring"] = s.ring;
+        z["rings"] = MarkSpec::kRings;
+        z["guard_bottom"] = s.guard_bottom;
+        z["fine_zone"] = s.fine_zone;
+        z["bottom_colour"] = s.bottom_colour;
+        return z;
+      })
+      .def_property_readonly("top_bgr", [](const MarkSpec& s) { return s.top_bgr; })
+      .def_property_readonly("bottom_bgr", [](const MarkSpec& s) { return s.bottom_bgr; })
+      .def_property_readonly_static("max_id", [](py::object) { return MarkSpec::kMaxId; })
+      .def("validate", &MarkSpec::validate)
+      .def("coarse_fraction", [](const MarkSpec& s, double a) { return coarse_fraction(s, a); })
+      .def("fine_fraction", [](const MarkSpec& s, double a) { return fine_fraction(s, a); })
+      .def("__repr__", [](const MarkSpec& s) {
+        std::ostringstream os;
+        os << "MarkSpec(radius_m=" << s.radius_m << ", height_m=" << s.height_m
+           << ", base_height_m=" << s.base_height_m << ", texture=" << s.texture_width_px << "x"
+           << s.texture_height_px << ", azimuth_design='" << design_name(s.azimuth_design) << "')";
+        return os.str();
+      });
+
+  m.def("mark_rings", [](int id) {
+    const auto r = mark_rings(id);
+    return std::vector<int>(r.begin(), r.end());
+  }, py::arg("id"), "Ring colours of mark `id`, top to bottom (1 = black).");
+  m.def("mark_decode_rings", [](const std::vector<int>& bits) {
+    if (bits.size() != MarkSpec::kRings) throw Error("rings: expected 13 values");
+    std::array<uint8_t, MarkSpec::kRings> r{};
+    for (size_t i = 0; i < bits.size(); ++i) r[i] = bits[i] ? 1 : 0;
+    return mark_decode_rings(r);
+  }, py::arg("rings"));
+  m.def("mark_texture", [](const MarkSpec& s, int id) {
+    cv::Mat tex = render_mark_texture(s, id);
+    py::array_t<uint8_t> out({tex.rows, tex.cols, 3});
+    std::memcpy(out.mutable_data(), tex.data, tex.total() * 3);
+    return out;
+  }, py::arg("spec"), py::arg("id"), "The unwrapped texture (H x W x 3 BGR uint8) of mark `id`.");
+
+  py::class_<Detection>(m, "Detection")
+      .def_readonly("id", &Detection::id)
+      .def_readonly("distance", &Detection::distance)
+      .def_readonly("bearing", &Detection::bearing)
+      .def_readonly("azimuth", &Detection::azimuth)
+      .def_readonly("quality", &Detection::quality)
+      .def_property_readonly("box", [](const Detection& d) {
+        return py::make_tuple(d.box.x, d.box.y, d.box.width, d.box.height);
+      })
+      .def("__repr__", [](const Detection& d) {
+        std::ostringstream os;
+        os << "Detection(id=" << d.id << ", distance=" << d.distance << ", bearing=" << d.bearing
+           << ", azimuth=" << d.azimuth << ", box=(" << d.box.x << ", " << d.box.y << ", "
+           << d.box.width << ", " << d.box.height << "), quality=" << d.quality << ")";
+        return os.str();
+      });
+
+  py::class_<DetectorConfig>(m, "DetectorConfig")
+      .def(py::init<>())
+      .def_readwrite("min_chroma", &DetectorConfig::min_chroma)
+      .def_readwrite("min_dominance", &DetectorConfig::min_dominance)
+      .def_readwrite("min_height_px", &DetectorConfig::min_height_px)
+      .def_readwrite("min_id_margin", &DetectorConfig::min_id_margin)
+      .def_readwrite("max_width_mismatch", &DetectorConfig::max_width_mismatch)
+      .def_readwrite("min_azimuth_inliers", &DetectorConfig::min_azimuth_inliers);
+
+  py::class_<MarkDetector>(m, "MarkDetector", "Finds identity marks in raw BGR images.")
+      .def(py::init([](const Camera& c, const MarkSpec& s, py::object cfg) {
+             DetectorConfig k;
+             if (!cfg.is_none()) k = cfg.cast<DetectorConfig>();
+             return std::make_unique<MarkDetector>(c, s, k);
+           }),
+           py::arg("camera"), py::arg("spec"), py::arg("config") = py::none())
+      .def("detect",
+           [](MarkDetector& d, const py::array& image) {
+             cv::Mat view = view_bgr(image);
+             std::vector<Detection> out;
+             {
+               py::gil_scoped_release release;
+               d.detect(view, out);
+             }
+             return out;
+           },
+           py::arg("image"),
+           "Detections in an H x W x 3 uint8 BGR image (C-contiguous; not copied).")
+      .def_property_readonly("last_time", &MarkDetector::last_time, "[s] time of the last detect()")
+      .def_property_readonly("camera", &MarkDetector::camera)
+      .def_property_readonly("spec", &MarkDetector::spec);
+}

@@ -1,0 +1,657 @@
+// Identity-mark detector (paper section IV, Fig. 5): colour zones -> candidates ->
+// per-column profiles along the cylinder's vertical lines -> ring code, distance,
+// bearing, azimuth. The maths is in docs/mark.md; section numbers below refer to it.
+#include "formation/detector.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "formation/types.hpp"
+
+namespace formation {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTau = 2.0 * kPi;
+constexpr int kMaxColumns = 48;
+constexpr int kMaxSamples = 320;
+
+double wrap2pi(double a) {
+  a = std::fmod(a, kTau);
+  if (a < 0) a += kTau;
+  if (a >= kTau) a -= kTau;
+  return a;
+}
+
+double wrappi(double a) {
+  a = wrap2pi(a);
+  return a > kPi ? a - kTau : a;
+}
+
+struct Blob {
+  int x0, y0, x1, y1;  // full-resolution, inclusive-exclusive
+  int area;
+  double cx, cy;
+};
+
+// One vertical line of the cylinder sampled into a profile (section 3).
+struct Column {
+  double x_n = 0;      // normalised undistorted x of the line
+  double theta = 0;    // [rad] its horizontal angle, image-right positive
+  double psi = 0;      // [rad] surface angle from the facing point, viewer's right positive
+  bool valid = false;
+  int n = 0;           // samples
+  double y0 = 0, dy = 0;  // sample i is at normalised y0 + i*dy
+  float lum[kMaxSamples];   // min(B, G, R): colour zones and black print are dark
+  float red[kMaxSamples];   // R - max(G, B)
+  float blue[kMaxSamples];  // B - max(G, R)
+  // Vertical mapping y_n = a + b * Y (Y: fraction of the mark height from the top).
+  double a = 0, b = 0;
+  double lo = 0, hi = 0, thr = 0;  // luminance levels in the ring region
+  double f_coarse = -1, f_fine = -1;
+  double zone_px = 0;  // [px] mark height at this column
+};
+
+}  // namespace
+
+struct MarkDetector::Impl {
+  Camera cam;
+  MarkSpec spec;
+  DetectorConfig cfg;
+  double last_time = 0;
+  cv::Mat mask_top, mask_bottom, labels, stats, centroids;
+  std::vector<Blob> tops, bottoms;
+  std::vector<Column> cols;
+  std::vector<Detection> cand;
+  const cv::Mat* img = nullptr;
+
+  Impl(const Camera& c, const MarkSpec& s, const DetectorConfig& k) : cam(c), spec(s), cfg(k) {
+    cols.resize(kMaxColumns);
+    tops.reserve(64);
+    bottoms.reserve(64);
+    cand.reserve(16);
+  }
+
+  // Bilinear sample of pixel (u, v) -> lum, red, blue; false when outside the image.
+  bool sample(double u, double v, float* lum, float* red, float* blue) const {
+    const int W = img->cols, H = img->rows;
+    if (!(u >= 0 && v >= 0 && u <= W - 1.001 && v <= H - 1.001)) return false;
+    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+    const float fu = static_cast<float>(u - iu), fv = static_cast<float>(v - iv);
+    const uint8_t* p0 = img->ptr<uint8_t>(iv) + 3 * iu;
+    const uint8_t* p1 = img->ptr<uint8_t>(iv + 1) + 3 * iu;
+    float c[3];
+    for (int k = 0; k < 3; ++k) {
+      const float t = p0[k] + fu * (p0[k + 3] - p0[k]);
+      const float bt = p1[k] + fu * (p1[k + 3] - p1[k]);
+      c[k] = t + fv * (bt - t);
+    }
+    *lum = std::min(c[0], std::min(c[1], c[2]));
+    *red = c[2] - std::max(c[0], c[1]);
+    *blue = c[0] - std::max(c[1], c[2]);
+    return true;
+  }
+
+  void find_blobs(const cv::Mat& mask, std::vector<Blob>& out) {
+    out.clear();
+    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+    for (int i = 1; i < n && out.size() < 64; ++i) {
+      const int* s = stats.ptr<int>(i);
+      if (s[cv::CC_STAT_AREA] < 3) continue;
+      Blob b;
+      b.x0 = 2 * s[cv::CC_STAT_LEFT];
+      b.x1 = 2 * (s[cv::CC_STAT_LEFT] + s[cv::CC_STAT_WIDTH]);
+      b.y0 = s[cv::CC_STAT_TOP];
+      b.y1 = s[cv::CC_STAT_TOP] + s[cv::CC_STAT_HEIGHT];
+      b.area = s[cv::CC_STAT_AREA];
+      b.cx = 2 * centroids.at<double>(i, 0) + 0.5;
+      b.cy = centroids.at<double>(i, 1);
+      out.push_back(b);
+    }
+  }
+
+  // Colour classification on every other column (section 2): a pixel is "top colour"
+  // when R dominates with enough chroma, "bottom colour" when B does.
+  void classify(const cv::Mat& bgr) {
+    const int H = bgr.rows, W2 = bgr.cols / 2;
+    mask_top.create(H, W2, CV_8U);
+    mask_bottom.create(H, W2, CV_8U);
+    const int min_chroma = cfg.min_chroma;
+    const int dom = static_cast<int>(cfg.min_dominance * 256);
+    for (int y = 0; y < H; ++y) {
+      const uint8_t* p = bgr.ptr<uint8_t>(y);
+      uint8_t* mt = mask_top.ptr<uint8_t>(y);
+      uint8_t* mb = mask_bottom.ptr<uint8_t>(y);
+      for (int x = 0; x < W2; ++x, p += 6) {
+        const int b = p[0], g = p[1], r = p[2];
+        const int mx = std::max(b, std::max(g, r)), mn = std::min(b, std::min(g, r));
+        const int chroma = mx - mn;
+        uint8_t t = 0, u = 0;
+        if (chroma >= min_chroma) {
+          if (r == mx) t = ((r - std::max(g, b)) * 256 >= dom * chroma) ? 255 : 0;
+          else if (b == mx) u = ((b - std::max(g, r)) * 256 >= dom * chroma) ? 255 : 0;
+        }
+        mt[x] = t;
+        mb[x] = u;
+      }
+    }
+  }
+
+  // Sub-pixel position of the strongest gradient of the colour score along a row between
+  // u_from and u_to (sign +1: rising to the right). Returns NaN when none is clear.
+  double row_edge(int v, double u_from, double u_to, int sign, bool use_red) const {
+    const int W = img->cols;
+    int a = std::max(1, static_cast<int>(std::floor(std::min(u_from, u_to))));
+    int b = std::min(W - 2, static_cast<int>(std::ceil(std::max(u_from, u_to))));
+    if (b - a < 2) return std::numeric_limits<double>::quiet_NaN();
+    const uint8_t* p = img->ptr<uint8_t>(v);
+    auto score = [&](int u) {
+      const int bb = p[3 * u], gg = p[3 * u + 1], rr = p[3 * u + 2];
+      const int s = use_red ? rr - std::max(gg, bb) : bb - std::max(gg, rr);
+      return static_cast<double>(std::max(s, 0));
+    };
+    double best = 0;
+    int bi = -1;
+    double prev = score(a - 1), cur = score(a);
+    double peak = 0;
+    for (int u = a; u <= b; ++u) {
+      const double next = score(u + 1);
+      const double g = sign * (next - prev) * 0.5;
+      peak = std::max(peak, std::max(cur, next));
+      if (g > best) {
+        best = g;
+        bi = u;
+      }
+      prev = cur;
+      cur = next;
+    }
+    if (bi < 0 || best < 0.12 * peak || best < 6) return std::numeric_limits<double>::quiet_NaN();
+    // Parabola through the gradient at bi-1, bi, bi+1.
+    auto grad = [&](int u) { return sign * (score(u + 1) - score(u - 1)) * 0.5; };
+    if (bi - 1 < 1 || bi + 1 > W - 2) return bi;
+    const double gm = grad(bi - 1), g0 = grad(bi), gp = grad(bi + 1);
+    const double den = gm - 2 * g0 + gp;
+    double off = den < 0 ? 0.5 * (gm - gp) / den : 0.0;
+    off = std::clamp(off, -0.5, 0.5);
+    return bi + off;
+  }
+
+  bool measure(const Blob& T, const Blob& B, Detection& det);
+  void detect(const cv::Mat& bgr, std::vector<Detection>& out);
+};
+
+// Silhouette, columns, code, distance and azimuth of one candidate (sections 3-6).
+bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
+  const MarkSpec& s = spec;
+  const double r = s.radius_m, Hm = s.height_m;
+  // --- Silhouette (section 4): limb edges in the rows of both colour zones. ---
+  const double xl0 = std::min(T.x0, B.x0) - 3.0, xr0 = std::max(T.x1, B.x1) + 2.0;
+  const double xmid = 0.5 * (T.cx + B.cx);
+  double sum_l = 0, sum_r = 0;
+  int nrow = 0;
+  auto rows_of = [&](const Blob& z, bool red) {
+    const int h = z.y1 - z.y0;
+    const int a = z.y0 + (h >= 3 ? 1 : 0), b = z.y1 - (h >= 3 ? 1 : 0);
+    for (int v = a; v < b; ++v) {
+      const double ul = row_edge(v, xl0, xmid, +1, red);
+      const double ur = row_edge(v, xmid, xr0, -1, red);
+      if (std::isnan(ul) || std::isnan(ur)) continue;
+      double xa, ya, xb, yb;
+      // Edge pixels are where the score crosses between columns: +0.5 is inside.
+      cam.undistort_pixel(ul, v, &xa, &ya);
+      cam.undistort_pixel(ur, v, &xb, &yb);
+      sum_l += std::atan(xa);
+      sum_r += std::atan(xb);
+      ++nrow;
+    }
+  };
+  rows_of(T, true);
+  rows_of(B, false);
+  if (nrow < 2) return false;
+  const double th_l = sum_l / nrow, th_r = sum_r / nrow;
+  const double gamma = 0.5 * (th_l + th_r);      // axis direction, image-right positive
+  const double delta = 0.5 * (th_r - th_l);      // half the angular width
+  if (!(delta > 1e-3 && delta < 1.2)) return false;
+  const double d_width = r / std::sin(delta);
+  // Border: a limb at the image edge means the mark is cut.
+  if (T.x0 <= 1 || B.x0 <= 1 || T.x1 >= img->cols - 2 || B.x1 >= img->cols - 2) return false;
+
+  // --- Columns (section 3): vertical lines of the cylinder at surface angles psi. ---
+  double d = d_width;
+  const double width_px = 2.0 * std::tan(delta) * cam.fx;
+  double ut, vt, ub, vb;
+  double yn_top, yn_bot, tmp;
+  cam.undistort_pixel(T.cx, T.y0, &tmp, &yn_top);
+  cam.undistort_pixel(B.cx, B.y1, &tmp, &yn_bot);
+  if (!(yn_bot > yn_top)) return false;
+  const double height_px = (yn_bot - yn_top) * cam.fy;
+  if (height_px < cfg.min_height_px) return false;
+  (void)ut; (void)vt; (void)ub; (void)vb;
+  const double psi_vis = std::acos(std::min(1.0, r / d));
+  const double psi_max = std::min(65.0 * kPi / 180, psi_vis - 10.0 * kPi / 180);
+  if (psi_max < 0.3) return false;
+  int ncol = std::clamp(static_cast<int>(width_px * 0.8), 10, kMaxColumns);
+  const int nsamp = std::clamp(static_cast<int>(height_px * 2.5), 60, kMaxSamples);
+  // Axis position in the (forward, right) plane.
+  const double Ax = d * std::cos(gamma), Ay = d * std::sin(gamma);
+  const double y_lo = yn_top - 0.06 * (yn_bot - yn_top), y_hi = yn_bot + 0.06 * (yn_bot - yn_top);
+  int nvalid = 0;
+  for (int c = 0; c < ncol; ++c) {
+    Column& col = cols[c];
+    col.valid = false;
+    col.psi = -psi_max + 2.0 * psi_max * (c + 0.5) / ncol;
+    const double px = Ax - r * std::cos(gamma - col.psi), py = Ay - r * std::sin(gamma - col.psi);
+    col.theta = std::atan2(py, px);
+    col.x_n = py / px;
+    col.n = nsamp;
+    col.y0 = y_lo;
+    col.dy = (y_hi - y_lo) / (nsamp - 1);
+    bool ok = true;
+    for (int i = 0; i < nsamp && ok; ++i) {
+      double u, v;
+      cam.project_normalized(col.x_n, col.y0 + i * col.dy, &u, &v);
+      ok = sample(u, v, &col.lum[i], &col.red[i], &col.blue[i]);
+    }
+    if (!ok) continue;
+    // Colour edges (ID-independent): red -> dark at Y = top_colour, dark -> blue at
+    // Y = 1 - bottom_colour. Half-plateau crossings.
+    const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
+    auto idx = [&](double yn) { return (yn - col.y0) / col.dy; };
+    const double span = yn_bot - yn_top;
+    const int ir0 = std::max(0, static_cast<int>(idx(yn_top + 0.015 * span)));
+    const int ir1 = std::min(nsamp - 1, static_cast<int>(idx(yn_top + (Yr - 0.015) * span)));
+    const int ib0 = std::max(0, static_cast<int>(idx(yn_top + (Yb + 0.015) * span)));
+    const int ib1 = std::min(nsamp - 1, static_cast<int>(idx(yn_top + 0.985 * span)));
+    if (ir1 <= ir0 || ib1 <= ib0) continue;
+    float pr = 0, pb = 0;
+    for (int i = ir0; i <= ir1; ++i) pr = std::max(pr, col.red[i]);
+    for (int i = ib0; i <= ib1; ++i) pb = std::max(pb, col.blue[i]);
+    if (pr < 12 || pb < 12) continue;
+    // Red: scan down from the red plateau's maximum to the first sample below half.
+    int imax = ir0;
+    for (int i = ir0; i <= ir1; ++i) if (col.red[i] > col.red[imax]) imax = i;
+    double er = -1;
+    const int lim_r = std::min(nsamp - 1, static_cast<int>(idx(yn_top + (Yr + 0.08) * span)));
+    for (int i = imax + 1; i <= lim_r; ++i)
+      if (col.red[i] < 0.5f * pr) {
+        er = i - 1 + (col.red[i - 1] - 0.5 * pr) / (col.red[i - 1] - col.red[i]);
+        break;
+      }
+    int jmax = ib1;
+    for (int i = ib0; i <= ib1; ++i) if (col.blue[i] > col.blue[jmax]) jmax = i;
+    double eb = -1;
+    const int lim_b = std::max(0, static_cast<int>(idx(yn_top + (Yb - 0.08) * span)));
+    for (int i = jmax - 1; i >= lim_b; --i)
+      if (col.blue[i] < 0.5f * pb) {
+        eb = i + (0.5 * pb - col.blue[i]) / (col.blue[i + 1] - col.blue[i]);
+        break;
+      }
+    if (er < 0 || eb < 0 || eb <= er) continue;
+    const double yr = col.y0 + er * col.dy, yb = col.y0 + eb * col.dy;
+    col.b = (yb - yr) / (Yb - Yr);
+    col.a = yr - col.b * Yr;
+    col.valid = true;
+    ++nvalid;
+  }
+  if (nvalid < std::max(5, ncol / 3)) return false;
+
+  // --- Ring code (section 5). ---
+  const double r0 = s.rings_top(), r1 = s.rings_bottom(), rh = s.ring;
+  auto lum_at = [&](const Column& col, double Y) -> double {
+    const double t = (col.a + col.b * Y - col.y0) / col.dy;
+    if (t < 0 || t > col.n - 1.001) return std::numeric_limits<double>::quiet_NaN();
+    const int i = static_cast<int>(t);
+    const double f = t - i;
+    return col.lum[i] + f * (col.lum[i + 1] - col.lum[i]);
+  };
+  // Levels per column over the rings and guards.
+  for (int c = 0; c < ncol; ++c) {
+    Column& col = cols[c];
+    if (!col.valid) continue;
+    double lo = 1e9, hi = -1e9;
+    const int i0 = std::max(0, static_cast<int>((col.a + col.b * (r0 - 0.6 * s.guard_top) - col.y0) / col.dy));
+    const int i1 = std::min(col.n - 1, static_cast<int>((col.a + col.b * (r1 + 0.6 * s.guard_bottom) - col.y0) / col.dy));
+    for (int i = i0; i <= i1; ++i) {
+      lo = std::min(lo, static_cast<double>(col.lum[i]));
+      hi = std::max(hi, static_cast<double>(col.lum[i]));
+    }
+    col.lo = lo;
+    col.hi = hi;
+    col.thr = 0.5 * (lo + hi);
+    if (hi - lo < 25) {
+      col.valid = false;
+      --nvalid;
+    }
+  }
+  if (nvalid < std::max(5, ncol / 3)) return false;
+  // Mean normalised ring samples over the central columns, with a small shift search
+  // (the colour edges are good to about half a pixel only).
+  auto read_rings = [&](double shift, double* v, int c_from, int c_to) {
+    for (int k = 0; k < MarkSpec::kRings; ++k) v[k] = 0;
+    int n = 0;
+    for (int c = c_from; c < c_to; ++c) {
+      const Column& col = cols[c];
+      if (!col.valid || std::abs(col.psi) > 0.8) continue;
+      const double half = 0.5 * (col.hi - col.lo);
+      bool ok = true;
+      double tmpv[MarkSpec::kRings];
+      for (int k = 0; k < MarkSpec::kRings && ok; ++k) {
+        const double L = lum_at(col, r0 + (k + 0.5 + shift) * rh);
+        ok = !std::isnan(L);
+        tmpv[k] = (L - col.thr) / half;
+      }
+      if (!ok) continue;
+      for (int k = 0; k < MarkSpec::kRings; ++k) v[k] += tmpv[k];
+      ++n;
+    }
+    if (n == 0) return 0;
+    for (int k = 0; k < MarkSpec::kRings; ++k) v[k] /= n;
+    return n;
+  };
+  double best_shift = 0, best_energy = -1;
+  double v[MarkSpec::kRings];
+  for (int si = -4; si <= 4; ++si) {
+    const double sh = 0.1 * si;
+    if (read_rings(sh, v, 0, ncol) == 0) continue;
+    double e = 0;
+    for (double x : v) e += std::abs(x);
+    if (e > best_energy) {
+      best_energy = e;
+      best_shift = sh;
+    }
+  }
+  if (best_energy < 0) return false;
+  auto decode = [&](const double* vv, double* margin) {
+    std::array<uint8_t, MarkSpec::kRings> bits{};
+    double m = 1e9;
+    for (int k = 0; k < MarkSpec::kRings; ++k) {
+      bits[k] = vv[k] < 0 ? 1 : 0;  // black ring = 1
+      m = std::min(m, std::abs(vv[k]));
+    }
+    *margin = m;
+    return mark_decode_rings(bits);
+  };
+  read_rings(best_shift, v, 0, ncol);
+  double margin = 0;
+  const int id = decode(v, &margin);
+  if (id < 0 || margin < cfg.min_id_margin) return false;
+  // Both halves of the face must agree on their own.
+  {
+    double vh[MarkSpec::kRings], mh;
+    if (read_rings(best_shift, vh, 0, ncol / 2) > 0 && decode(vh, &mh) != id) return false;
+    if (read_rings(best_shift, vh, ncol / 2, ncol) > 0 && decode(vh, &mh) != id) return false;
+  }
+  const auto rings = mark_rings(id);
+
+  // --- Refined vertical mapping from the ring edges (section 6). ---
+  // Known luminance transitions: guard->start, between rings of different colour, stop->guard.
+  double edgesY[MarkSpec::kRings + 1];
+  int edgesSign[MarkSpec::kRings + 1];  // +1: dark below (light -> dark going down)
+  int ne = 0;
+  edgesY[ne] = r0;
+  edgesSign[ne++] = +1;
+  for (int k = 0; k + 1 < MarkSpec::kRings; ++k)
+    if (rings[k] != rings[k + 1]) {
+      edgesY[ne] = r0 + (k + 1) * rh;
+      edgesSign[ne++] = rings[k + 1] ? +1 : -1;
+    }
+  edgesY[ne] = r1;
+  edgesSign[ne++] = -1;
+  double dsum[kMaxColumns];
+  int nd = 0;
+  for (int c = 0; c < ncol; ++c) {
+    Column& col = cols[c];
+    if (!col.valid) continue;
+    double sY = 0, sy = 0, sYY = 0, sYy = 0;
+    int n = 0;
+    for (int e = 0; e < ne; ++e) {
+      const double pred = (col.a + col.b * (edgesY[e] + best_shift * rh) - col.y0) / col.dy;
+      const double w = 0.5 * rh * col.b / col.dy;
+      const int i0 = std::max(1, static_cast<int>(pred - w)), i1 = std::min(col.n - 1, static_cast<int>(pred + w) + 1);
+      double best = 1e9, pos = -1;
+      for (int i = i0; i <= i1; ++i) {
+        const double l0 = col.lum[i - 1] - col.thr, l1 = col.lum[i] - col.thr;
+        const bool cross = edgesSign[e] > 0 ? (l0 >= 0 && l1 < 0) : (l0 < 0 && l1 >= 0);
+        if (!cross) continue;
+        const double p = i - 1 + l0 / (l0 - l1);
+        if (std::abs(p - pred) < best) {
+          best = std::abs(p - pred);
+          pos = p;
+        }
+      }
+      if (pos < 0) continue;
+      const double y = col.y0 + pos * col.dy;
+      sY += edgesY[e];
+      sy += y;
+      sYY += edgesY[e] * edgesY[e];
+      sYy += edgesY[e] * y;
+      ++n;
+    }
+    if (n < 3) {
+      col.valid = false;
+      continue;
+    }
+    const double den = n * sYY - sY * sY;
+    if (den < 1e-12) {
+      col.valid = false;
+      continue;
+    }
+    col.b = (n * sYy - sY * sy) / den;
+    col.a = (sy - col.b * sY) / n;
+    if (!(col.b > 0)) {
+      col.valid = false;
+      continue;
+    }
+    col.zone_px = col.b * cam.fy;
+    // Depth of this line, range to its surface point, then distance to the axis.
+    const double Z = Hm / col.b;
+    const double rho = Z * std::sqrt(1.0 + col.x_n * col.x_n);
+    const double phi = col.theta - gamma;
+    const double disc = r * r - rho * rho * std::sin(phi) * std::sin(phi);
+    if (disc < 0 || std::abs(col.psi) > 0.7) continue;
+    dsum[nd++] = rho * std::cos(phi) + std::sqrt(disc);
+  }
+  if (nd < 3) return false;
+  std::sort(dsum, dsum + nd);
+  // Trimmed mean of the middle half.
+  double dacc = 0;
+  int dn = 0;
+  for (int i = nd / 4; i < nd - nd / 4; ++i) {
+    dacc += dsum[i];
+    ++dn;
+  }
+  d = dacc / dn;
+  const double mismatch = std::abs(d_width / d - 1.0);
+  if (mismatch > cfg.max_width_mismatch) return false;
+
+  // --- Azimuth (section 7): edge fractions in both zones, robust 1-D fit over alpha. ---
+  const double Ax2 = d * std::cos(gamma), Ay2 = d * std::sin(gamma);
+  const double c0 = s.coarse_top(), c1 = c0 + s.coarse_zone, f0 = s.fine_top(), f1 = f0 + s.fine_zone;
+  int nfit = 0;
+  for (int c = 0; c < ncol; ++c) {
+    Column& col = cols[c];
+    col.f_coarse = col.f_fine = -1;
+    if (!col.valid) continue;
+    // Surface angle of this line for the refined distance: ray-circle intersection.
+    {
+      const double ux = std::cos(col.theta), uy = std::sin(col.theta);
+      const double proj = ux * Ax2 + uy * Ay2;
+      const double disc = r * r - (d * d - proj * proj);
+      if (disc < 0) {
+        col.valid = false;
+        continue;
+      }
+      const double rho = proj - std::sqrt(disc);
+      const double qx = rho * ux - Ax2, qy = rho * uy - Ay2;  // axis -> surface point
+      const double vx = -std::cos(gamma), vy = -std::sin(gamma);  // axis -> camera
+      const double rx = -std::sin(gamma), ry = std::cos(gamma);   // viewer's right
+      col.psi = std::atan2(qx * rx + qy * ry, qx * vx + qy * vy);
+    }
+    auto idx = [&](double Y) { return (col.a + col.b * Y - col.y0) / col.dy; };
+    // Coarse: dark hangs from the top colour; first dark -> light crossing going down.
+    {
+      const int i0 = std::max(1, static_cast<int>(idx(c0 + 0.3 * s.edge_margin * s.coarse_zone)));
+      const int i1 = std::min(col.n - 1, static_cast<int>(idx(c1 + 0.6 * s.guard_top)));
+      for (int i = i0; i <= i1; ++i) {
+        const double l0 = col.lum[i - 1] - col.thr, l1 = col.lum[i] - col.thr;
+        if (l0 < 0 && l1 >= 0) {
+          const double y = col.y0 + (i - 1 + l0 / (l0 - l1)) * col.dy;
+          col.f_coarse = ((y - col.a) / col.b - c0) / s.coarse_zone;
+          break;
+        }
+      }
+    }
+    // Fine: dark stands on the bottom colour; first light -> dark crossing going up.
+    {
+      const int i1 = std::min(col.n - 1, static_cast<int>(idx(f1 - 0.3 * s.edge_margin * s.fine_zone)));
+      const int i0 = std::max(1, static_cast<int>(idx(f0 - 0.6 * s.guard_bottom)));
+      for (int i = i1; i > i0; --i) {
+        const double l1 = col.lum[i] - col.thr, l0 = col.lum[i - 1] - col.thr;
+        if (l1 < 0 && l0 >= 0) {
+          const double y = col.y0 + (i - 1 + l0 / (l0 - l1)) * col.dy;
+          col.f_fine = (f1 - (y - col.a) / col.b) / s.fine_zone;
+          break;
+        }
+      }
+    }
+    if (col.f_coarse >= 0 || col.f_fine >= 0) ++nfit;
+  }
+  if (nfit < std::max(5, static_cast<int>(cfg.min_azimuth_inliers * ncol))) return false;
+  const double trunc2 = 1.0;  // [px^2] residual cap of the robust fit
+  auto cost = [&](double alpha, int* inl) {
+    double acc = 0;
+    int in = 0;
+    for (int c = 0; c < ncol; ++c) {
+      const Column& col = cols[c];
+      if (!col.valid) continue;
+      const double a = alpha + col.psi;
+      if (col.f_coarse >= 0) {
+        const double e = (col.f_coarse - coarse_fraction(s, a)) * s.coarse_zone * col.zone_px;
+        const double e2 = std::min(e * e, trunc2);
+        acc += e2;
+        in += e2 < trunc2 ? 1 : 0;
+      }
+      if (col.f_fine >= 0) {
+        const double e = (col.f_fine - fine_fraction(s, a)) * s.fine_zone * col.zone_px;
+        const double e2 = std::min(e * e, trunc2);
+        acc += e2;
+        in += e2 < trunc2 ? 1 : 0;
+      }
+    }
+    if (inl) *inl = in;
+    return acc;
+  };
+  double best_a = 0, best_c = 1e18;
+  for (int k = 0; k < 720; ++k) {
+    const double a = kTau * k / 720.0;
+    const double cst = cost(a, nullptr);
+    if (cst < best_c) {
+      best_c = cst;
+      best_a = a;
+    }
+  }
+  for (double step : {0.1 * kPi / 180, 0.02 * kPi / 180}) {
+    const double centre = best_a;
+    for (int k = -6; k <= 6; ++k) {
+      const double a = centre + k * step;
+      const double cst = cost(a, nullptr);
+      if (cst < best_c) {
+        best_c = cst;
+        best_a = a;
+      }
+    }
+  }
+  int inliers = 0;
+  cost(best_a, &inliers);
+  int nmeas = 0;
+  for (int c = 0; c < ncol; ++c)
+    if (cols[c].valid) nmeas += (cols[c].f_coarse >= 0) + (cols[c].f_fine >= 0);
+  const double inlier_frac = nmeas ? static_cast<double>(inliers) / nmeas : 0.0;
+  if (inlier_frac < cfg.min_azimuth_inliers) return false;
+
+  det.id = id;
+  det.distance = d;
+  det.bearing = wrappi(-gamma);
+  det.azimuth = wrap2pi(best_a);
+  const int bx0 = std::min(T.x0, B.x0), bx1 = std::max(T.x1, B.x1);
+  det.box = cv::Rect(bx0, T.y0, bx1 - bx0, B.y1 - T.y0) & cv::Rect(0, 0, img->cols, img->rows);
+  det.quality = std::clamp(margin / 0.6, 0.0, 1.0) * inlier_frac *
+                std::clamp(1.0 - mismatch / cfg.max_width_mismatch, 0.0, 1.0);
+  return true;
+}
+
+void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out) {
+  out.clear();
+  if (bgr.empty() || bgr.rows < 8 || bgr.cols < 8) return;
+  img = &bgr;
+  classify(bgr);
+  find_blobs(mask_top, tops);
+  find_blobs(mask_bottom, bottoms);
+  cand.clear();
+  const MarkSpec& s = spec;
+  const double centre_gap = 1.0 - 0.5 * s.top_colour - 0.5 * s.bottom_colour;
+  for (const Blob& T : tops) {
+    const int tw = T.x1 - T.x0;
+    for (const Blob& B : bottoms) {
+      if (B.cy <= T.cy) continue;
+      const int bw = B.x1 - B.x0;
+      const double h_est = (B.cy - T.cy) / centre_gap;  // [px] mark height
+      if (h_est < cfg.min_height_px) continue;
+      if (std::abs(B.cx - T.cx) > 0.35 * std::max(tw, bw)) continue;
+      if (tw > 1.6 * bw + 4 || bw > 1.6 * tw + 4) continue;
+      const double th = T.y1 - T.y0, bh = B.y1 - B.y0;
+      if (th > 2.0 * s.top_colour * h_est + 3 || bh > 2.0 * s.bottom_colour * h_est + 3) continue;
+      // Width vs height: 2r/H times the height, loosely (perspective, limb shading).
+      const double w_exp = h_est * 2.0 * s.radius_m / s.height_m;
+      const double w = 0.5 * (tw + bw);
+      if (w < 0.45 * w_exp - 3 || w > 1.6 * w_exp + 4) continue;
+      Detection det;
+      if (measure(T, B, det)) cand.push_back(det);
+    }
+  }
+  // One detection per mark: keep the best of overlapping ones.
+  std::sort(cand.begin(), cand.end(), [](const Detection& a, const Detection& b) { return a.quality > b.quality; });
+  for (const Detection& d : cand) {
+    bool dup = false;
+    for (const Detection& o : out) {
+      const double inter = (d.box & o.box).area();
+      if (inter > 0.3 * std::min(d.box.area(), o.box.area())) dup = true;
+    }
+    if (!dup) out.push_back(d);
+  }
+  img = nullptr;
+}
+
+MarkDetector::MarkDetector(const Camera& camera, const MarkSpec& spec, const DetectorConfig& config) {
+  camera.validate();
+  spec.validate();
+  impl_ = std::make_unique<Impl>(camera, spec, config);
+}
+MarkDetector::~MarkDetector() = default;
+MarkDetector::MarkDetector(MarkDetector&&) noexcept = default;
+MarkDetector& MarkDetector::operator=(MarkDetector&&) noexcept = default;
+
+void MarkDetector::detect(const cv::Mat& bgr, std::vector<Detection>& out) {
+  if (!bgr.empty() && bgr.type() != CV_8UC3)
+    throw Error("image: expected 8-bit BGR (CV_8UC3), got type " + std::to_string(bgr.type()));
+  const auto t0 = std::chrono::steady_clock::now();
+  impl_->detect(bgr, out);
+  impl_->last_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::vector<Detection> MarkDetector::detect(const cv::Mat& bgr) {
+  std::vector<Detection> out;
+  detect(bgr, out);
+  return out;
+}
+
+const Camera& MarkDetector::camera() const noexcept { return impl_->cam; }
+const MarkSpec& MarkDetector::spec() const noexcept { return impl_->spec; }
+const DetectorConfig& MarkDetector::config() const noexcept { return impl_->cfg; }
+double MarkDetector::last_time() const noexcept { return impl_->last_time; }
+
+}  // namespace formation
