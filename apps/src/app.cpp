@@ -89,7 +89,7 @@ class LogFile {
 }  // namespace
 
 void check_resources(const RobotConfig& cfg) {
-  (void)make_driver(cfg.dry_run ? DriveConfig{} : cfg.drive);
+  (void)make_driver(cfg.drive);  // names the key for an unknown driver, even for a dry run
   formation::FormationController ctrl(cfg.controller);
   if (cfg.role == Role::Follower)
     for (std::size_t i = 0; i < cfg.cameras.size(); ++i)

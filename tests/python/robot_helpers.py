@@ -1,0 +1,216 @@
+"""Helpers for the integration tests that run the real `formation-robot` binary.
+
+The binary is found through FORMATION_BUILD_DIR (the CMake build directory; the binary is
+$FORMATION_BUILD_DIR/apps/formation-robot). A missing binary fails the test: it is not a
+reason to skip. Everything networked is on loopback, every wait is bounded.
+"""
+from __future__ import annotations
+
+import json
+import os
+import pty
+import select
+import signal
+import subprocess
+import threading
+import time
+import tty
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+EXAMPLE_CONFIG_DIR = REPO / "apps" / "config"
+
+
+def robot_binary() -> Path:
+    build = os.environ.get("FORMATION_BUILD_DIR")
+    if not build:
+        pytest.fail("FORMATION_BUILD_DIR is not set: point it at the CMake build directory "
+                    "(e.g. build/cpp) that built apps/formation-robot")
+    exe = Path(build) / "apps" / "formation-robot"
+    if not exe.is_file() or not os.access(exe, os.X_OK):
+        pytest.fail(f"{exe} is not built: cmake --build {build} --target formation-robot")
+    return exe
+
+
+def write_config(path: Path, cfg: dict) -> Path:
+    """YAML is a superset of JSON: a dict written as JSON is a valid robot config."""
+    path.write_text(json.dumps(cfg, indent=2))
+    return path
+
+
+def leader_config(tmp: Path, **over) -> dict:
+    cfg = {
+        "robot": {"id": 1, "role": "leader", "period_s": 0.05},
+        "leader": {"source": "script", "loop": False,
+                   "script": [{"v": 0.3, "omega": 0.2, "duration_s": 30.0}]},
+        "limits": {"v_min": 0.0, "v_max": 0.5, "omega_max": 1.0, "a_max": 0.5, "alpha_max": 2.0},
+        "drive": {"driver": "null", "wheel_radius_m": 0.05, "wheel_separation_m": 0.3,
+                  "max_wheel_turns_s": 5.0, "direction": [1, -1]},
+        "communication": {"enabled": False},
+        "log": {"path": str(tmp / "robot.jsonl"), "flush_interval_s": 0.2},
+    }
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(cfg.get(k), dict):
+            cfg[k] = {**cfg[k], **v}
+        else:
+            cfg[k] = v
+    return cfg
+
+
+def dds_domain() -> int:
+    """A domain id of its own per test process, so that parallel runs do not cross-talk."""
+    return 100 + os.getpid() % 100
+
+
+def cyclone_config(tmp: Path) -> Path:
+    """Cyclone DDS restricted to lo (FIELD_NOTES): no multicast, peer 127.0.0.1."""
+    p = tmp / "cyclone_lo.xml"
+    p.write_text("""<?xml version="1.0" encoding="UTF-8"?>
+<CycloneDDS xmlns="https://cdds.io/config">
+  <Domain Id="any">
+    <General>
+      <Interfaces><NetworkInterface name="lo" multicast="false"/></Interfaces>
+      <AllowMulticast>false</AllowMulticast>
+    </General>
+    <Discovery>
+      <ParticipantIndex>auto</ParticipantIndex>
+      <MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>
+      <Peers><Peer address="127.0.0.1"/></Peers>
+    </Discovery>
+    <Tracing><Verbosity>warning</Verbosity></Tracing>
+  </Domain>
+</CycloneDDS>
+""")
+    return p
+
+
+class Robot:
+    """The binary as a child process; stop() sends SIGTERM and waits (bounded)."""
+
+    def __init__(self, config: Path, *args: str, env: dict | None = None):
+        self.config = config
+        self.args = [str(robot_binary()), "--config", str(config), *args]
+        full_env = dict(os.environ)
+        full_env.update(env or {})
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     env=full_env, text=True)
+        self.stdout = ""
+        self.stderr = ""
+
+    def stop(self, sig=signal.SIGTERM, timeout=10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        return self.wait(timeout)
+
+    def wait(self, timeout=20.0) -> int:
+        try:
+            out, err = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, err = self.proc.communicate()
+            pytest.fail(f"formation-robot did not exit within {timeout} s; stderr:\n{err}")
+        self.stdout += out or ""
+        self.stderr += err or ""
+        return self.proc.returncode
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.communicate()
+
+
+def read_log(path: Path) -> tuple[list[dict], list[dict]]:
+    """(period lines, event lines) of a JSON-lines log."""
+    periods, events = [], []
+    for line in path.read_text().splitlines():
+        if not line.strip():
+            continue
+        rec = json.loads(line)
+        (events if "event" in rec else periods).append(rec)
+    return periods, events
+
+
+def wait_for(pred, timeout: float, step: float = 0.05) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(step)
+    return bool(pred())
+
+
+def run_check(config: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([str(robot_binary()), "--config", str(config), "--check"],
+                          capture_output=True, text=True, timeout=30)
+
+
+class PtyBridge:
+    """Two pseudo-terminals joined back to back, like a null-modem cable (what socat does).
+
+    The robot opens `robot_port`, the Python peer (pyserial, python-can slcan) opens
+    `peer_port`: both are ordinary /dev/pts/N device paths. Every master is raw (otherwise
+    the line discipline turns \\r into \\n). unplug() drops the cable: both masters close,
+    so the robot sees a hang-up, as with a USB adapter pulled out.
+    """
+
+    def __init__(self):
+        self._a_master, a_slave = pty.openpty()
+        self._b_master, b_slave = pty.openpty()
+        for fd in (self._a_master, self._b_master, a_slave, b_slave):
+            tty.setraw(fd)
+        self.robot_port = os.ttyname(a_slave)
+        self.peer_port = os.ttyname(b_slave)
+        # Keep the slaves open until the ends have opened theirs: a pty whose slave was
+        # never opened, or was closed by everyone, reads EIO on the master.
+        self._slaves = [a_slave, b_slave]
+        self.robot_bytes = bytearray()  # everything the robot wrote
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        pair = {self._a_master: self._b_master, self._b_master: self._a_master}
+        while not self._stop.is_set():
+            try:
+                ready, _, _ = select.select(list(pair), [], [], 0.05)
+            except (OSError, ValueError):
+                return
+            for fd in ready:
+                try:
+                    data = os.read(fd, 4096)
+                except OSError:
+                    continue  # EIO while an end is closed: nothing to copy
+                if fd == self._a_master:
+                    self.robot_bytes.extend(data)
+                try:
+                    os.write(pair[fd], data)
+                except OSError:
+                    pass
+
+    def unplug(self):
+        self._stop.set()
+        self._thread.join(timeout=2)
+        for fd in (self._a_master, self._b_master, *self._slaves):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._slaves = []
+
+    def close(self):
+        if not self._stop.is_set():
+            self.unplug()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
