@@ -1,0 +1,151 @@
+"""Cyclone DDS on loopback: a Python `cyclonedds` peer with the ROS 2 type names reads the
+leader's velocity topic (QoS: reliable, transient-local, keep-last 1, liveliness,
+lifespan; written only on change) and drives a leader through cmd_vel, including
+non-finite and out-of-range samples that must be dropped and counted."""
+import math
+import os
+import time
+
+import pytest
+
+from robot_helpers import (Robot, cyclone_config, dds_domain, leader_config, read_log, wait_for,
+                           write_config)
+
+cyclonedds = pytest.importorskip("cyclonedds")  # a declared test dependency (pyproject)
+from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication  # noqa: E402
+from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
+
+from ros2_types import Twist_, TwistStamped_, Vector3_  # noqa: E402
+
+VELOCITY_QOS = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
+                   Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
+
+
+@pytest.fixture()
+def participant(tmp_path, monkeypatch):
+    xml = cyclone_config(tmp_path)
+    monkeypatch.setenv("CYCLONEDDS_URI", "file://" + str(xml))
+    dp = DomainParticipant(dds_domain())
+    yield dp, xml
+
+
+def dds_leader(tmp_path, xml, **over):
+    return leader_config(tmp_path, communication={
+        "enabled": True, "domain": dds_domain(), "cyclone_config": str(xml),
+        "threshold_v": 0.01, "threshold_omega": 0.02, "republish_interval_s": 1.0,
+        "lifespan_s": 2.0, "liveliness_lease_s": 1.0}, **over)
+
+
+def take_all(reader, out):
+    for s in reader.take(N=100):
+        out.append((time.monotonic(), s))
+
+
+def test_velocity_topic_with_ros2_types_and_qos(tmp_path, participant):
+    dp, xml = participant
+    cfg = write_config(tmp_path / "leader.yaml", dds_leader(tmp_path, xml))
+    topic = Topic(dp, "rt/robot1/formation/velocity", TwistStamped_)
+    with Robot(cfg, "--dry-run") as robot:
+        reader = DataReader(dp, topic, qos=VELOCITY_QOS)
+        got = []
+        ok = wait_for(lambda: take_all(reader, got) or any(
+            abs(s.twist.linear.x - 0.3) < 1e-9 for _, s in got), 15.0)
+        assert ok, robot.stderr
+        steady_at = time.monotonic()
+        # Hold at steady state for ~2.5 s: an unchanged velocity is only republished every
+        # communication.republish_interval_s (1 s), not every period (0.05 s).
+        wait_for(lambda: take_all(reader, got) and False, 2.5)
+        # A late joiner gets the last sample at once (transient-local, keep-last 1, within
+        # the lifespan).
+        late = DataReader(dp, topic, qos=VELOCITY_QOS)
+        late_got = []
+        assert wait_for(lambda: take_all(late, late_got) or late_got, 5.0)
+        # The writer's QoS as seen in discovery.
+        pubs = [p for p in BuiltinDataReader(dp, BuiltinTopicDcpsPublication).take(N=50)
+                if p.topic_name == "rt/robot1/formation/velocity"]
+        rc = robot.stop()
+    assert rc == 0, robot.stderr
+    steady = [s for t, s in got if t > steady_at + 0.2]
+    assert 1 <= len(steady) <= 4, len(steady)  # ~2 republishes in 2.5 s, not 50
+    assert all(abs(s.twist.linear.x - 0.3) < 1e-9 for s in steady)
+    assert abs(late_got[-1][1].twist.linear.x - 0.3) < 1e-9
+    s = got[-1][1]
+    assert s.header.frame_id == "robot1/base_link"
+    assert s.header.stamp.sec > 1_600_000_000  # wall-clock stamp, as ROS 2 expects
+    assert abs(s.twist.angular.z - 0.2) < 1e-9 and s.twist.linear.y == 0.0
+    assert pubs, "the velocity writer was not discovered"
+    q = pubs[0].qos
+    assert isinstance(q[Policy.Reliability], Policy.Reliability.Reliable)
+    assert q[Policy.Durability] == Policy.Durability.TransientLocal
+    assert q[Policy.History] == Policy.History.KeepLast(1)
+    assert q[Policy.Liveliness] == Policy.Liveliness.Automatic(duration(seconds=1))
+    assert q[Policy.Lifespan] == Policy.Lifespan(duration(seconds=2))
+    assert pubs[0].type_name == "geometry_msgs::msg::dds_::TwistStamped_"
+    periods, _ = read_log(tmp_path / "robot.jsonl")
+    n_pub = periods[-1]["dds"]["n_published"]
+    assert n_pub < len(periods) / 2, (n_pub, len(periods))
+
+
+def test_cmd_vel_drives_a_leader_and_bad_samples_are_dropped(tmp_path, participant):
+    dp, xml = participant
+    cfg = write_config(tmp_path / "leader.yaml", dds_leader(
+        tmp_path, xml, leader={"source": "cmd_vel"}, safety={"cmd_vel_timeout_s": 0.3}))
+    cmd_topic = Topic(dp, "rt/robot1/cmd_vel", Twist_)
+    # A ROS 2 teleop publishes reliable, volatile: the robot's best-effort reader matches.
+    writer = DataWriter(dp, cmd_topic, qos=Qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                                                Policy.History.KeepLast(10)))
+    vel_reader = DataReader(dp, Topic(dp, "rt/robot1/formation/velocity", TwistStamped_),
+                            qos=VELOCITY_QOS)
+    log = tmp_path / "robot.jsonl"
+
+    def send(v, w):
+        writer.write(Twist_(linear=Vector3_(x=v), angular=Vector3_(z=w)))
+
+    def last_cmd():
+        if not log.exists():
+            return None
+        periods, _ = read_log(log)
+        return periods[-1] if periods else None
+
+    with Robot(cfg, "--dry-run") as robot:
+        seen = []
+        end = time.monotonic() + 15.0
+        while time.monotonic() < end:
+            send(0.2, -0.1)
+            seen.extend(vel_reader.take(N=10))
+            p = last_cmd()
+            if p and abs(p["cmd"]["v"] - 0.2) < 1e-9:
+                break
+            time.sleep(0.05)
+        assert abs(last_cmd()["cmd"]["v"] - 0.2) < 1e-9, robot.stderr
+        # Garbage: non-finite and beyond the physical limits. Interleaved with good ones so
+        # that the leader keeps going; none of the bad values may reach the command.
+        bad = [(math.nan, 0.0), (math.inf, 0.0), (0.1, math.nan), (100.0, 0.0), (0.1, -50.0)]
+        for v, w in bad:
+            send(v, w)
+            time.sleep(0.06)
+            send(0.2, -0.1)
+            time.sleep(0.06)
+            seen.extend(vel_reader.take(N=10))
+        assert wait_for(lambda: last_cmd()["dds"]["n_dropped"] >= len(bad), 5.0)
+        # Then silence: cmd_vel times out and the leader ramps to a stop.
+        assert wait_for(lambda: last_cmd()["cmd"]["v"] == 0.0, 10.0)
+        rc = robot.stop()
+    assert rc == 0, robot.stderr
+    periods, events = read_log(log)
+    assert periods[-1]["dds"]["n_dropped"] == len(bad)
+    for p in periods:
+        assert all(math.isfinite(p["cmd"][k]) for k in ("v", "omega"))
+        assert p["cmd"]["v"] <= 0.5 and abs(p["cmd"]["omega"]) <= 1.0
+    # The ramp down after the timeout respects a_max (0.5 m/s^2 at 0.05 s).
+    v = [p["cmd"]["v"] for p in periods]
+    assert max(abs(b - a) for a, b in zip(v, v[1:])) <= 0.5 * 0.05 + 1e-9
+    assert any(e["event"] == "mode" and "cmd_vel_timeout" in e["detail"].split(" -> ")[1]
+               for e in events[2:])
+    # What the robot did is on its velocity topic too.
+    assert any(abs(s.twist.linear.x - 0.2) < 1e-9 for s in seen)
