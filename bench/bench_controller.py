@@ -12,7 +12,9 @@ exists it is run too and its output shown (C++ only, no Python in the loop).
 Timing: time.perf_counter around a loop over all N inputs, repeated R times, the
 repetitions of the four variants interleaved (so a load burst on a shared machine hits
 all of them alike); each cell is the median over the repetitions, in microseconds per
-follower step.  Everything runs on one thread (BLAS threads are pinned to 1).
+follower step.  Everything runs on one thread (BLAS threads are pinned to 1).  On a
+machine shared with other jobs, --clock cpu (process CPU time) and/or --stat min give
+steadier numbers.
 """
 
 from __future__ import annotations
@@ -61,10 +63,14 @@ def cpp_config(c: nc.NumpyConfig):
         refine_levels=c.refine_levels, refine_samples=c.refine_samples)
 
 
+CLOCK = time.perf_counter  # --clock cpu: time.process_time (immune to waiting for a CPU)
+STAT = statistics.median    # --stat min: best repetition
+
+
 def timed(fn) -> float:
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     fn()
-    return time.perf_counter() - t0
+    return CLOCK() - t0
 
 
 def bench_config(name, overrides, inputs, reps):
@@ -103,7 +109,7 @@ def bench_config(name, overrides, inputs, reps):
     for _ in range(reps):
         for k, fn in variants.items():
             times[k].append(timed(fn) / n * 1e6)
-    med = {k: statistics.median(v) for k, v in times.items()}
+    med = {k: STAT(v) for k, v in times.items()}
     evals = nc.numpy_step(*rows[0], c)["evaluations"]
 
     agree = None
@@ -144,12 +150,20 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=None, help="inputs per configuration")
     ap.add_argument("--reps", type=int, default=None, help="repetitions (median taken)")
     ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--stat", choices=("median", "min"), default="median",
+                    help="statistic over the repetitions (default median)")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="wall: time.perf_counter (default); cpu: time.process_time, "
+                         "robust on a machine shared with other jobs")
     args = ap.parse_args(argv)
+    global CLOCK, STAT
+    CLOCK = time.perf_counter if args.clock == "wall" else time.process_time
+    STAT = statistics.median if args.stat == "median" else min
     n = args.steps or (60 if args.quick else 300)
     reps = args.reps or (3 if args.quick else 7)
 
-    print(f"formation controller benchmark: {n} varied inputs per config, median of {reps} "
-          f"repetitions, single thread")
+    print(f"formation controller benchmark: {n} varied inputs per config, {args.stat} of {reps} "
+          f"repetitions ({args.clock} clock), single thread")
     print(f"CPU: {cpu_name()} ({os.cpu_count()} logical)  Python {platform.python_version()}  "
           f"numpy {np.__version__}")
     if fc is None:
@@ -159,7 +173,7 @@ def main(argv=None) -> int:
     results = [bench_config(name, ov, inputs, reps) for name, ov in CONFIGS]
 
     print()
-    print("us per follower step (median)")
+    print(f"us per follower step ({args.stat})")
     head = (f"{'config':<20} {'evals':>5} | {'C++ step':>9} {'C++ batch':>9} | "
             f"{'np step':>9} {'np batch':>9} | {'np/C++':>7} {'batch':>7} | {'agree':>7}")
     print(head)

@@ -195,12 +195,13 @@ class _Frame:
       arc of period k, which depends on alpha only; so for a tensor grid it is one small
       matrix product v (n_a, m) @ U (m, n_w*m) with U[k, (j, i)] = u_jk [k <= i];
     * the rotation into the leader frame of step i, and additionally by -phi_d, is folded
-      into U and a per-step offset, so q' = R(-thL_i - phi_d)(pF_i - pL_i) comes straight
-      out of the product.  |q'| = l_i and atan2(q'_y, q'_x) = -wrap(phi_d - phi_i) (up to
+      into U, and the leader's position into an extra row (against a column of ones in
+      v), so q' = R(-thL_i - phi_d)(pF_i - pL_i) comes straight out of two products
+      (x and y, each contiguous).  |q'| = l_i and atan2(q'_y, q'_x) = -wrap(phi_d - phi_i) (up to
       the sign at exactly +-pi), which enters the cost squared.
     """
 
-    __slots__ = ("cfg", "v0", "w0", "l_d", "wl", "wp2", "levels", "steps_dt", "off_x", "off_y",
+    __slots__ = ("cfg", "v0", "w0", "l_d", "wl", "wp2", "levels", "steps_dt", "neg_off_x", "neg_off_y",
                  "rot_tri", "step_w")
 
     def __init__(self, leader, leader_twist, own_twist, slot, cfg: NumpyConfig):
@@ -215,15 +216,20 @@ class _Frame:
         lx, ly, lth = leader_trajectory(leader, leader_twist, cfg.period, m)
         rot = np.exp(-1j * (lth + phi_d))          # R(-thL_i - phi_d) as a complex factor
         off = rot * (lx + 1j * ly)                 # (m,)
-        self.off_x, self.off_y = off.real.copy(), off.imag.copy()
+        self.neg_off_x, self.neg_off_y = -off.real, -off.imag
         self.rot_tri = (rot * tri)[:, None, :]     # (m, 1, m): [k <= i] * rot_i
 
     def v_seq(self, accels):
+        """(n_a, m + 1): v_i per plan, and a last column of ones (carries the offset)."""
         cfg = self.cfg
-        v = np.multiply.outer(accels, self.steps_dt)
+        m = cfg.horizon
+        out = np.empty((len(accels), m + 1))
+        v = np.multiply.outer(accels, self.steps_dt, out=out[:, :m])
         v += self.v0
         np.maximum(v, cfg.v_min, out=v)
-        return np.minimum(v, cfg.v_max, out=v)
+        np.minimum(v, cfg.v_max, out=v)
+        out[:, m] = 1.0
+        return out
 
     def w_seq(self, alphas):
         cfg = self.cfg
@@ -232,11 +238,12 @@ class _Frame:
         np.maximum(w, -cfg.omega_max, out=w)
         return np.minimum(w, cfg.omega_max, out=w)
 
-    def arc_operator(self, alphas):
-        """(m, 2*n_w*m) real operator A with [q'x | q'y] = v @ A - off, per alpha
-        (the x block then the y block, each laid out [alpha][step])."""
+    def arc_operators(self, alphas):
+        """(m + 1, n_w*m) real operators Ax, Ay with q'x = [v, 1] @ Ax (and y), laid out
+        [alpha][step]; the last row holds minus the leader's rotated position."""
         delta = self.cfg.period
         w = self.w_seq(alphas)                     # (n_w, m)
+        nw, m = w.shape
         h = w * (0.5 * delta)
         mid = np.cumsum(w, axis=-1)
         mid *= delta
@@ -245,21 +252,26 @@ class _Frame:
         u *= _sinc_fast(h)
         u *= delta                                 # unit-speed displacement of period k
         a = u.T[:, :, None] * self.rot_tri         # (m, n_w, m) complex: [k, j, i]
-        return np.concatenate((a.real, a.imag), axis=1).reshape(w.shape[1], -1)
+        ax = np.empty((m + 1, nw, m))
+        ay = np.empty((m + 1, nw, m))
+        ax[:m] = a.real
+        ay[:m] = a.imag
+        ax[m] = self.neg_off_x
+        ay[m] = self.neg_off_y
+        return ax.reshape(m + 1, -1), ay.reshape(m + 1, -1)
 
     def cost_grid(self, accels, alphas):
         """V for the tensor grid accels (n_a,) x alphas (n_w,) -> (n_a, n_w)."""
-        na, nw = len(accels), len(alphas)
-        q = (self.v_seq(accels) @ self.arc_operator(alphas)).reshape(na, 2, nw, self.cfg.horizon)
-        qx = q[:, 0]
-        qx -= self.off_x
-        qy = q[:, 1]
-        qy -= self.off_y
+        shape = (len(accels), len(alphas), self.cfg.horizon)
+        v = self.v_seq(accels)
+        ax, ay = self.arc_operators(alphas)
+        qx = (v @ ax).reshape(shape)
+        qy = (v @ ay).reshape(shape)
         ang = np.arctan2(qy, qx)                   # = -e_phi
-        e_l = qx * qx
+        qx *= qx
         qy *= qy
-        e_l += qy
-        np.sqrt(e_l, out=e_l)
+        qx += qy
+        e_l = np.sqrt(qx, out=qx)
         e_l -= self.l_d                            # = -e_l
         e_l *= e_l
         if self.wl != 1.0:
@@ -448,8 +460,8 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
     m, delta = c.horizon, c.period
     n = L.shape[0]
     wl, wp, arc, tw, levels = c.effective()
-    l_d = S[:, 0, None, None, None]                  # (n,1,1,1)
-    wp2 = (wp * (S[:, 0] ** 2 if arc else np.ones(n)))[:, None, None, None]
+    l_d = S[:, 0, None, None]                        # (n,1,1)
+    wp2 = (wp * (S[:, 0] ** 2 if arc else np.ones(n)))[:, None, None]
     steps_dt, tri, step_w = _horizon_constants(m, delta, tw)
     # leader trajectories (n, m), as in leader_trajectory()
     h_l = 0.5 * LT[:, 1:2] * delta
@@ -459,18 +471,20 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
     ly = L[:, 1:2] + np.cumsum(chord_l * np.sin(th0 + h_l), axis=1)
     rot = np.exp(-1j * (th0 + LT[:, 1:2] * delta + S[:, 1:2]))   # (n, m)
     off = rot * (lx + 1j * ly)
-    off_x = off.real[:, None, None, :].copy()
-    off_y = off.imag[:, None, None, :].copy()
+    neg_off_x = -off.real[:, None, :]                               # (n, 1, m)
+    neg_off_y = -off.imag[:, None, :]
     rot_tri = (rot[:, None, :] * tri)[:, :, None, :]              # (n, m, 1, m)
     v0 = OT[:, 0:1, None]
     w0 = OT[:, 1:2, None]
 
     def cost(accels, alphas):  # accels (n, na), alphas (n, nw) -> (n, na, nw)
         na, nw = accels.shape[1], alphas.shape[1]
-        v = accels[:, :, None] * steps_dt
+        vv = np.empty((n, na, m + 1))
+        v = np.multiply(accels[:, :, None], steps_dt, out=vv[:, :, :m])
         v += v0
         np.maximum(v, c.v_min, out=v)
         np.minimum(v, c.v_max, out=v)                               # (n, na, m)
+        vv[:, :, m] = 1.0
         w = alphas[:, :, None] * steps_dt
         w += w0
         np.maximum(w, -c.omega_max, out=w)
@@ -483,17 +497,19 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
         u *= _sinc_fast(h)
         u *= delta
         a = u.transpose(0, 2, 1)[:, :, :, None] * rot_tri           # (n, m, nw, m)
-        a = np.concatenate((a.real, a.imag), axis=2).reshape(n, m, 2 * nw * m)
-        q = np.matmul(v, a).reshape(n, na, 2, nw, m)
-        qx = q[:, :, 0]
-        qx -= off_x
-        qy = q[:, :, 1]
-        qy -= off_y
+        ax = np.empty((n, m + 1, nw, m))
+        ay = np.empty((n, m + 1, nw, m))
+        ax[:, :m] = a.real
+        ay[:, :m] = a.imag
+        ax[:, m] = neg_off_x
+        ay[:, m] = neg_off_y
+        qx = np.matmul(vv, ax.reshape(n, m + 1, nw * m))            # (n, na, nw*m)
+        qy = np.matmul(vv, ay.reshape(n, m + 1, nw * m))
         ang = np.arctan2(qy, qx)
-        e_l = qx * qx
+        qx *= qx
         qy *= qy
-        e_l += qy
-        np.sqrt(e_l, out=e_l)
+        qx += qy
+        e_l = np.sqrt(qx, out=qx)
         e_l -= l_d
         e_l *= e_l
         if wl != 1.0:
@@ -501,7 +517,7 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
         ang *= ang
         ang *= wp2
         e_l += ang
-        return e_l @ step_w
+        return e_l.reshape(n, na, nw, m) @ step_w
 
     a_max, al_max = float(c.a_max), float(c.alpha_max)
     na, nw = c.samples_v, c.samples_omega
