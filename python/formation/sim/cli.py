@@ -1,0 +1,201 @@
+"""``formation simulate`` and ``formation compare``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from formation.errors import UserError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "simulate", help="run a formation scenario: metrics JSON, CSV, Fig. 6 plots, GIF",
+        description="Run a built-in scenario (see --list) or a scenario YAML file and write "
+                    "metrics.json, timeseries.csv, overview.png (the paper's Fig. 6 panels) and run.gif to --out.")
+    p.add_argument("scenario", nargs="?", help="built-in name (exp1, exp2, exp3, diamond, ...) or a YAML path")
+    p.add_argument("--out", help="output directory (created)")
+    p.add_argument("--list", action="store_true", help="list the built-in scenarios and exit")
+    p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    p.add_argument("--controller", help="controller spec: paper, paper:m=1, refined, desai, dwa (default: the scenario's)")
+    _common(p)
+    p.add_argument("--no-gif", action="store_true", help="skip the animation")
+    p.add_argument("--no-plots", action="store_true", help="skip overview.png and run.gif")
+    p.set_defaults(func=cmd_simulate)
+
+    c = subparsers.add_parser(
+        "compare", help="run one scenario with several controllers: table and plot",
+        description="Run a scenario once per controller (same seed, same limits) and write compare.md, "
+                    "compare.json, compare.csv and compare.png to --out.")
+    c.add_argument("scenario", help="built-in name or YAML path")
+    c.add_argument("--controllers", default="paper,refined,desai,dwa",
+                   help="comma-separated controller specs (default: paper,refined,desai,dwa); "
+                        "parameters after colons, e.g. paper:m=1")
+    c.add_argument("--out", required=True, help="output directory (created)")
+    c.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    _common(c)
+    c.set_defaults(func=cmd_compare)
+
+
+def _common(p):
+    p.add_argument("--avoidance", choices=["on", "off"], help="collision avoidance (default: the scenario's)")
+    p.add_argument("--comms", choices=["on_change", "periodic"], help="velocity messages (default: the scenario's)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="progress bar on stderr (default: only on a terminal)")
+    g.add_argument("--no-progress", dest="progress", action="store_false")
+
+
+def _outdir(path) -> Path:
+    if not path:
+        raise UserError("--out DIR is required")
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"{out}: cannot create the output directory: {exc.strerror or exc}") from None
+    return out
+
+
+def _avoid(args):
+    return None if args.avoidance is None else args.avoidance == "on"
+
+
+def cmd_simulate(args) -> int:
+    from formation.sim import scenario as scn  # noqa: PLC0415
+
+    if args.list:
+        descs = scn.builtin_descriptions()
+        width = max(len(n) for n in descs)
+        for n, d in descs.items():
+            print(f"{n:<{width}}  {d}")
+        return 0
+    if not args.scenario:
+        raise UserError("simulate: give a scenario (a built-in name or a YAML file), or --list")
+    sc = scn.load(args.scenario)
+    out = _outdir(args.out)
+    import yaml  # noqa: PLC0415
+
+    from formation.sim.metrics import run_metrics  # noqa: PLC0415
+    from formation.sim.run import simulate  # noqa: PLC0415
+
+    res = simulate(sc, controller=args.controller, seed=args.seed, avoidance=_avoid(args),
+                   progress=args.progress, comms_mode=args.comms)
+    m = run_metrics(res)
+    (out / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
+    (out / "scenario.yaml").write_text(yaml.safe_dump(sc.source, sort_keys=False))
+    from formation import plot  # noqa: PLC0415
+
+    written = ["metrics.json", "scenario.yaml", plot.write_csv(res, out / "timeseries.csv").name]
+    if not args.no_plots:
+        written.append(plot.overview(res, out / "overview.png").name)
+        if sc.output.gif and not args.no_gif:
+            written.append(plot.animation(res, out / "run.gif", sc.output.gif_fps, sc.output.gif_max_frames).name)
+    _print_summary(m)
+    print(f"wrote {', '.join(written)} to {out}")
+    return 0
+
+
+def _fmt(x, scale=1.0, nd=1, none="-"):
+    return none if x is None else f"{x * scale:.{nd}f}"
+
+
+def _print_summary(m):
+    t = m["team"]
+    print(f"{m['scenario']} with {m['controller'].get('spec')}: {m['robots']} robots, {m['duration_s']:g} s simulated "
+          f"in {t['wall_time_s']:.2f} s ({t['real_time_factor']:.0f}x real time)")
+    shown = m["followers"] if len(m["followers"]) <= 12 else m["followers"][:12]
+    for f in shown:
+        print(f"  R{f['id']} <- R{f['leader']}: settle {_fmt(f['settle_time_s'], nd=1)} s, "
+              f"RMS e_l {_fmt(f['rms_e_l_m'], 1000)} mm, RMS e_phi {_fmt(f['rms_e_phi_deg'], nd=2)} deg, "
+              f"collisions {f['collisions']}, min distance {_fmt(f['min_distance_m'], nd=2)} m")
+    if len(m["followers"]) > len(shown):
+        print(f"  ... and {len(m['followers']) - len(shown)} more followers (metrics.json)")
+    print(f"  team: settled {'yes' if t['all_settled'] else 'no'} (last at {_fmt(t['settle_time_s'])} s), "
+          f"messages {t['messages_sent']} (periodic sending: {t['periodic_equivalent_messages']}), "
+          f"collisions {t['collisions']}, min distance {_fmt(t['min_distance_m'], nd=2)} m")
+
+
+COLUMNS = ["controller", "settle [s]", "RMS e_l [mm]", "RMS e_phi [deg]", "max e_l [mm]",
+           "last-half RMS e_l [mm]", "peak a [m/s^2]", "messages", "collisions", "min dist [m]"]
+
+
+def compare_rows(metrics_by_ctrl: dict) -> list[list[str]]:
+    """One row per controller: the worst follower for each error column (after its
+    settling; '-' if it never settled), team messages and contacts."""
+    rows = []
+    for name, m in metrics_by_ctrl.items():
+        fs = m["followers"]
+        t = m["team"]
+
+        def worst(key):
+            vals = [f[key] for f in fs]
+            return None if any(v is None for v in vals) else max(vals)
+
+        settle = t["settle_time_s"]
+        unsettled = sum(f["settle_time_s"] is None for f in fs)
+        rows.append([name, _fmt(settle) if settle is not None else f"never ({unsettled}/{len(fs)})",
+                     _fmt(worst("rms_e_l_m"), 1000), _fmt(worst("rms_e_phi_deg"), nd=2),
+                     _fmt(worst("max_e_l_m"), 1000), _fmt(worst("last_half_rms_e_l_m"), 1000),
+                     _fmt(max(f["peak_accel_m_s2"] for f in fs), nd=2), str(t["messages_sent"]),
+                     str(t["collisions"]), _fmt(t["min_distance_m"], nd=2)])
+    return rows
+
+
+def markdown_table(rows) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "|".join("---" for _ in COLUMNS) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def cmd_compare(args) -> int:
+    from formation.sim import scenario as scn  # noqa: PLC0415
+    from formation.sim.controllers import parse_spec  # noqa: PLC0415
+
+    sc = scn.load(args.scenario)
+    specs = [s.strip() for s in args.controllers.split(",") if s.strip()]
+    if not specs:
+        raise UserError("--controllers: give at least one controller")
+    for s in specs:
+        parse_spec(s, "--controllers")
+    if len(set(specs)) != len(specs):
+        raise UserError("--controllers: a controller is listed twice")
+    out = _outdir(args.out)
+    from formation import plot  # noqa: PLC0415
+    from formation.sim.metrics import run_metrics  # noqa: PLC0415
+    from formation.sim.run import simulate  # noqa: PLC0415
+
+    results, metrics = {}, {}
+    for s in specs:
+        res = simulate(sc, controller=s, seed=args.seed, avoidance=_avoid(args), progress=args.progress,
+                       comms_mode=args.comms)
+        results[s] = res
+        metrics[s] = run_metrics(res)
+    rows = compare_rows(metrics)
+    table = markdown_table(rows)
+    first = next(iter(results.values()))
+    head = (f"{sc.name}: {len(first.ids)} robots, {first.t[-1] + sc.period:g} s, seed {first.extra['seed']}, "
+            f"avoidance {'on' if first.controller['avoidance'] else 'off'}, comms {first.extra['comms_mode']}. "
+            "Errors are the worst follower's, after its settling (|e_l| < 2 cm and |e_phi| < 2 deg from then on).")
+    (out / "compare.md").write_text(head + "\n\n" + table + "\n")
+    (out / "compare.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    import csv  # noqa: PLC0415
+
+    with (out / "compare.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        w.writerows(rows)
+    plot.compare_plot(results, out / "compare.png")
+    print(head)
+    print()
+    print(table)
+    print(f"\nwrote compare.md, compare.json, compare.csv, compare.png to {out}")
+    return 0
+
+
+if __name__ == "__main__":  # python -m formation.sim.cli ...
+    from formation.cli import main
+
+    sys.exit(main(sys.argv[1:]))

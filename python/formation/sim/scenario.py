@@ -1,0 +1,612 @@
+"""Scenarios: a YAML file (or a built-in name) in, a validated :class:`Scenario` out.
+
+Every key and unit is in docs/simulator.md. Any mistake in a file raises
+:class:`~formation.errors.UserError` with one line naming the file, the key and the
+problem, e.g. ``my.yaml: formation[1].phi_deg: expected a number, got 'abc'``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from formation.errors import UserError
+from formation.sim.comms import CommsConfig
+from formation.sim.controllers import parse_spec
+from formation.sim.sensors import MarkSensorConfig
+from formation.sim.world import ActuatorLimits
+from formation.sim.agents import TrackerConfig
+
+_MISSING = object()
+
+
+class Reader:
+    """Typed access to one YAML mapping that names ``file: key.path`` in every error and
+    rejects unknown keys (a typo must not silently fall back to a default)."""
+
+    def __init__(self, data, file: str, path: str = ""):
+        self.file, self.path = file, path
+        if not isinstance(data, dict):
+            self.fail(f"expected a mapping, got {_show(data)}")
+        self.data = data
+        self.used: set[str] = set()
+
+    def key(self, k) -> str:
+        return f"{self.path}.{k}" if self.path else str(k)
+
+    def fail(self, msg: str, key=None):
+        where = self.key(key) if key is not None else (self.path or "(top level)")
+        raise UserError(f"{self.file}: {where}: {msg}")
+
+    def has(self, k) -> bool:
+        return k in self.data
+
+    def raw(self, k, default=_MISSING):
+        self.used.add(k)
+        if k not in self.data or self.data[k] is None and default is not _MISSING:
+            if default is _MISSING:
+                self.fail("missing (required)", k)
+            return default
+        return self.data[k]
+
+    def num(self, k, default=_MISSING, lo=None, hi=None, lo_open=False, integer=False):
+        v = self.raw(k, default)
+        if v is default and default is not _MISSING:
+            return v
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(f"expected {'an integer' if integer else 'a number'}, got {_show(v)}", k)
+        if integer and int(v) != v:
+            self.fail(f"expected an integer, got {v}", k)
+        if not math.isfinite(v):
+            self.fail(f"expected a finite number, got {v}", k)
+        if lo is not None and (v <= lo if lo_open else v < lo):
+            self.fail(f"must be {'>' if lo_open else '>='} {lo}, got {v}", k)
+        if hi is not None and v > hi:
+            self.fail(f"must be <= {hi}, got {v}", k)
+        return int(v) if integer else float(v)
+
+    def boolean(self, k, default=_MISSING):
+        v = self.raw(k, default)
+        if not isinstance(v, bool):
+            self.fail(f"expected true or false, got {_show(v)}", k)
+        return v
+
+    def text(self, k, default=_MISSING, choices=None):
+        v = self.raw(k, default)
+        if not isinstance(v, str):
+            self.fail(f"expected a string, got {_show(v)}", k)
+        if choices and v not in choices:
+            self.fail(f"expected one of {', '.join(choices)}, got {v!r}", k)
+        return v
+
+    def sub(self, k, default=_MISSING) -> "Reader":
+        v = self.raw(k, default)
+        return Reader({} if v is None else v, self.file, self.key(k))
+
+    def items(self, k, default=_MISSING) -> list:
+        v = self.raw(k, default)
+        if not isinstance(v, list):
+            self.fail(f"expected a list, got {_show(v)}", k)
+        return v
+
+    def range2(self, k, default=_MISSING):
+        v = self.raw(k, default)
+        if (not isinstance(v, (list, tuple)) or len(v) != 2 or
+                not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+            self.fail(f"expected [low, high], got {_show(v)}", k)
+        if v[0] > v[1]:
+            self.fail(f"low {v[0]} is above high {v[1]}", k)
+        return float(v[0]), float(v[1])
+
+    def done(self):
+        extra = [k for k in self.data if k not in self.used]
+        if extra:
+            self.fail(f"unknown key (known here: {', '.join(sorted(self.used)) or 'none'})", extra[0])
+
+
+def _show(v) -> str:
+    if isinstance(v, str):
+        return repr(v)
+    if isinstance(v, dict):
+        return "a mapping"
+    if isinstance(v, list):
+        return "a list"
+    return repr(v)
+
+
+# --------------------------------------------------------------------------------------
+# Leader paths
+# --------------------------------------------------------------------------------------
+
+@dataclass
+class Segment:
+    """A stretch of the leader's path: velocity (v [m/s], omega [rad/s]) for duration [s];
+    ``sine`` segments modulate omega as omega_amp * sin(2 pi t / period)."""
+
+    kind: str
+    duration: float
+    v: float
+    omega: float = 0.0
+    omega_amp: float = 0.0
+    sine_period: float = 0.0
+
+
+@dataclass
+class LeaderPath:
+    segments: list
+
+    @property
+    def duration(self) -> float:
+        return sum(s.duration for s in self.segments)
+
+    def twist_at(self, t: float) -> tuple[float, float]:
+        t0 = 0.0
+        for s in self.segments:
+            if t < t0 + s.duration:
+                tau = t - t0
+                w = s.omega + (s.omega_amp * math.sin(2 * math.pi * tau / s.sine_period) if s.sine_period else 0.0)
+                return s.v, w
+            t0 += s.duration
+        return 0.0, 0.0   # after the script: stop
+
+
+def _segment(r: Reader) -> Segment:
+    kind = r.text("type", choices=["line", "arc", "circle", "stop", "twist", "sine"])
+    if kind == "stop":
+        seg = Segment("stop", r.num("duration_s", lo=0, lo_open=True), 0.0)
+    elif kind == "line":
+        v = r.num("speed_m_s", lo=0, lo_open=True)
+        if r.has("distance_m"):
+            dur = r.num("distance_m", lo=0, lo_open=True) / v
+        else:
+            dur = r.num("duration_s", lo=0, lo_open=True)
+        seg = Segment("line", dur, v)
+    elif kind in ("arc", "circle"):
+        v = r.num("speed_m_s", lo=0, lo_open=True)
+        radius = r.num("radius_m")   # > 0 turns left (counter-clockwise), < 0 right
+        if abs(radius) < 1e-6:
+            r.fail("must not be 0 (> 0 turns left, < 0 right)", "radius_m")
+        sweep = r.num("angle_deg", lo=0, lo_open=True) if kind == "arc" else 360.0 * r.num("turns", 1.0, lo=0, lo_open=True)
+        dur = math.radians(sweep) * abs(radius) / v
+        seg = Segment(kind, dur, v, v / radius)
+    elif kind == "twist":
+        seg = Segment("twist", r.num("duration_s", lo=0, lo_open=True), r.num("speed_m_s", lo=0),
+                      math.radians(r.num("omega_deg_s", 0.0)))
+    else:  # sine
+        seg = Segment("sine", r.num("duration_s", lo=0, lo_open=True), r.num("speed_m_s", lo=0),
+                      math.radians(r.num("omega_deg_s", 0.0)), math.radians(r.num("omega_amp_deg_s")),
+                      r.num("period_s", lo=0, lo_open=True))
+    r.done()
+    return seg
+
+
+# --------------------------------------------------------------------------------------
+# Formations
+# --------------------------------------------------------------------------------------
+
+@dataclass
+class Edge:
+    follower: int
+    leader: int
+    l: float      #: [m]
+    phi: float    #: [rad] in [0, 2 pi)
+
+
+SHAPES = ("diamond", "triangle", "column", "line", "wedge", "grid")
+
+
+def shape_edges(shape: str, ids: list[int], spacing: float, angle_deg: float = 30.0, cols: int = 0) -> list[Edge]:
+    """Leader-follower trees of the named shapes; ids[0] leads."""
+    r = math.radians
+    e: list[Edge] = []
+    n = len(ids)
+    if shape == "diamond":        # Fig. 6: 2 and 3 behind 1, 4 behind 2 (a chain)
+        e = [Edge(ids[1], ids[0], spacing, r(150)), Edge(ids[2], ids[0], spacing, r(210)),
+             Edge(ids[3], ids[1], spacing, r(210))]
+    elif shape == "triangle":
+        e = [Edge(ids[1], ids[0], spacing, r(150)), Edge(ids[2], ids[0], spacing, r(210))]
+    elif shape == "column":
+        e = [Edge(ids[k], ids[k - 1], spacing, r(180)) for k in range(1, n)]
+    elif shape in ("line", "wedge"):   # alternate left and right arms, each a chain
+        left, right = ids[0], ids[0]
+        phl, phr = (r(90), r(270)) if shape == "line" else (r(180 - angle_deg), r(180 + angle_deg))
+        for k in range(1, n):
+            if k % 2:
+                e.append(Edge(ids[k], left, spacing, phl))
+                left = ids[k]
+            else:
+                e.append(Edge(ids[k], right, spacing, phr))
+                right = ids[k]
+    elif shape == "grid":             # front row a line abreast, everyone else follows the robot ahead
+        cols = cols or int(math.ceil(math.sqrt(n)))
+        front = ids[:cols]
+        e = shape_edges("line", front, spacing)
+        order = [front[0]] + front[1::2][::-1] + front[2::2]   # not needed for edges, kept simple
+        del order
+        for k in range(cols, n):
+            e.append(Edge(ids[k], ids[k - cols], spacing, r(180)))
+    return e
+
+
+_SHAPE_MIN = {"diamond": 4, "triangle": 3, "column": 2, "line": 2, "wedge": 2, "grid": 2}
+
+
+def _formation(value, file: str, key: str, ids_hint: list[int] | None) -> list[Edge]:
+    if isinstance(value, list):
+        edges = []
+        for k, item in enumerate(value):
+            r = Reader(item, file, f"{key}[{k}]")
+            f = r.num("follower", integer=True)
+            ld = r.num("leader", integer=True)
+            if f == ld:
+                r.fail("a robot cannot follow itself", "leader")
+            edges.append(Edge(f, ld, r.num("l_m", lo=0, lo_open=True), math.radians(r.num("phi_deg")) % (2 * math.pi)))
+            r.done()
+        if not edges:
+            raise UserError(f"{file}: {key}: the formation has no followers")
+        return edges
+    r = Reader(value, file, key)
+    shape = r.text("shape", choices=list(SHAPES))
+    if r.has("ids"):
+        ids = r.items("ids")
+        if not all(isinstance(i, int) and not isinstance(i, bool) for i in ids):
+            r.fail("expected a list of integer robot IDs", "ids")
+    elif r.has("n"):
+        ids = list(range(1, r.num("n", integer=True, lo=2) + 1))
+    elif ids_hint:
+        ids = list(ids_hint)
+    else:
+        r.fail("give the robots as ids: [...] or their number as n", "ids")
+    if len(ids) < _SHAPE_MIN[shape] or (shape in ("diamond", "triangle") and len(ids) != _SHAPE_MIN[shape]):
+        r.fail(f"a {shape} needs {'exactly' if shape in ('diamond', 'triangle') else 'at least'} "
+               f"{_SHAPE_MIN[shape]} robots, got {len(ids)}", "ids")
+    if len(set(ids)) != len(ids):
+        r.fail("robot IDs repeat", "ids")
+    spacing = r.num("spacing_m", 1.0, lo=0, lo_open=True)
+    angle = r.num("angle_deg", 30.0, lo=0, lo_open=True, hi=90)
+    cols = r.num("cols", 0, integer=True, lo=0)
+    r.done()
+    return shape_edges(shape, ids, spacing, angle, cols)
+
+
+def _check_tree(edges: list[Edge], root: int, robots: set[int], file: str, key: str):
+    followers = [e.follower for e in edges]
+    dup = {f for f in followers if followers.count(f) > 1}
+    if dup:
+        raise UserError(f"{file}: {key}: robot {min(dup)} has more than one leader")
+    if root in followers:
+        raise UserError(f"{file}: {key}: the leader robot {root} cannot follow anyone")
+    parent = {e.follower: e.leader for e in edges}
+    for rb in robots:
+        if rb == root:
+            continue
+        if rb not in parent:
+            raise UserError(f"{file}: {key}: robot {rb} has no leader (every robot but {root} needs one)")
+        seen, x = set(), rb
+        while x != root:
+            if x in seen or x not in parent:
+                raise UserError(f"{file}: {key}: robot {rb} is not connected to the leader {root} "
+                                "(a loop or a missing link)")
+            seen.add(x)
+            x = parent[x]
+
+
+# --------------------------------------------------------------------------------------
+# The scenario
+# --------------------------------------------------------------------------------------
+
+@dataclass
+class Switch:
+    time: float          #: [s]
+    edges: list
+
+
+@dataclass
+class Initial:
+    poses: dict = field(default_factory=dict)   #: id -> (x, y, theta) [m, m, rad]
+    random: dict | None = None                  #: region for the robots not in poses
+    in_formation_offset: float | None = None    #: [m] start in the slots, +- this
+
+
+@dataclass
+class Avoidance:
+    enabled: bool = False
+    safe_distance: float = 0.65   #: [m] centre to centre (discs touch at 0.5)
+    horizon: float = 1.0          #: [s]
+    weight: float = 50.0          #: [1/m^2]
+
+
+@dataclass
+class OutputConfig:
+    gif: bool = True
+    gif_fps: float = 10.0        #: frames per second of the animation
+    gif_max_frames: int = 150
+    outline_every: float = 5.0   #: [s] robot outlines on the trajectory plot
+
+
+@dataclass
+class Scenario:
+    name: str
+    description: str
+    file: str
+    duration: float              #: [s]
+    period: float                #: [s] control period
+    substeps: int
+    seed: int
+    controller: str              #: spec, e.g. "refined" or "paper:m=1"
+    limits: ActuatorLimits
+    leader_id: int
+    leader_path: LeaderPath
+    leader_accel: float          #: [m/s^2] leader's speed profile
+    leader_alpha: float          #: [rad/s^2]
+    edges: list
+    switches: list
+    initial: Initial
+    sensor: MarkSensorConfig
+    comms: CommsConfig
+    tracker: TrackerConfig
+    avoidance: Avoidance
+    output: OutputConfig
+    source: dict                 #: the parsed YAML, for the record
+
+    @property
+    def robot_ids(self) -> list[int]:
+        ids = {self.leader_id}
+        for e in self.edges:
+            ids |= {e.follower, e.leader}
+        return sorted(ids)
+
+    @property
+    def follower_ids(self) -> list[int]:
+        return [i for i in self.robot_ids if i != self.leader_id]
+
+    def phases(self):
+        """[(start [s], edges)] in time order, the first at 0."""
+        return [(0.0, self.edges)] + [(s.time, s.edges) for s in self.switches]
+
+
+def parse(data, file: str = "<scenario>") -> Scenario:
+    top = Reader(data, file)
+    name = top.text("name", Path(file).stem)
+    desc = top.text("description", "")
+    duration = top.num("duration_s", lo=0, lo_open=True)
+    period = top.num("period_s", 0.1, lo=0.005, hi=1.0)
+    substeps = top.num("substeps", 10, integer=True, lo=1, hi=1000)
+    seed = top.num("seed", 1, integer=True, lo=0)
+    controller = top.text("controller", "refined")
+    try:
+        parse_spec(controller)
+    except UserError as exc:
+        top.fail(str(exc).split(": ", 1)[-1], "controller")
+
+    lr = top.sub("limits", {})
+    lim = ActuatorLimits(v_min=lr.num("v_min_m_s", 0.0, lo=0), v_max=lr.num("v_max_m_s", 0.6, lo=0, lo_open=True),
+                         omega_max=lr.num("omega_max_rad_s", 1.5, lo=0, lo_open=True),
+                         a_max=lr.num("a_max_m_s2", 0.5, lo=0, lo_open=True),
+                         alpha_max=lr.num("alpha_max_rad_s2", 3.0, lo=0, lo_open=True))
+    if lim.v_min >= lim.v_max:
+        lr.fail(f"must be below v_max_m_s ({lim.v_max}), got {lim.v_min}", "v_min_m_s")
+    lr.done()
+
+    le = top.sub("leader")
+    leader_id = le.num("id", integer=True)
+    path_items = le.items("path")
+    if not path_items:
+        le.fail("the path has no segments", "path")
+    segs = [_segment(Reader(it, file, f"leader.path[{k}]")) for k, it in enumerate(path_items)]
+    for k, s in enumerate(segs):
+        if s.v > lim.v_max + 1e-12:
+            raise UserError(f"{file}: leader.path[{k}].speed_m_s: {s.v} is above limits.v_max_m_s {lim.v_max}")
+        if abs(s.omega) + abs(s.omega_amp) > lim.omega_max + 1e-12:
+            raise UserError(f"{file}: leader.path[{k}]: turn rate {math.degrees(abs(s.omega) + abs(s.omega_amp)):.1f} "
+                            f"deg/s is above limits.omega_max_rad_s {lim.omega_max}")
+    accel = le.num("accel_m_s2", min(0.25, lim.a_max), lo=0, lo_open=True, hi=lim.a_max)
+    alpha = math.radians(le.num("alpha_deg_s2", min(60.0, math.degrees(lim.alpha_max)), lo=0, lo_open=True,
+                                hi=math.degrees(lim.alpha_max) + 1e-9))
+    le.done()
+
+    edges = _formation(top.raw("formation"), file, "formation", None)
+    robots = {leader_id} | {e.follower for e in edges} | {e.leader for e in edges}
+    _check_tree(edges, leader_id, robots, file, "formation")
+
+    switches = []
+    for k, it in enumerate(top.items("switches", [])):
+        sr = Reader(it, file, f"switches[{k}]")
+        t = sr.num("time_s", lo=0, lo_open=True)
+        if t >= duration:
+            sr.fail(f"is not before duration_s ({duration})", "time_s")
+        if switches and t <= switches[-1].time:
+            sr.fail("switch times must increase", "time_s")
+        sw_edges = _formation(sr.raw("formation"), file, f"switches[{k}].formation", sorted(robots, key=lambda i: (i != leader_id, i)))
+        sw_robots = {leader_id} | {e.follower for e in sw_edges} | {e.leader for e in sw_edges}
+        if sw_robots != robots:
+            sr.fail(f"must use the same robots as formation ({sorted(robots)}), got {sorted(sw_robots)}", "formation")
+        _check_tree(sw_edges, leader_id, robots, file, f"switches[{k}].formation")
+        sr.done()
+        switches.append(Switch(t, sw_edges))
+
+    ir = top.sub("initial", {})
+    init = Initial()
+    for k, it in enumerate(ir.items("poses", [])):
+        pr = Reader(it, file, f"initial.poses[{k}]")
+        rid = pr.num("id", integer=True)
+        if rid not in robots:
+            pr.fail(f"robot {rid} is not in the formation", "id")
+        if rid in init.poses:
+            pr.fail(f"robot {rid} is given twice", "id")
+        init.poses[rid] = (pr.num("x_m"), pr.num("y_m"), math.radians(pr.num("theta_deg", 0.0)))
+        pr.done()
+    if ir.has("random"):
+        rr = ir.sub("random")
+        init.random = {"x": rr.range2("x_m"), "y": rr.range2("y_m"),
+                       "theta": tuple(math.radians(a) for a in rr.range2("theta_deg", [-180.0, 180.0])),
+                       "min_separation": rr.num("min_separation_m", 0.7, lo=0)}
+        rr.done()
+    if ir.has("in_formation"):
+        fr = ir.sub("in_formation")
+        init.in_formation_offset = fr.num("offset_m", 0.0, lo=0)
+        fr.done()
+    if init.random is not None and init.in_formation_offset is not None:
+        ir.fail("give either random or in_formation, not both", "random")
+    missing = robots - set(init.poses) - {leader_id}
+    if missing and init.random is None and init.in_formation_offset is None:
+        ir.fail(f"no start for robot(s) {sorted(missing)}: list them under poses, or add random or in_formation")
+    ir.done()
+
+    sr = top.sub("sensor", {})
+    cams = None
+    if sr.has("cameras"):
+        cams = []
+        for k, it in enumerate(sr.items("cameras")):
+            cr = Reader(it, file, f"sensor.cameras[{k}]")
+            cams.append((math.radians(cr.num("yaw_deg")), math.radians(cr.num("fov_deg", lo=0, lo_open=True, hi=360))))
+            cr.done()
+        if not cams:
+            sr.fail("needs at least one camera", "cameras")
+    elif sr.has("fov_deg"):
+        cams = [(0.0, math.radians(sr.num("fov_deg", lo=0, lo_open=True, hi=360)))]
+    sensor = MarkSensorConfig(
+        sigma_distance_rel=sr.num("sigma_distance_rel", 0.01, lo=0),
+        sigma_bearing=math.radians(sr.num("sigma_bearing_deg", 0.2, lo=0)),
+        sigma_azimuth=math.radians(sr.num("sigma_azimuth_deg", 2.0, lo=0)),
+        max_range=sr.num("max_range_m", 6.0, lo=0, lo_open=True),
+        min_range=sr.num("min_range_m", 0.0, lo=0),
+        occlusion=sr.boolean("occlusion", True),
+        occluders_nearest=sr.num("occluders_nearest", 32, integer=True, lo=1),
+        dropout_prob=sr.num("dropout_prob", 0.02, lo=0, hi=1),
+        outlier_prob=sr.num("outlier_prob", 0.002, lo=0, hi=1))
+    if cams is not None:
+        sensor.cameras = cams
+    sr.done()
+
+    cr = top.sub("comms", {})
+    comms = CommsConfig(
+        mode=cr.text("mode", "on_change", choices=["on_change", "periodic"]),
+        threshold_v=cr.num("threshold_v_m_s", 0.01, lo=0),
+        threshold_omega=math.radians(cr.num("threshold_omega_deg_s", 0.5, lo=0)),
+        heartbeat=cr.num("heartbeat_s", 2.0, lo=0),
+        period=cr.num("period_s", period, lo=0, lo_open=True),
+        latency=cr.num("latency_s", 0.03, lo=0),
+        jitter=cr.num("jitter_s", 0.0, lo=0),
+        loss_prob=cr.num("loss_prob", 0.01, lo=0, hi=1))
+    cr.done()
+
+    tr = top.sub("tracker", {})
+    tracker = TrackerConfig(gain_position=tr.num("gain_position", 0.6, lo=0, lo_open=True, hi=1),
+                            gain_heading=tr.num("gain_heading", 0.15, lo=0, lo_open=True, hi=1),
+                            gate=tr.num("gate_m", 0.15, lo=0, lo_open=True),
+                            gate_heading=math.radians(tr.num("gate_heading_deg", 15.0, lo=0, lo_open=True)),
+                            reacquire_after=tr.num("reacquire_after", 3, integer=True, lo=1),
+                            lost_after=tr.num("lost_after_s", 10.0, lo=0, lo_open=True))
+    tr.done()
+
+    ar = top.sub("avoidance", {})
+    avoid = Avoidance(enabled=ar.boolean("enabled", False),
+                      safe_distance=ar.num("safe_distance_m", 0.65, lo=0, lo_open=True),
+                      horizon=ar.num("horizon_s", 1.0, lo=0, lo_open=True),
+                      weight=ar.num("weight", 50.0, lo=0))
+    ar.done()
+
+    orr = top.sub("output", {})
+    out = OutputConfig(gif=orr.boolean("gif", True), gif_fps=orr.num("gif_fps", 10.0, lo=0, lo_open=True, hi=50),
+                       gif_max_frames=orr.num("gif_max_frames", 150, integer=True, lo=2),
+                       outline_every=orr.num("outline_every_s", 5.0, lo=0, lo_open=True))
+    orr.done()
+    top.done()
+    return Scenario(name=name, description=desc, file=file, duration=duration, period=period,
+                    substeps=substeps, seed=seed, controller=controller, limits=lim, leader_id=leader_id,
+                    leader_path=LeaderPath(segs), leader_accel=accel, leader_alpha=alpha, edges=edges,
+                    switches=switches, initial=init, sensor=sensor, comms=comms, tracker=tracker,
+                    avoidance=avoid, output=out, source=data)
+
+
+def builtin_dir():
+    return resources.files("formation.sim") / "scenarios"
+
+
+def builtin_names() -> list[str]:
+    return sorted(p.name[:-5] for p in builtin_dir().iterdir() if p.name.endswith(".yaml"))
+
+
+def builtin_descriptions() -> dict[str, str]:
+    out = {}
+    for n in builtin_names():
+        data = yaml.safe_load((builtin_dir() / f"{n}.yaml").read_text())
+        out[n] = str(data.get("description", "")).strip().splitlines()[0] if data.get("description") else ""
+    return out
+
+
+def load(name_or_path: str) -> Scenario:
+    """A built-in scenario by name (``formation simulate --list``) or a YAML file path."""
+    p = Path(name_or_path)
+    if not p.suffix and not p.exists():
+        if name_or_path not in builtin_names():
+            raise UserError(f"{name_or_path}: no such built-in scenario (known: {', '.join(builtin_names())}) "
+                            "and no such file")
+        text = (builtin_dir() / f"{name_or_path}.yaml").read_text()
+        file = f"{name_or_path} (built-in)"
+    else:
+        if not p.is_file():
+            raise UserError(f"{name_or_path}: no such file")
+        try:
+            text = p.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UserError(f"{name_or_path}: cannot read: {exc}") from None
+        file = str(p)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise UserError(f"{file}: {where}invalid YAML: {problem}") from None
+    if data is None:
+        raise UserError(f"{file}: the file is empty")
+    return parse(data, file)
+
+
+def initial_poses(sc: Scenario, rng: np.random.Generator) -> dict[int, tuple[float, float, float]]:
+    """Start poses of every robot [m, m, rad]; the leader at the origin facing +x unless given."""
+    from formation.sim import geometry as geo  # noqa: PLC0415
+
+    poses = dict(sc.initial.poses)
+    poses.setdefault(sc.leader_id, (0.0, 0.0, 0.0))
+    if sc.initial.in_formation_offset is not None:
+        parent = {e.follower: e for e in sc.edges}
+        off = sc.initial.in_formation_offset
+
+        def place(rid):
+            if rid in poses:
+                return poses[rid]
+            e = parent[rid]
+            lp = place(e.leader)
+            xy = geo.slot_position(np.array([e.l, e.phi]))
+            p = geo.compose(np.array(lp), np.array([xy[0], xy[1], 0.0]))
+            poses[rid] = (float(p[0]), float(p[1]), float(p[2]))
+            return poses[rid]
+
+        for rid in sc.robot_ids:
+            place(rid)
+        for rid in sc.follower_ids:
+            if rid in sc.initial.poses:
+                continue
+            x, y, th = poses[rid]
+            poses[rid] = (x + rng.uniform(-off, off), y + rng.uniform(-off, off), th)
+    elif sc.initial.random is not None:
+        rnd = sc.initial.random
+        todo = [r for r in sc.robot_ids if r not in poses]
+        for rid in todo:
+            for _attempt in range(10000):
+                x, y = rng.uniform(*rnd["x"]), rng.uniform(*rnd["y"])
+                if all(math.hypot(x - p[0], y - p[1]) >= rnd["min_separation"] for p in poses.values()):
+                    break
+            else:
+                raise UserError(f"{sc.file}: initial.random: cannot place robot {rid} at least "
+                                f"{rnd['min_separation']} m from the others in that region")
+            poses[rid] = (x, y, rng.uniform(*rnd["theta"]))
+    return poses
