@@ -244,3 +244,28 @@ def test_tied_plans_break_to_lowest_index(fc):
     r = ctrl.step(*cpp_args(fc, a))
     mine = nc.numpy_cost(*a, r.accel, r.alpha, c)
     assert mine == pytest.approx(best["cost"], rel=1e-6)
+
+
+@pytest.mark.parametrize("overrides", [
+    dict(samples_v=11, samples_omega=31, weight_l=4.0, weight_phi=0.25, phi_as_arc=False,
+         terminal_weight=3.0, refine_levels=2, refine_samples=7, horizon=7),
+    dict(v_min=-0.2, v_max=0.4, omega_max=0.8, a_max=1.0, alpha_max=1.0, period=0.05,
+         horizon=12),
+    dict(method="PAPER", samples_v=5, samples_omega=41, horizon=4, weight_l=9.0,
+         terminal_weight=5.0),
+])
+def test_cpp_matches_numpy_on_other_configs(fc, overrides):
+    # Every config field reaches the search (no two swapped or ignored).
+    c = nc.make_config(overrides)
+    ctrl = fc.FormationController(cpp_config(fc, c))
+    L, LT, OT, S = nc.random_inputs(np.random.default_rng(31), 100, c)
+    bad = []
+    for i in range(len(L)):
+        a = (tuple(L[i]), tuple(LT[i]), tuple(OT[i]), tuple(S[i]))
+        r = ctrl.step(*cpp_args(fc, a))
+        best = nc.numpy_step(*a, c)["cost"]
+        mine = nc.numpy_cost(*a, r.accel, r.alpha, c)
+        got = ctrl.plan_cost(*cpp_args(fc, a), r.accel, r.alpha)
+        if not (abs(mine - best) <= 1e-3 * best + 1e-9 and abs(got - mine) <= 1e-9 * mine + 1e-15):
+            bad.append(f"{repro(a, c)}: C++ plan {mine!r} (plan_cost {got!r}), numpy best {best!r}")
+    assert not bad, f"{len(bad)} differ:\n" + "\n".join(bad[:8])
