@@ -144,7 +144,7 @@ def test_cmd_vel_drives_a_leader_and_bad_samples_are_dropped(tmp_path, participa
         assert p["cmd"]["v"] <= 0.5 and abs(p["cmd"]["omega"]) <= 1.0
     # The ramp down after the timeout respects a_max (0.5 m/s^2 at 0.05 s).
     v = [p["cmd"]["v"] for p in periods]
-    assert max(abs(b - a) for a, b in zip(v, v[1:])) <= 0.5 * 0.05 + 1e-9
+    assert max(abs(b - a) for a, b in zip(v, v[1:])) <= 0.5 * 0.05 + 1e-5
     assert any(e["event"] == "mode" and "cmd_vel_timeout" in e["detail"].split(" -> ")[1]
                for e in events[2:])
     # What the robot did is on its velocity topic too.

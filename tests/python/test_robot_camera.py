@@ -1,0 +1,212 @@
+"""Cameras end to end: image sequences of a leader at known poses drawn by the project's
+renderer (formation.render), played to the real follower binary as its camera, with a
+real leader binary publishing its velocity over Cyclone DDS on loopback.
+
+ - the leader's pose in the follower's frame, logged each period, matches the rendered
+   truth through the camera's mounting (x, y, yaw on the robot);
+ - the leader vanishes from the images: after safety.leader_lost_timeout_s the commanded
+   speed ramps to zero within the acceleration limits;
+ - the leader process is killed: its liveliness is lost and the follower stops the same way.
+
+Skips only if formation.render (or the formation_cpp module it draws marks with) cannot be
+imported; everything else missing is a failure.
+"""
+import math
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from robot_helpers import (EXAMPLE_CONFIG_DIR, Robot, cyclone_config, dds_domain, leader_config,
+                           read_log, wait_for, write_config)
+
+render = pytest.importorskip("formation.render", reason="formation.render is not available")
+fc = pytest.importorskip("formation_cpp", reason="formation_cpp (for formation.render) is not built")
+import cv2  # noqa: E402
+
+PERIOD = 0.1
+A_MAX, ALPHA_MAX = 0.5, 3.0
+MOUNT = (0.10, 0.05, math.radians(10.0))  # camera x, y, yaw on the follower
+# Leader poses in the follower's body frame (the follower sits at the world origin).
+POSES = [(1.2, 0.10, 0.0), (1.0, -0.15, 0.25), (1.5, 0.25, -0.3), (0.9, 0.05, 0.1)]
+HOLD = 5      # frames per pose
+EMPTY = 30    # frames without the leader at the end
+
+
+def camera_info(path: Path):
+    path.write_text("""image_width: 640
+image_height: 480
+camera_name: test
+camera_matrix: {rows: 3, cols: 3, data: [525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1]}
+distortion_model: plumb_bob
+distortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}
+""")
+    return path
+
+
+def scene_with(spec, poses):
+    scene = render.Scene()
+    scene.cam_x, scene.cam_y, scene.cam_yaw = MOUNT
+    scene.cam_z = spec.base_height_m + 0.5 * spec.height_m
+    scene.noise = 1.0
+    for x, y, th in poses:
+        scene.robots.append(render.Robot(id=1, x=x, y=y, theta=th))
+    return scene
+
+
+def render_sequence(folder: Path, spec, poses, hold, empty):
+    """frame_0000.png ...: each pose `hold` times, then `empty` frames without a leader.
+    Each distinct image is drawn once; repeats are links to it."""
+    folder.mkdir()
+    n = 0
+
+    def emit(img_path, times):
+        nonlocal n
+        for _ in range(times):
+            os.link(img_path, folder / f"frame_{n:04d}.png")
+            n += 1
+
+    truths = []
+    for i, pose in enumerate(poses):
+        img, truth = render.render(scene_with(spec, [pose]), spec)
+        assert truth[0]["in_image"]
+        p = folder.parent / f"pose_{i}.png"
+        cv2.imwrite(str(p), img)
+        emit(p, hold)
+        truths.append(truth[0])
+    if empty:
+        img, _ = render.render(scene_with(spec, []), spec)
+        p = folder.parent / "empty.png"
+        cv2.imwrite(str(p), img)
+        emit(p, empty)
+    return truths
+
+
+def follower_config(tmp_path, frames: Path, xml: Path):
+    return {
+        "robot": {"id": 2, "role": "follower", "period_s": PERIOD},
+        "follower": {"leader_id": 1, "slot": {"l_m": 0.8, "phi_deg": 180},
+                     "mark_spec": str(EXAMPLE_CONFIG_DIR / "mark.json")},
+        "limits": {"v_min": 0.0, "v_max": 0.6, "omega_max": 1.5, "a_max": A_MAX,
+                   "alpha_max": ALPHA_MAX},
+        "controller": {"horizon": 10, "samples_v": 21, "samples_omega": 21},
+        "cameras": [{"name": "front", "source": str(frames / "frame_%04d.png"),
+                     "camera_info": str(camera_info(tmp_path / "camera.yaml")),
+                     "mount": {"x_m": MOUNT[0], "y_m": MOUNT[1],
+                               "yaw_deg": math.degrees(MOUNT[2])}}],
+        "drive": {"driver": "null", "wheel_radius_m": 0.05, "wheel_separation_m": 0.3,
+                  "max_wheel_turns_s": 5.0},
+        "safety": {"leader_lost_timeout_s": 0.3, "velocity_stale_s": 2.5},
+        "communication": {"enabled": True, "domain": dds_domain(), "cyclone_config": str(xml),
+                          "liveliness_lease_s": 1.0},
+        "log": {"path": str(tmp_path / "follower.jsonl"), "flush_interval_s": 0.2},
+    }
+
+
+def start_leader(tmp_path, xml):
+    cfg = leader_config(
+        tmp_path,
+        leader={"source": "script", "loop": True, "script": [{"v": 0.2, "omega": 0.0,
+                                                              "duration_s": 100.0}]},
+        communication={"enabled": True, "domain": dds_domain(), "cyclone_config": str(xml),
+                       "liveliness_lease_s": 1.0},
+        log={"path": str(tmp_path / "leader.jsonl"), "flush_interval_s": 0.2})
+    return Robot(write_config(tmp_path / "leader.yaml", cfg), "--dry-run")
+
+
+def wrap(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def check_ramp(periods):
+    """Consecutive commands never differ by more than the acceleration window."""
+    for a, b in zip(periods, periods[1:]):
+        assert abs(b["cmd"]["v"] - a["cmd"]["v"]) <= A_MAX * PERIOD + 1e-5, (a["k"], b["k"])
+        assert abs(b["cmd"]["omega"] - a["cmd"]["omega"]) <= ALPHA_MAX * PERIOD + 1e-5  # log: 6 digits
+
+
+def test_leader_at_known_poses_then_vanishes(tmp_path):
+    spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
+    frames = tmp_path / "frames"
+    render_sequence(frames, spec, POSES, HOLD, EMPTY)
+    xml = cyclone_config(tmp_path)
+    log = tmp_path / "follower.jsonl"
+    with start_leader(tmp_path, xml) as leader:
+        time.sleep(0.5)  # the leader's velocity is waiting (transient-local) when we start
+        with Robot(write_config(tmp_path / "follower.yaml",
+                                follower_config(tmp_path, frames, xml))) as follower:
+            def stopped():
+                if not log.exists():
+                    return False
+                periods, _ = read_log(log)
+                return len(periods) > len(POSES) * HOLD + 10 and periods[-1]["cmd"]["v"] == 0.0 \
+                    and periods[-1]["mode"] == "leader_lost"
+            assert wait_for(stopped, 60.0), follower.stderr
+            rc = follower.stop()
+        assert leader.stop() == 0
+    assert rc == 0, follower.stderr
+    periods, events = read_log(log)
+    # Frame k is shown in period k (one image per period).
+    n_seen = len(POSES) * HOLD
+    for p in periods[:n_seen]:
+        x, y, th = POSES[p["k"] // HOLD]
+        dets = [d for d in p["detections"] if d["id"] == 1]
+        assert dets and p["leader"]["seen"], p["k"]
+        L = p["leader"]
+        rng = math.hypot(x, y)
+        assert abs(L["x"] - x) < 0.02 * rng + 0.01, (p["k"], L, (x, y, th))
+        assert abs(L["y"] - y) < 0.02 * rng + 0.01, (p["k"], L, (x, y, th))
+        assert abs(wrap(L["theta"] - th)) < math.radians(4.0), (p["k"], L, (x, y, th))
+    # The follower ran its controller on the leader's velocity from DDS.
+    running = [p for p in periods[:n_seen] if p["mode"] == "ok"]
+    assert len(running) >= n_seen - 5
+    assert all(p["control"]["status"] == "ok" for p in running)
+    assert any(abs(p["leader"]["v"] - 0.2) < 1e-9 for p in running)
+    assert max(p["cmd"]["v"] for p in running) > 0.1  # it did move towards the slot
+    # The leader vanishes: coasting up to the timeout, then ramping to zero within limits.
+    gone = periods[n_seen:]
+    assert all(not p["leader"]["seen"] for p in gone)
+    lost_at = next(p for p in gone if p["mode"] == "leader_lost")
+    assert lost_at["leader"]["unseen_s"] > 0.3 - 1e-9
+    assert lost_at["k"] - n_seen <= 0.3 / PERIOD + 2
+    check_ramp(periods)
+    after = [p for p in gone if p["k"] >= lost_at["k"]]
+    v = [p["cmd"]["v"] for p in after]
+    assert all(b <= a + 1e-12 for a, b in zip(v, v[1:]))  # only decelerating
+    assert v[-1] == 0.0 and after[-1]["cmd"]["omega"] == 0.0
+    assert all("control" not in p for p in after)  # the controller is not consulted
+    for p in periods:
+        assert math.isfinite(p["cmd"]["v"]) and math.isfinite(p["cmd"]["omega"])
+        assert 0.0 <= p["cmd"]["v"] <= 0.6 and abs(p["cmd"]["omega"]) <= 1.5
+    assert any(e["event"] == "mode" and e["detail"].endswith("-> leader_lost") for e in events)
+
+
+def test_dead_leader_loses_liveliness_and_follower_stops(tmp_path):
+    spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
+    frames = tmp_path / "frames"
+    render_sequence(frames, spec, POSES[:1], 1, 0)  # one image, held for the whole run
+    xml = cyclone_config(tmp_path)
+    log = tmp_path / "follower.jsonl"
+    leader = start_leader(tmp_path, xml)
+    with leader, Robot(write_config(tmp_path / "follower.yaml",
+                                    follower_config(tmp_path, frames, xml))) as follower:
+        def mode_is(m, n=1):
+            if not log.exists():
+                return False
+            periods, _ = read_log(log)
+            return len(periods) >= n and periods[-1]["mode"] == m
+        assert wait_for(lambda: mode_is("ok", 10), 30.0), follower.stderr
+        leader.proc.send_signal(signal.SIGKILL)  # no goodbye: only the lease tells
+        leader.wait(10)
+        assert wait_for(lambda: mode_is("liveliness_lost"), 15.0), follower.stderr
+        assert wait_for(lambda: read_log(log)[0][-1]["cmd"]["v"] == 0.0, 10.0)
+        rc = follower.stop()
+    assert rc == 0, follower.stderr
+    periods, events = read_log(log)
+    check_ramp(periods)
+    lost = [p for p in periods if p["mode"] == "liveliness_lost"]
+    assert lost and all(p["leader"]["seen"] for p in lost)  # still in view, yet stopping
+    assert lost[-1]["dds"]["n_liveliness_lost"] >= 1
+    assert lost[-1]["cmd"] == {"v": 0, "omega": 0}
