@@ -306,6 +306,9 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
         driver->close();
         backoff = std::min(2.0 * backoff, cfg.drive.retry_max);
         next_retry = t + backoff;
+        char next[48];
+        std::snprintf(next, sizeof next, " (next try in %.2f s)", backoff);
+        event(t, "driver_retry", st.error + next);
       }
     }
     if (!driver_ok && t - fault_since > cfg.drive.error_exit_after) {

@@ -1,6 +1,9 @@
 """formation-robot's command line: --help, --version, --check, and bad configs (exit 2,
 the message names the key)."""
+import signal
 import subprocess
+
+import pytest
 
 from robot_helpers import (EXAMPLE_CONFIG_DIR, Robot, leader_config, read_log, robot_binary,
                            run_check, write_config)
@@ -48,7 +51,8 @@ def test_bad_config_exits_2_naming_the_key(tmp_path):
     assert missing.returncode == 2 and "nope.yaml" in missing.stderr
 
 
-def test_sigterm_gives_zero_command_and_exit_0(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_signal_gives_zero_command_and_exit_0(tmp_path, sig):
     cfg = write_config(tmp_path / "leader.yaml", leader_config(tmp_path))
     with Robot(cfg, "--dry-run") as robot:
         log = tmp_path / "robot.jsonl"
@@ -61,7 +65,7 @@ def test_sigterm_gives_zero_command_and_exit_0(tmp_path):
 
         import robot_helpers
         assert robot_helpers.wait_for(moving, 10.0), robot.stderr
-        rc = robot.stop()
+        rc = robot.stop(sig)
     assert rc == 0, robot.stderr
     periods, events = read_log(log)
     stop = events[-1]

@@ -119,3 +119,16 @@ def test_pulled_cable_retries_then_exits_3(tmp_path):
     faulted = [p for p in periods if not p["driver"]["ok"]]
     assert faulted and all(p["cmd"] == {"v": 0, "omega": 0} for p in faulted)
     assert all(p["mode"] == "driver_fault" for p in faulted[1:])
+
+
+def test_missing_port_retries_then_exits_3(tmp_path):
+    cfg = write_config(tmp_path / "leader.yaml",
+                       ascii_config(tmp_path, str(tmp_path / "no_such_tty"), error_exit_s=0.8,
+                                    retry_initial_s=0.1, retry_max_s=0.4))
+    with Robot(cfg) as robot:
+        rc = robot.wait(timeout=15)
+    assert rc == 3, robot.stderr
+    assert "no_such_tty" in robot.stderr
+    periods, events = read_log(tmp_path / "robot.jsonl")
+    assert all(p["cmd"] == {"v": 0, "omega": 0} and not p["driver"]["ok"] for p in periods)
+    assert [e["event"] for e in events][-2:] == ["driver_failed", "stop"]
