@@ -75,7 +75,7 @@ def run(seconds: float, out_dir: Path):
 
     import robot_helpers as rh
     from test_robot_camera import POSES, follower_config, render_sequence
-    from test_robot_can import NODES, OdrivePeer, can_config, odrive_dbc
+    from test_robot_can import OdrivePeer, can_config, odrive_dbc
 
     spec = fc.MarkSpec.from_json(str(rh.EXAMPLE_CONFIG_DIR / "mark.json"))
     frames = out_dir / "frames"

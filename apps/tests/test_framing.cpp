@@ -145,11 +145,13 @@ TEST(OdriveCan, ProtocolWithFakeBusAndClock) {
   OdriveCanDriver drv(cfg, std::move(bus_owned), [&] { return now; });
 
   ASSERT_TRUE(drv.open().ok);
-  // Zero then closed loop for each axis.
-  ASSERT_EQ(bus->sent.size(), 4u);
-  EXPECT_EQ(bus->sent[1].id, cansimple::frame_id(3, cansimple::kSetAxisState));
-  EXPECT_EQ(bus->sent[1].data[0], 8);
-  EXPECT_EQ(bus->sent[3].id, cansimple::frame_id(4, cansimple::kSetAxisState));
+  // Velocity control + passthrough, zero, then closed loop, for each axis.
+  ASSERT_EQ(bus->sent.size(), 6u);
+  EXPECT_EQ(slcan::encode(bus->sent[0]), "t06B80200000001000000\r");  // node 3, 0x0B: 2, 1
+  EXPECT_EQ(bus->sent[1].id, 0x06Du);
+  EXPECT_EQ(bus->sent[2].id, cansimple::frame_id(3, cansimple::kSetAxisState));
+  EXPECT_EQ(bus->sent[2].data[0], 8);
+  EXPECT_EQ(bus->sent[5].id, cansimple::frame_id(4, cansimple::kSetAxisState));
 
   bus->inbox.push_back(heartbeat(3, 0, 8));
   bus->inbox.push_back(heartbeat(4, 0, 8));

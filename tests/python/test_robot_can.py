@@ -101,6 +101,9 @@ def test_cansimple_over_slcan(tmp_path):
     names = [n for n, _ in peer.frames]
     for node in NODES:
         states = [s["Axis_Requested_State"] for _, s in peer.named("Set_Axis_State", node)]
+        # Velocity control with passthrough input, set before closed loop.
+        modes = peer.named("Set_Controller_Mode", node)
+        assert modes and modes[0][1]["Control_Mode"] == 2 and modes[0][1]["Input_Mode"] == 1
         # Closed loop at start, idle at exit.
         assert states[0] == 8 and states[-1] == 1, states
         # The last velocity before idle is zero.

@@ -69,8 +69,10 @@ def test_odrive_ascii_on_a_pty(tmp_path):
         peer.close()
     assert rc == 0, robot.stderr
     lines = peer.lines
-    # Start-up: zero, watchdog timeout, feed, enable, closed loop: for both axes.
+    # Start-up: velocity mode, zero, watchdog timeout, feed, enable, closed loop, per axis.
     for axis in (0, 1):
+        assert f"w axis{axis}.controller.config.control_mode 2" in lines  # velocity control
+        assert f"w axis{axis}.controller.config.input_mode 1" in lines    # passthrough
         assert f"w axis{axis}.config.watchdog_timeout 0.500" in lines
         assert f"u {axis}" in lines
         assert f"w axis{axis}.config.enable_watchdog 1" in lines

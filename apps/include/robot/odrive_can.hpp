@@ -19,10 +19,13 @@ enum Cmd : uint32_t {
   kEstop = 0x02,
   kSetAxisState = 0x07,     //!< u32 requested state
   kGetEncoderEstimates = 0x09,
+  kSetControllerMode = 0x0B,  //!< u32 control mode, u32 input mode
   kSetInputVel = 0x0D,      //!< float32 turns/s, float32 torque feed-forward [Nm]
   kClearErrors = 0x18,
 };
 enum AxisState : uint32_t { kIdle = 1, kClosedLoop = 8 };
+enum ControlMode : uint32_t { kVelocityControl = 2 };
+enum InputMode : uint32_t { kPassthrough = 1 };
 
 constexpr uint32_t frame_id(int node, uint32_t cmd) noexcept {
   return (static_cast<uint32_t>(node) & 0x3Fu) << 5 | (cmd & 0x1Fu);
@@ -32,6 +35,7 @@ constexpr uint32_t cmd_of(uint32_t id) noexcept { return id & 0x1Fu; }
 
 CanFrame set_input_vel(int node, float turns_s, float torque_ff = 0.0f) noexcept;
 CanFrame set_axis_state(int node, uint32_t state) noexcept;
+CanFrame set_controller_mode(int node, uint32_t control_mode, uint32_t input_mode) noexcept;
 CanFrame clear_errors(int node) noexcept;
 
 struct Heartbeat {

@@ -1,6 +1,6 @@
 //! ODrive over its USB/UART ASCII protocol. Each period: `v <axis> <turns/s> 0` for both
-//! axes (a velocity command also feeds the watchdog). At open: watchdog timeout set and
-//! enabled, then closed-loop control requested, so that the motors stop by themselves
+//! axes (a velocity command also feeds the watchdog). At open: velocity control with
+//! passthrough input, watchdog timeout set and enabled, then closed-loop control requested, so that the motors stop by themselves
 //! if this process dies. At shutdown: zero velocity, then idle.
 #include "robot/odrive_ascii.hpp"
 
@@ -54,6 +54,9 @@ class OdriveAsciiDriver final : public MotorDriver {
     if (!port_.open(cfg_.port, cfg_.baud)) return DriverStatus::Fail(port_.error());
     std::string out;
     for (int axis : cfg_.axes) {
+      // Velocity control, setpoint passed through (the app ramps), zero, watchdog, closed loop.
+      out += write_property(axis, "controller.config.control_mode", "2", cfg_.checksum);
+      out += write_property(axis, "controller.config.input_mode", "1", cfg_.checksum);
       out += velocity(axis, 0.0, cfg_.checksum);
       if (cfg_.watchdog_timeout > 0.0) {
         char b[32];

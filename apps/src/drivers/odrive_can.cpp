@@ -36,6 +36,15 @@ CanFrame set_axis_state(int node, uint32_t state) noexcept {
   return f;
 }
 
+CanFrame set_controller_mode(int node, uint32_t control_mode, uint32_t input_mode) noexcept {
+  CanFrame f;
+  f.id = frame_id(node, kSetControllerMode);
+  f.len = 8;
+  put_u32(f.data, control_mode);
+  put_u32(f.data + 4, input_mode);
+  return f;
+}
+
 CanFrame clear_errors(int node) noexcept {
   CanFrame f;
   f.id = frame_id(node, kClearErrors);
@@ -76,7 +85,10 @@ DriverStatus OdriveCanDriver::open() {
     a.reached_closed_loop = false;
     // After a fault, the retry clears the axis errors first (the fault was logged).
     if (opened_once_ && !bus_->send(clear_errors(a.node))) return DriverStatus::Fail(bus_->error());
-    if (!bus_->send(set_input_vel(a.node, 0.0f)) ||
+    // Velocity control with the setpoint passed through (the ramp is ours), zero, then
+    // closed loop.
+    if (!bus_->send(set_controller_mode(a.node, kVelocityControl, kPassthrough)) ||
+        !bus_->send(set_input_vel(a.node, 0.0f)) ||
         !bus_->send(set_axis_state(a.node, kClosedLoop)))
       return DriverStatus::Fail(bus_->error());
   }
