@@ -204,6 +204,7 @@ void bind_vision(py::module_& m) {
       .def_readwrite("min_dominance", &DetectorConfig::min_dominance)
       .def_readwrite("min_height_px", &DetectorConfig::min_height_px)
       .def_readwrite("min_id_margin", &DetectorConfig::min_id_margin)
+      .def_readwrite("max_id_rms", &DetectorConfig::max_id_rms)
       .def_readwrite("max_width_mismatch", &DetectorConfig::max_width_mismatch)
       .def_readwrite("min_azimuth_inliers", &DetectorConfig::min_azimuth_inliers);
 
@@ -227,6 +228,7 @@ void bind_vision(py::module_& m) {
            py::arg("image"),
            "Detections in an H x W x 3 uint8 BGR image (C-contiguous; not copied).")
       .def_property_readonly("last_time", &MarkDetector::last_time, "[s] time of the last detect()")
+      .def_property_readonly("reject_counts", [](const MarkDetector& d) { auto& r = d.reject_counts(); return std::vector<int>(r.begin(), r.end()); })
       .def_property_readonly("camera", &MarkDetector::camera)
       .def_property_readonly("spec", &MarkDetector::spec);
 }

@@ -15,9 +15,6 @@ namespace formation {
 
 namespace {
 
-constexpr int kSimdFloats = 8;  // one AVX register of floats; lanes are padded to this
-
-int pad_lanes(int n) { return (n + kSimdFloats - 1) / kSimdFloats * kSimdFloats; }
 
 template <typename T>
 std::string describe(const char* field, T value, const char* problem) {
@@ -101,8 +98,8 @@ FormationController::FormationController(const ControllerConfig& config) : confi
     config_.refine_levels = 0;
   }
   const int m = config_.horizon;
-  const int n_max = std::max({config_.samples_v, config_.samples_omega, config_.refine_samples});
-  lanes_ = pad_lanes(n_max);
+  const int pa_max = kernel::pad(std::max(config_.samples_v, config_.refine_samples));
+  const int pw_max = kernel::pad(std::max(config_.samples_omega, config_.refine_samples));
   leader_x_.assign(m, 0.0f);
   leader_y_.assign(m, 0.0f);
   leader_c_.assign(m, 0.0f);
@@ -111,28 +108,28 @@ FormationController::FormationController(const ControllerConfig& config) : confi
   // eq. (8): the terminal term plus the mean of the m - 1 intermediate ones.
   for (int i = 0; i + 1 < m; ++i) step_w_[i] = static_cast<float>(1.0 / (m - 1));
   step_w_[m - 1] = static_cast<float>(config_.terminal_weight);
-  // [step][lane] tables; an omega lane's arcs are a column with stride lanes_.
-  v_seq_.assign(static_cast<std::size_t>(m) * lanes_, 0.0f);
-  arc_dx_.assign(static_cast<std::size_t>(m) * lanes_, 0.0f);
-  arc_dy_.assign(static_cast<std::size_t>(m) * lanes_, 0.0f);
-  acc_x_.assign(lanes_, 0.0f);
-  acc_y_.assign(lanes_, 0.0f);
-  acc_cost_.assign(lanes_, 0.0f);
-  grid_a_.assign(config_.samples_v, 0.0f);
-  grid_w_.assign(config_.samples_omega, 0.0f);
+  box_v_lo_.assign(m, 0.0f);
+  box_v_hi_.assign(m, 0.0f);
+  box_w_lo_.assign(m, 0.0f);
+  box_w_hi_.assign(m, 0.0f);
+  head_.assign(pw_max, 0.0f);
+  plan_v_.assign(static_cast<std::size_t>(m) * pa_max, 0.0f);
+  plan_dx_.assign(static_cast<std::size_t>(m) * pw_max, 0.0f);
+  plan_dy_.assign(static_cast<std::size_t>(m) * pw_max, 0.0f);
+  acc_x_.assign(static_cast<std::size_t>(pw_max) * pa_max, 0.0f);
+  acc_y_.assign(static_cast<std::size_t>(pw_max) * pa_max, 0.0f);
+  acc_cost_.assign(static_cast<std::size_t>(pw_max) * pa_max, 0.0f);
+  // Per-axis grids padded to whole blocks, the padding repeating the last value.
+  grid_a_.assign(kernel::pad(config_.samples_v), static_cast<float>(config_.limits.a_max));
+  grid_w_.assign(kernel::pad(config_.samples_omega), static_cast<float>(config_.limits.alpha_max));
   for (int k = 0; k < config_.samples_v; ++k)
     grid_a_[k] = static_cast<float>(config_.limits.a_max *
                                     (-1.0 + 2.0 * k / (config_.samples_v - 1)));
   for (int k = 0; k < config_.samples_omega; ++k)
     grid_w_[k] = static_cast<float>(config_.limits.alpha_max *
                                     (-1.0 + 2.0 * k / (config_.samples_omega - 1)));
-  ref_a_.assign(config_.refine_samples, 0.0f);
-  ref_w_.assign(config_.refine_samples, 0.0f);
-  head_.assign(lanes_, 0.0f);
-  box_v_lo_.assign(m, 0.0f);
-  box_v_hi_.assign(m, 0.0f);
-  box_w_lo_.assign(m, 0.0f);
-  box_w_hi_.assign(m, 0.0f);
+  ref_a_.assign(kernel::pad(config_.refine_samples), 0.0f);
+  ref_w_.assign(kernel::pad(config_.refine_samples), 0.0f);
 }
 
 Twist2 FormationController::velocity_at(const Twist2& own_twist, double accel, double alpha,
@@ -208,15 +205,10 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
                                      int n_w, int* best_a, int* best_w,
                                      float* best_cost) noexcept {
   const int m = config_.horizon;
-  const int lanes = pad_lanes(n_a);
-  // Speeds per linear-acceleration lane and unit-speed arcs per angular-acceleration lane
-  // (eq. 10, eq. 4): the trig is n_w * m evaluations, shared by every linear acceleration.
   kernel::PlanArgs p;
   p.steps = m;
   p.n_a = n_a;
-  p.lanes_a = lanes;
   p.n_w = n_w;
-  p.stride_w = lanes_;
   p.accels = accels;
   p.alphas = alphas;
   p.v_lo = box_v_lo_.data(); p.v_hi = box_v_hi_.data();
@@ -224,17 +216,20 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
   p.v0 = static_cast<float>(v0_);
   p.w0 = static_cast<float>(w0_);
   p.dt = static_cast<float>(config_.period);
-  p.v_seq = v_seq_.data();
-  p.arc_dx = arc_dx_.data();
-  p.arc_dy = arc_dy_.data();
+  p.v = plan_v_.data();
+  p.dx = plan_dx_.data();
+  p.dy = plan_dy_.data();
   p.head = head_.data();
   kernel::fill_plans(p);
 
-  kernel::GridArgs g;
+  kernel::ScoreArgs g;
   g.steps = m;
-  g.lanes = lanes;
-  g.v_seq = v_seq_.data();
-  g.arc_stride = lanes_;
+  g.n_w = n_w;
+  g.pa = kernel::pad(n_a);
+  g.pw = kernel::pad(n_w);
+  g.v = plan_v_.data();
+  g.dx = plan_dx_.data();
+  g.dy = plan_dy_.data();
   g.lx = leader_x_.data(); g.ly = leader_y_.data();
   g.lc = leader_c_.data(); g.ls = leader_s_.data();
   g.step_w = step_w_.data();
@@ -243,13 +238,12 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
   g.w_l = static_cast<float>(wl_);
   g.w_phi = static_cast<float>(phi_scale2_);
   g.x = acc_x_.data(); g.y = acc_y_.data(); g.cost = acc_cost_.data();
+  kernel::score_plans(g);
   for (int j = 0; j < n_w; ++j) {
-    g.arc_dx = &arc_dx_[j];
-    g.arc_dy = &arc_dy_[j];
-    kernel::score_lanes(g);
+    const float* row = &acc_cost_[static_cast<std::size_t>(j) * g.pa];
     for (int k = 0; k < n_a; ++k) {
-      if (acc_cost_[k] < *best_cost) {
-        *best_cost = acc_cost_[k];
+      if (row[k] < *best_cost) {
+        *best_cost = row[k];
         *best_a = k;
         *best_w = j;
       }
@@ -327,9 +321,12 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
     double h_w = 2.0 * lim.alpha_max / (config_.samples_omega - 1);
     const int n = config_.refine_samples;
     for (int level = 0; level < config_.refine_levels; ++level) {
-      // n points spanning +-1 cell of the previous level around the best so far.
-      for (int k = 0; k < n; ++k) {
-        const double f = -1.0 + 2.0 * k / (n - 1);
+      // Each level searches n x n points centred on the best so far, spanning the
+      // previous level's cell (+-1/2 of its spacing): the spacing shrinks by n - 1.
+      h_a /= (n - 1);
+      h_w /= (n - 1);
+      for (int k = 0; k < static_cast<int>(ref_a_.size()); ++k) {
+        const double f = std::min(k, n - 1) - 0.5 * (n - 1);  // padding: last point
         ref_a_[k] = static_cast<float>(clamp(a_best + f * h_a, -lim.a_max, lim.a_max));
         ref_w_[k] = static_cast<float>(clamp(w_best + f * h_w, -lim.alpha_max, lim.alpha_max));
       }
@@ -342,8 +339,6 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
         a_best = ref_a_[ba];
         w_best = ref_w_[bw];
       }
-      h_a *= 2.0 / (n - 1);
-      h_w *= 2.0 / (n - 1);
     }
   }
 

@@ -1,62 +1,70 @@
 #pragma once
 // The controller's candidate loop, compiled once per instruction set and chosen at run
-// time (x86-64: AVX2+FMA when the CPU has it, else the SSE2 baseline; other
-// architectures: their baseline, e.g. NEON on aarch64). Internal to the core.
+// time (x86-64: AVX-512, AVX2+FMA or the SSE2 baseline; other architectures: their
+// baseline, e.g. NEON on aarch64). Internal to the core.
 
 namespace formation {
 namespace kernel {
 
-// Scores constant-acceleration plans that share one angular-acceleration lane: one
-// linear-acceleration candidate per float lane (lanes padded to a multiple of 8).
-struct GridArgs {
-  int steps = 0;              // horizon m
-  int lanes = 0;              // multiple of 8
-  const float* v_seq = nullptr;   // [step][lane] v(k+i)
-  const float* arc_dx = nullptr;  // [step * arc_stride] unit-speed displacement of this omega lane
-  const float* arc_dy = nullptr;
-  int arc_stride = 1;
+//! Per-axis tables are padded to a multiple of this (one AVX register of floats).
+constexpr int kBlock = 8;
+
+//! n rounded up to a multiple of kBlock.
+constexpr int pad(int n) { return (n + kBlock - 1) / kBlock * kBlock; }
+
+// A tensor grid of constant-acceleration plans: n_a linear x n_w angular accelerations.
+// fill_plans tabulates the speeds of eq. (10) per linear acceleration and the unit-speed
+// arcs of eq. (4) per angular acceleration; every plan is one (row j, lane k) pair.
+struct PlanArgs {
+  int steps = 0;                  // horizon m
+  int n_a = 0, n_w = 0;
+  const float* accels = nullptr;  // [pad(n_a)] [m/s^2], padding repeats the last value
+  const float* alphas = nullptr;  // [pad(n_w)] [rad/s^2], likewise
+  const float* v_lo = nullptr;    // [step] velocity box of period k+i (controller.cpp)
+  const float* v_hi = nullptr;
+  const float* w_lo = nullptr;
+  const float* w_hi = nullptr;
+  float v0 = 0, w0 = 0, dt = 0;
+  float* v = nullptr;     // out [step][pad(n_a)] speed of period k+i
+  float* dx = nullptr;    // out [step][pad(n_w)] displacement of period k+i per unit speed
+  float* dy = nullptr;
+  float* head = nullptr;  // scratch [pad(n_w)]
+};
+
+// Scores the plans of fill_plans: cost of eq. (8) for plan (j, k) at cost[j * pa + k].
+struct ScoreArgs {
+  int steps = 0, n_w = 0;
+  int pa = 0, pw = 0;         // pad(n_a), pad(n_w): row strides of v and dx, dy
+  const float* v = nullptr;   // [step][pa]
+  const float* dx = nullptr;  // [step][pw]
+  const float* dy = nullptr;
   const float* lx = nullptr;  // [step] leader pose in F's frame at k+i
   const float* ly = nullptr;
   const float* lc = nullptr;  // cos, sin of the leader's heading at k+i
   const float* ls = nullptr;
   const float* step_w = nullptr;  // [step] weight of the term in eq. (8)
   float l_d = 0, ud_c = 1, ud_s = 0, w_l = 1, w_phi = 1;
-  float* x = nullptr;  // [lane] scratch
+  float* x = nullptr;     // scratch [n_w * pa]
   float* y = nullptr;
-  float* cost = nullptr;  // [lane] result
+  float* cost = nullptr;  // out [n_w * pa]
 };
 
-// The speeds of eq. (10) per linear-acceleration lane and the unit-speed arcs per
-// angular-acceleration lane, for a tensor grid of plans.
-struct PlanArgs {
-  int steps = 0;
-  int n_a = 0, lanes_a = 0;  // linear accelerations, padded count
-  int n_w = 0, stride_w = 0; // angular accelerations, row stride of the arc tables
-  const float* accels = nullptr;  // [n_a] [m/s^2]
-  const float* alphas = nullptr;  // [n_w] [rad/s^2]
-  const float* v_lo = nullptr;    // [step] velocity box of period k+i (see controller.cpp)
-  const float* v_hi = nullptr;
-  const float* w_lo = nullptr;
-  const float* w_hi = nullptr;
-  float v0 = 0, w0 = 0, dt = 0;
-  float* v_seq = nullptr;   // out [step][lanes_a]
-  float* arc_dx = nullptr;  // out [step][stride_w]
-  float* arc_dy = nullptr;
-  float* head = nullptr;    // scratch [n_w]
-};
+#define FORMATION_DECLARE_KERNELS(suffix)                  \
+  void fill_plans_##suffix(const PlanArgs& p) noexcept;    \
+  void score_plans_##suffix(const ScoreArgs& g) noexcept;
 
-void score_lanes_generic(const GridArgs& g) noexcept;
-void fill_plans_generic(const PlanArgs& p) noexcept;
+FORMATION_DECLARE_KERNELS(generic)
 #if defined(__x86_64__) && defined(__GNUC__)
-#define FORMATION_HAVE_AVX2_KERNEL 1
-void score_lanes_avx2(const GridArgs& g) noexcept;
-void fill_plans_avx2(const PlanArgs& p) noexcept;
+#define FORMATION_HAVE_X86_KERNELS 1
+FORMATION_DECLARE_KERNELS(avx2)
+FORMATION_DECLARE_KERNELS(avx512)
 #endif
+#undef FORMATION_DECLARE_KERNELS
 
-// The best variants for this CPU (resolved once).
-void score_lanes(const GridArgs& g) noexcept;
+// The best variants for this CPU (resolved once at load time).
 void fill_plans(const PlanArgs& p) noexcept;
-// Name of the variant score_lanes uses ("avx2+fma" or "generic").
+void score_plans(const ScoreArgs& g) noexcept;
+// Name of the variant in use: "avx512", "avx2+fma" or "generic".
 const char* kernel_name() noexcept;
 
 }  // namespace kernel

@@ -1,39 +1,34 @@
-#define FORMATION_KERNEL_NAME score_lanes_generic
-#define FORMATION_FILL_NAME fill_plans_generic
+#define FORMATION_KERNEL_SUFFIX generic
 #include "controller_kernel.inl"
 
 namespace formation {
 namespace kernel {
 
 namespace {
-bool use_avx2() noexcept {
-#if defined(FORMATION_HAVE_AVX2_KERNEL)
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-#else
-  return false;
-#endif
-}
-using ScoreFn = void (*)(const GridArgs&) noexcept;
 using FillFn = void (*)(const PlanArgs&) noexcept;
-#if defined(FORMATION_HAVE_AVX2_KERNEL)
-const ScoreFn chosen = use_avx2() ? score_lanes_avx2 : score_lanes_generic;
-const FillFn chosen_fill = use_avx2() ? fill_plans_avx2 : fill_plans_generic;
-#else
-const ScoreFn chosen = score_lanes_generic;
-const FillFn chosen_fill = fill_plans_generic;
+using ScoreFn = void (*)(const ScoreArgs&) noexcept;
+struct Variant {
+  FillFn fill;
+  ScoreFn score;
+  const char* name;
+};
+Variant resolve() noexcept {
+#if defined(FORMATION_HAVE_X86_KERNELS)
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+      __builtin_cpu_supports("avx512vl"))
+    return {fill_plans_avx512, score_plans_avx512, "avx512"};
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
+    return {fill_plans_avx2, score_plans_avx2, "avx2+fma"};
 #endif
+  return {fill_plans_generic, score_plans_generic, "generic"};
+}
+const Variant chosen = resolve();
 }  // namespace
 
-void score_lanes(const GridArgs& g) noexcept { chosen(g); }
-void fill_plans(const PlanArgs& p) noexcept { chosen_fill(p); }
-
-const char* kernel_name() noexcept {
-#if defined(FORMATION_HAVE_AVX2_KERNEL)
-  if (chosen == score_lanes_avx2) return "avx2+fma";
-#endif
-  return "generic";
-}
+void fill_plans(const PlanArgs& p) noexcept { chosen.fill(p); }
+void score_plans(const ScoreArgs& g) noexcept { chosen.score(g); }
+const char* kernel_name() noexcept { return chosen.name; }
 
 }  // namespace kernel
 }  // namespace formation

@@ -4,8 +4,11 @@
 #include "formation/detector.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
@@ -65,11 +68,17 @@ struct MarkDetector::Impl {
   double last_time = 0;
   cv::Mat mask_top, mask_bottom, labels, stats, centroids;
   std::vector<Blob> tops, bottoms;
+  std::vector<char> used_bottom;
   std::vector<Column> cols;
   std::vector<Detection> cand;
   const cv::Mat* img = nullptr;
+  std::array<int, 32> rejects{};
+  bool debug_ = std::getenv("FORMATION_MARK_DEBUG") != nullptr;  // per reason, since construction (tuning aid)
+
+  std::vector<std::array<uint8_t, MarkSpec::kRings>> codebook_;
 
   Impl(const Camera& c, const MarkSpec& s, const DetectorConfig& k) : cam(c), spec(s), cfg(k) {
+    for (int id = 0; id <= MarkSpec::kMaxId; ++id) codebook_.push_back(mark_rings(id));
     cols.resize(kMaxColumns);
     tops.reserve(64);
     bottoms.reserve(64);
@@ -131,7 +140,7 @@ struct MarkDetector::Impl {
         const int mx = std::max(b, std::max(g, r)), mn = std::min(b, std::min(g, r));
         const int chroma = mx - mn;
         uint8_t t = 0, u = 0;
-        if (chroma >= min_chroma) {
+        if (chroma >= min_chroma && chroma * 2 >= mx) {  // saturated: chroma >= 50 % of max
           if (r == mx) t = ((r - std::max(g, b)) * 256 >= dom * chroma) ? 255 : 0;
           else if (b == mx) u = ((b - std::max(g, r)) * 256 >= dom * chroma) ? 255 : 0;
         }
@@ -188,52 +197,165 @@ struct MarkDetector::Impl {
 bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   const MarkSpec& s = spec;
   const double r = s.radius_m, Hm = s.height_m;
-  // --- Silhouette (section 4): limb edges in the rows of both colour zones. ---
-  const double xl0 = std::min(T.x0, B.x0) - 3.0, xr0 = std::max(T.x1, B.x1) + 2.0;
-  const double xmid = 0.5 * (T.cx + B.cx);
-  double sum_l = 0, sum_r = 0;
-  int nrow = 0;
-  auto rows_of = [&](const Blob& z, bool red) {
-    const int h = z.y1 - z.y0;
-    const int a = z.y0 + (h >= 3 ? 1 : 0), b = z.y1 - (h >= 3 ? 1 : 0);
-    for (int v = a; v < b; ++v) {
-      const double ul = row_edge(v, xl0, xmid, +1, red);
-      const double ur = row_edge(v, xmid, xr0, -1, red);
-      if (std::isnan(ul) || std::isnan(ur)) continue;
-      double xa, ya, xb, yb;
-      // Edge pixels are where the score crosses between columns: +0.5 is inside.
-      cam.undistort_pixel(ul, v, &xa, &ya);
-      cam.undistort_pixel(ur, v, &xb, &yb);
-      sum_l += std::atan(xa);
-      sum_r += std::atan(xb);
-      ++nrow;
+  auto reject = [&](int why) { ++rejects[std::min(why, 31)]; return false; };
+  // --- Vertical extent (section 4) along the seed's central pixel column: the inner
+  // edges of both colour zones (red -> black, black -> blue) do not depend on the ID. ---
+  const int W = img->cols, Hh = img->rows;
+  const double h_seed = B.y1 - T.y0;
+  const int uc = static_cast<int>(std::lround(0.5 * (T.cx + B.cx)));
+  if (uc < 2 || uc > W - 3) return reject(17);
+  const int v_from = std::max(1, static_cast<int>(T.y0 - 0.25 * h_seed) - 2);
+  const int v_to = std::min(Hh - 2, static_cast<int>(T.y0 + 1.35 * h_seed) + 2);
+  if (v_to - v_from < 8) return reject(18);
+  float rs[4096], bs[4096];
+  const int nv = std::min(4096, v_to - v_from + 1);
+  for (int i = 0; i < nv; ++i) {
+    const uint8_t* p = img->ptr<uint8_t>(v_from + i) + 3 * (uc - 1);
+    float ra = 0, ba = 0;
+    for (int k = 0; k < 3; ++k, p += 3) {
+      ra += std::max(0, p[2] - std::max(p[0], p[1]));
+      ba += std::max(0, p[0] - std::max(p[1], p[2]));
+    }
+    rs[i] = ra / 3;
+    bs[i] = ba / 3;
+  }
+  // Red plateau: the maximum within the seed's red rows.
+  int ir = -1;
+  float pr = 0;
+  const int red_pad = static_cast<int>(0.06 * h_seed) + 1;
+  for (int i = std::max(0, T.y0 - red_pad - v_from); i <= std::min(nv - 1, T.y1 + red_pad - v_from); ++i)
+    if (rs[i] > pr) { pr = rs[i]; ir = i; }
+  if (ir < 0 || pr < 12) return reject(19);
+  double v_rb = -1, v_rt = -1;
+  for (int i = ir + 1; i < nv; ++i)
+    if (rs[i] < 0.5f * pr) { v_rb = i - 1 + (rs[i - 1] - 0.5 * pr) / (rs[i - 1] - rs[i]); break; }
+  for (int i = ir - 1; i >= 0; --i)
+    if (rs[i] < 0.5f * pr) { v_rt = i + 1 - (rs[i + 1] - 0.5 * pr) / (rs[i + 1] - rs[i]); break; }
+  if (v_rb < 0 || v_rt < 0) return reject(20);
+  // Blue: the first strong blue run below the red, where the layout puts it.
+  const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
+  const double red_h = v_rb - v_rt;
+  const int ib0 = static_cast<int>(v_rb + 0.45 * h_seed), ib1 = std::min(nv - 1, static_cast<int>(v_rb + 1.2 * h_seed) + 1);
+  int ib = -1;
+  float pb = 0;
+  for (int i = std::max(0, ib0); i <= ib1; ++i)
+    if (bs[i] > pb) { pb = bs[i]; ib = i; }
+  if (ib < 0 || pb < 12) return reject(21);
+  double v_bt = -1;
+  for (int i = ib - 1; i > static_cast<int>(v_rb); --i)
+    if (bs[i] < 0.5f * pb) { v_bt = i + (0.5 * pb - bs[i]) / (bs[i + 1] - bs[i]); break; }
+  if (v_bt < 0) return reject(22);
+  v_rb += v_from;
+  v_bt += v_from;
+  double tmp, yn_rb, yn_bt;
+  cam.undistort_pixel(uc, v_rb, &tmp, &yn_rb);
+  cam.undistort_pixel(uc, v_bt, &tmp, &yn_bt);
+  if (!(yn_bt > yn_rb)) return reject(4);
+  const double yscale = (yn_bt - yn_rb) / (Yb - Yr);
+  const double yn_top = yn_rb - Yr * yscale, yn_bot = yn_rb + (1.0 - Yr) * yscale;
+  const double height_px = (yn_bot - yn_top) * cam.fy;
+  if (height_px < cfg.min_height_px) return reject(5);
+  if (red_h > 3.0 * Yr * height_px + 3) return reject(5);
+  const double v_top_px = v_rb - Yr * (v_bt - v_rb) / (Yb - Yr);
+  const double v_bot_px = v_bt + s.bottom_colour * (v_bt - v_rb) / (Yb - Yr);
+
+  // --- Silhouette (section 4): limb edges in the rows of both colour zones; the tangent
+  // lines are symmetric about the axis direction. ---
+  const double w_exp = height_px * 2.0 * r / Hm;
+  // Rough geometry for the limb rows: a zone's row at the limb differs from its row at
+  // the centre when the camera is above or below it (the rings image as arcs).
+  double xc_n, yc_n;
+  cam.undistort_pixel(uc, 0.5 * (v_rb + v_bt), &xc_n, &yc_n);
+  const double g0 = std::atan(xc_n);
+  const double d0 = Hm * cam.fy / height_px / std::cos(g0) + r;
+  if (!(d0 > 1.05 * r)) return reject(5);
+  const double dl0 = std::asin(r / d0);
+  const double zc0 = (d0 - r) * std::cos(g0);
+  const double tl0 = std::sqrt(d0 * d0 - r * r);
+  double zl[2][256], zr[2][256];
+  int zn[2] = {0, 0};
+  auto rows_of = [&](double va, double vb, int zone) {
+    const bool red = zone == 0;
+    int a0 = static_cast<int>(std::ceil(va + 0.6)), b0 = static_cast<int>(std::floor(vb - 0.6));
+    if (a0 > b0) a0 = b0 = static_cast<int>(std::lround(0.5 * (va + vb)));
+    for (int v = std::max(0, a0); v <= std::min(Hh - 1, b0) && zn[zone] < 256; ++v) {
+      double xn, yn;
+      cam.undistort_pixel(uc, v, &xn, &yn);
+      double side[2];
+      bool ok = true;
+      for (int k = 0; k < 2 && ok; ++k) {
+        const double th = g0 + (k ? dl0 : -dl0);
+        const double yl = yn * zc0 / (tl0 * std::cos(th));
+        double u_s, v_s;
+        cam.project_normalized(std::tan(th), yl, &u_s, &v_s);
+        const int vr = static_cast<int>(std::lround(v_s));
+        if (vr < 0 || vr >= Hh) { ok = false; break; }
+        const double win = 0.3 * w_exp + 2;
+        const double e = k == 0 ? row_edge(vr, u_s - win, std::min(u_s + win, double(uc)), +1, red)
+                                : row_edge(vr, std::max(u_s - win, double(uc)), u_s + win, -1, red);
+        if (std::isnan(e)) { ok = false; break; }
+        double xa, ya;
+        cam.undistort_pixel(e, vr, &xa, &ya);
+        side[k] = std::atan(xa);
+      }
+      if (!ok) continue;
+      zl[zone][zn[zone]] = side[0];
+      zr[zone][zn[zone]] = side[1];
+      ++zn[zone];
     }
   };
-  rows_of(T, true);
-  rows_of(B, false);
-  if (nrow < 2) return false;
-  const double th_l = sum_l / nrow, th_r = sum_r / nrow;
+  rows_of(v_top_px, v_rb, 0);
+  rows_of(v_bt, v_bot_px, 1);
+  auto median = [](double* v, int n) {
+    std::nth_element(v, v + n / 2, v + n);
+    return v[n / 2];
+  };
+  double th_l, th_r;
+  {
+    double ml[2], mr[2];
+    bool have[2];
+    for (int z = 0; z < 2; ++z) {
+      have[z] = zn[z] >= 1;
+      if (have[z]) {
+        ml[z] = median(zl[z], zn[z]);
+        mr[z] = median(zr[z], zn[z]);
+      }
+    }
+    if (!have[0] && !have[1]) return reject(23);
+    const double px_ang = 1.0 / cam.fx;
+    if (have[0] && have[1] && std::abs(ml[0] - ml[1]) < 1.2 * px_ang && std::abs(mr[0] - mr[1]) < 1.2 * px_ang) {
+      // Both agree: weight by rows.
+      th_l = (ml[0] * zn[0] + ml[1] * zn[1]) / (zn[0] + zn[1]);
+      th_r = (mr[0] * zn[0] + mr[1] * zn[1]) / (zn[0] + zn[1]);
+    } else if (have[0] && have[1]) {
+      // One zone merged with a background of its colour: trust the narrower one.
+      const int z = (mr[0] - ml[0]) < (mr[1] - ml[1]) ? 0 : 1;
+      th_l = ml[z];
+      th_r = mr[z];
+    } else {
+      const int z = have[0] ? 0 : 1;
+      th_l = ml[z];
+      th_r = mr[z];
+    }
+  }
   const double gamma = 0.5 * (th_l + th_r);      // axis direction, image-right positive
   const double delta = 0.5 * (th_r - th_l);      // half the angular width
-  if (!(delta > 1e-3 && delta < 1.2)) return false;
+  if (!(delta > 1e-3 && delta < 1.2)) return reject(2);
   const double d_width = r / std::sin(delta);
   // Border: a limb at the image edge means the mark is cut.
-  if (T.x0 <= 1 || B.x0 <= 1 || T.x1 >= img->cols - 2 || B.x1 >= img->cols - 2) return false;
+  {
+    double u_l, u_r, vv;
+    cam.project_normalized(std::tan(th_l), yn_rb, &u_l, &vv);
+    cam.project_normalized(std::tan(th_r), yn_rb, &u_r, &vv);
+    if (u_l < 2.5 || u_r > W - 3.5 || v_top_px < 1.5 || v_bot_px > Hh - 2.5) return reject(3);
+  }
 
   // --- Columns (section 3): vertical lines of the cylinder at surface angles psi. ---
   double d = d_width;
   const double width_px = 2.0 * std::tan(delta) * cam.fx;
-  double ut, vt, ub, vb;
-  double yn_top, yn_bot, tmp;
-  cam.undistort_pixel(T.cx, T.y0, &tmp, &yn_top);
-  cam.undistort_pixel(B.cx, B.y1, &tmp, &yn_bot);
-  if (!(yn_bot > yn_top)) return false;
-  const double height_px = (yn_bot - yn_top) * cam.fy;
-  if (height_px < cfg.min_height_px) return false;
-  (void)ut; (void)vt; (void)ub; (void)vb;
   const double psi_vis = std::acos(std::min(1.0, r / d));
   const double psi_max = std::min(65.0 * kPi / 180, psi_vis - 10.0 * kPi / 180);
-  if (psi_max < 0.3) return false;
+  if (psi_max < 0.3) return reject(6);
   int ncol = std::clamp(static_cast<int>(width_px * 0.8), 10, kMaxColumns);
   const int nsamp = std::clamp(static_cast<int>(height_px * 2.5), 60, kMaxSamples);
   // Axis position in the (forward, right) plane.
@@ -259,7 +381,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     if (!ok) continue;
     // Colour edges (ID-independent): red -> dark at Y = top_colour, dark -> blue at
     // Y = 1 - bottom_colour. Half-plateau crossings.
-    const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
     auto idx = [&](double yn) { return (yn - col.y0) / col.dy; };
     const double span = yn_bot - yn_top;
     const int ir0 = std::max(0, static_cast<int>(idx(yn_top + 0.015 * span)));
@@ -297,7 +418,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     col.valid = true;
     ++nvalid;
   }
-  if (nvalid < std::max(5, ncol / 3)) return false;
+  if (nvalid < std::max(5, ncol / 3)) return reject(7);
 
   // --- Ring code (section 5). ---
   const double r0 = s.rings_top(), r1 = s.rings_bottom(), rh = s.ring;
@@ -327,7 +448,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
       --nvalid;
     }
   }
-  if (nvalid < std::max(5, ncol / 3)) return false;
+  if (nvalid < std::max(5, ncol / 3)) return reject(8);
   // Mean normalised ring samples over the central columns, with a small shift search
   // (the colour edges are good to about half a pixel only).
   auto read_rings = [&](double shift, double* v, int c_from, int c_to) {
@@ -364,26 +485,71 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
       best_shift = sh;
     }
   }
-  if (best_energy < 0) return false;
-  auto decode = [&](const double* vv, double* margin) {
-    std::array<uint8_t, MarkSpec::kRings> bits{};
-    double m = 1e9;
-    for (int k = 0; k < MarkSpec::kRings; ++k) {
-      bits[k] = vv[k] < 0 ? 1 : 0;  // black ring = 1
-      m = std::min(m, std::abs(vv[k]));
+  if (best_energy < 0) return reject(9);
+  // Maximum-likelihood decoding over the 256 codewords (section 5): a ring's sample
+  // leaks a fraction alpha into its neighbours (blur at ~1 px per ring), gain and offset
+  // are free. The margin between the best and the second-best codeword, relative to the
+  // contrast, is the error detection on top of the CRC.
+  auto decode = [&](const double* vv, double* margin, double* rms_out) {
+    double best = 1e18, second = 1e18, best_g = 1;
+    int best_id = -1;
+    for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
+      const uint8_t* c = codebook_[id].data();
+      double id_best = 1e18, id_g = 1;
+      for (double alpha : {0.0, 0.1, 0.2, 0.3}) {
+        double sp = 0, spp = 0, sv = 0, svp = 0;
+        double pred[MarkSpec::kRings];
+        for (int k = 0; k < MarkSpec::kRings; ++k) {
+          const double left = k > 0 ? c[k - 1] : 0.0, right = k + 1 < MarkSpec::kRings ? c[k + 1] : 0.0;
+          const double dark = (1 - 2 * alpha) * c[k] + alpha * (left + right);
+          pred[k] = 1.0 - 2.0 * dark;
+          sp += pred[k];
+          spp += pred[k] * pred[k];
+          sv += vv[k];
+          svp += vv[k] * pred[k];
+        }
+        const double n = MarkSpec::kRings;
+        const double den = n * spp - sp * sp;
+        if (den < 1e-9) continue;
+        const double g = (n * svp - sp * sv) / den;
+        if (g <= 0.05) continue;
+        const double o = (sv - g * sp) / n;
+        double res = 0;
+        for (int k = 0; k < MarkSpec::kRings; ++k) {
+          const double e = vv[k] - g * pred[k] - o;
+          res += e * e;
+        }
+        res /= g * g;  // relative to the contrast
+        if (res < id_best) {
+          id_best = res;
+          id_g = g;
+        }
+      }
+      if (id_best < best) {
+        second = best;
+        best = id_best;
+        best_id = id;
+        best_g = id_g;
+      } else if (id_best < second) {
+        second = id_best;
+      }
     }
-    *margin = m;
-    return mark_decode_rings(bits);
+    (void)best_g;
+    const double n = MarkSpec::kRings;
+    *rms_out = std::sqrt(best / n);
+    *margin = std::sqrt(second / n) - std::sqrt(best / n);
+    return best_id;
   };
   read_rings(best_shift, v, 0, ncol);
-  double margin = 0;
-  const int id = decode(v, &margin);
-  if (id < 0 || margin < cfg.min_id_margin) return false;
+  double margin = 0, rms = 0;
+  const int id = decode(v, &margin, &rms);
+  if (debug_) std::fprintf(stderr, "decode id=%d margin=%.3f rms=%.3f\n", id, margin, rms);
+  if (id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) return reject(10);
   // Both halves of the face must agree on their own.
   {
-    double vh[MarkSpec::kRings], mh;
-    if (read_rings(best_shift, vh, 0, ncol / 2) > 0 && decode(vh, &mh) != id) return false;
-    if (read_rings(best_shift, vh, ncol / 2, ncol) > 0 && decode(vh, &mh) != id) return false;
+    double vh[MarkSpec::kRings], mh, rh2;
+    if (read_rings(best_shift, vh, 0, ncol / 2) > 0 && decode(vh, &mh, &rh2) != id) return reject(11);
+    if (read_rings(best_shift, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(12);
   }
   const auto rings = mark_rings(id);
 
@@ -455,7 +621,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     if (disc < 0 || std::abs(col.psi) > 0.7) continue;
     dsum[nd++] = rho * std::cos(phi) + std::sqrt(disc);
   }
-  if (nd < 3) return false;
+  if (nd < 3) return reject(13);
   std::sort(dsum, dsum + nd);
   // Trimmed mean of the middle half.
   double dacc = 0;
@@ -466,7 +632,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   }
   d = dacc / dn;
   const double mismatch = std::abs(d_width / d - 1.0);
-  if (mismatch > cfg.max_width_mismatch) return false;
+  if (debug_) std::fprintf(stderr, "cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d zn=%d,%d\n", uc, d_width, d, gamma, nd, zn[0], zn[1]);
+  if (mismatch > cfg.max_width_mismatch) return reject(14);
 
   // --- Azimuth (section 7): edge fractions in both zones, robust 1-D fit over alpha. ---
   const double Ax2 = d * std::cos(gamma), Ay2 = d * std::sin(gamma);
@@ -520,7 +687,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     }
     if (col.f_coarse >= 0 || col.f_fine >= 0) ++nfit;
   }
-  if (nfit < std::max(5, static_cast<int>(cfg.min_azimuth_inliers * ncol))) return false;
+  if (nfit < std::max(5, static_cast<int>(cfg.min_azimuth_inliers * ncol))) return reject(15);
   const double trunc2 = 1.0;  // [px^2] residual cap of the robust fit
   auto cost = [&](double alpha, int* inl) {
     double acc = 0;
@@ -571,7 +738,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   for (int c = 0; c < ncol; ++c)
     if (cols[c].valid) nmeas += (cols[c].f_coarse >= 0) + (cols[c].f_fine >= 0);
   const double inlier_frac = nmeas ? static_cast<double>(inliers) / nmeas : 0.0;
-  if (inlier_frac < cfg.min_azimuth_inliers) return false;
+  if (inlier_frac < cfg.min_azimuth_inliers) return reject(16);
 
   det.id = id;
   det.distance = d;
@@ -594,9 +761,18 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   cand.clear();
   const MarkSpec& s = spec;
   const double centre_gap = 1.0 - 0.5 * s.top_colour - 0.5 * s.bottom_colour;
+  auto covered = [&](double x, double y) {
+    for (const Detection& d : cand)
+      if (x >= d.box.x && x <= d.box.x + d.box.width && y >= d.box.y && y <= d.box.y + d.box.height) return true;
+    return false;
+  };
+  used_bottom.assign(bottoms.size(), 0);
+  const double h_per_w = s.height_m / (2.0 * s.radius_m) * 1.06;  // limbs read a bit narrow
   for (const Blob& T : tops) {
     const int tw = T.x1 - T.x0;
-    for (const Blob& B : bottoms) {
+    bool paired = false;
+    for (size_t j = 0; j < bottoms.size(); ++j) {
+      const Blob& B = bottoms[j];
       if (B.cy <= T.cy) continue;
       const int bw = B.x1 - B.x0;
       const double h_est = (B.cy - T.cy) / centre_gap;  // [px] mark height
@@ -609,9 +785,35 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       const double w_exp = h_est * 2.0 * s.radius_m / s.height_m;
       const double w = 0.5 * (tw + bw);
       if (w < 0.45 * w_exp - 3 || w > 1.6 * w_exp + 4) continue;
+      paired = true;
+      used_bottom[j] = 1;
       Detection det;
       if (measure(T, B, det)) cand.push_back(det);
     }
+    // A lone top zone (its bottom zone merged with a background of the same colour):
+    // a bottom zone where the width says it should be.
+    if (!paired && tw >= 8 && (T.y1 - T.y0) * 3 <= tw && !covered(T.cx, T.cy)) {
+      const double h = tw * h_per_w;
+      Blob B = T;
+      B.y1 = static_cast<int>(T.y0 + h);
+      B.y0 = static_cast<int>(B.y1 - s.bottom_colour * h);
+      B.cy = 0.5 * (B.y0 + B.y1);
+      Detection det;
+      if (measure(T, B, det)) cand.push_back(det);
+    }
+  }
+  for (size_t j = 0; j < bottoms.size(); ++j) {
+    const Blob& B = bottoms[j];
+    const int bw = B.x1 - B.x0;
+    if (used_bottom[j] || bw < 8 || (B.y1 - B.y0) * 3 > bw || covered(B.cx, B.cy)) continue;
+    const double h = bw * h_per_w;
+    Blob T = B;
+    T.y0 = static_cast<int>(B.y1 - h);
+    T.y1 = static_cast<int>(T.y0 + s.top_colour * h) + 1;
+    T.cy = 0.5 * (T.y0 + T.y1);
+    if (T.y0 < 0) continue;
+    Detection det;
+    if (measure(T, B, det)) cand.push_back(det);
   }
   // One detection per mark: keep the best of overlapping ones.
   std::sort(cand.begin(), cand.end(), [](const Detection& a, const Detection& b) { return a.quality > b.quality; });
@@ -653,5 +855,6 @@ const Camera& MarkDetector::camera() const noexcept { return impl_->cam; }
 const MarkSpec& MarkDetector::spec() const noexcept { return impl_->spec; }
 const DetectorConfig& MarkDetector::config() const noexcept { return impl_->cfg; }
 double MarkDetector::last_time() const noexcept { return impl_->last_time; }
+const std::array<int, 32>& MarkDetector::reject_counts() const noexcept { return impl_->rejects; }
 
 }  // namespace formation

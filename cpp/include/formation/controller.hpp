@@ -18,7 +18,7 @@ enum class Method {
   //! ignored (taken as 1, 1, false, 1 and 0).
   Paper = 0,
   //! The default: the same grid, then refine_levels finer grids centred on the best point
-  //! so far (each half the span of the one before), and the configured cost weights.
+  //! so far (see refine_levels), and the configured cost weights.
   Refined = 1,
 };
 
@@ -42,9 +42,12 @@ struct ControllerConfig {
   //! Weight of the terminal term (k + m) against the mean of the intermediate terms of
   //! eq. (8). The paper: 1.
   double terminal_weight = 1.0;
-  //! Number of finer search levels after the grid (Method::Refined). Level k searches a
-  //! refine_samples^2 grid spanning +-1 cell of the previous level around its best point.
-  int refine_levels = 4;
+  //! Number of finer search levels after the grid (Method::Refined). Each level searches
+  //! refine_samples^2 plans centred on the best so far, spanning the previous level's
+  //! cell (+-1/2 of its spacing), so the spacing shrinks by refine_samples - 1 per level.
+  //! The default 5 levels of 5 x 5 resolve 1/1024 of a grid step (0.05 m/s^2 -> 5e-5)
+  //! for 125 more plans; docs/controller.md has the measurements behind it.
+  int refine_levels = 5;
   int refine_samples = 5;  //!< points per axis of a refinement level (odd, >= 3)
 
   //! Throws formation::Error naming the first invalid field and its value.
@@ -107,16 +110,15 @@ class FormationController {
 
   ControllerConfig config_;
   Twist2 last_;
-  int lanes_ = 0;  // samples padded to the SIMD width
   // Buffers sized once in the constructor (struct-of-arrays, float).
-  std::vector<float> leader_x_, leader_y_, leader_c_, leader_s_;  // per step
-  std::vector<float> step_w_;     // per step: weight of that step's term in eq. (8)
-  std::vector<float> v_seq_;      // [step][lane] v(k+i) per linear-acceleration lane
-  std::vector<float> arc_dx_, arc_dy_;  // [step][omega lane] unit-speed displacement
+  std::vector<float> leader_x_, leader_y_, leader_c_, leader_s_;  // [step] leader at k+i
+  std::vector<float> step_w_;  // [step] weight of that step's term in eq. (8)
   std::vector<float> box_v_lo_, box_v_hi_, box_w_lo_, box_w_hi_;  // [step] velocity boxes
-  std::vector<float> acc_x_, acc_y_, acc_cost_;  // [lane]
+  std::vector<float> plan_v_;             // [step][pad(n_a)] speeds of eq. (10)
+  std::vector<float> plan_dx_, plan_dy_;  // [step][pad(n_w)] unit-speed arcs of eq. (4)
+  std::vector<float> head_;               // [pad(n_w)] heading scratch
+  std::vector<float> acc_x_, acc_y_, acc_cost_;  // [pad(n_w)][pad(n_a)] per plan
   std::vector<float> grid_a_, grid_w_, ref_a_, ref_w_;
-  std::vector<float> head_;       // [omega lane] heading scratch
   // Per-step context of the current solve.
   double v0_ = 0.0, w0_ = 0.0, l_d_ = 0.0, phi_d_ = 0.0, phi_scale2_ = 0.0, wl_ = 1.0;
   float ud_c_ = 1.0f, ud_s_ = 0.0f;

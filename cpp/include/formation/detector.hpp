@@ -4,6 +4,7 @@
 //! bearing and azimuth (paper section IV, Fig. 5). Frames: CONVENTIONS.md, camera body
 //! frame (x forward along the optical axis, y left, z up).
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -37,6 +38,8 @@ struct DetectorConfig {
   //! Minimum normalised margin between the best and second-best codeword [-].
   //! Higher rejects more far marks, lower risks a wrong ID.
   double min_id_margin = 0.25;
+  //! Largest RMS misfit of the best codeword, relative to the ring contrast [-].
+  double max_id_rms = 0.3;
   //! Largest tolerated disagreement between the width and the height distances [-].
   //! Marks cut by the border or occluded fail this and are dropped.
   double max_width_mismatch = 0.12;
@@ -63,6 +66,9 @@ class MarkDetector {
   const DetectorConfig& config() const noexcept;
   //! [s] time spent in the last detect() call, stages summed.
   double last_time() const noexcept;
+  //! Candidates rejected per reason (the `reject(n)` calls in detector.cpp), since
+  //! construction: a tuning aid.
+  const std::array<int, 32>& reject_counts() const noexcept;
 
  private:
   struct Impl;

@@ -40,8 +40,8 @@ struct MarkSpec {
   int fine_periods = 8;  //!< [-] zigzag periods over 360 deg (Zigzag design only)
 
   // Zone heights as fractions of height_m, top to bottom (they sum to 1).
-  double top_colour = 0.08;     //!< [-] top colour zone
-  double coarse_zone = 0.11;    //!< [-] coarse azimuth zone (dark hangs from the top colour)
+  double top_colour = 0.10;     //!< [-] top colour zone
+  double coarse_zone = 0.09;    //!< [-] coarse azimuth zone (dark hangs from the top colour)
   double guard_top = 0.03;      //!< [-] white guard above the rings
   double ring = 0.04;           //!< [-] one ring (13 of them)
   double guard_bottom = 0.03;   //!< [-] white guard below the rings
