@@ -429,6 +429,12 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
                         "must exceed communication.republish_interval_s (" +
                             Section::fmt(cc.republish_interval) +
                             "), or a late joiner may find no sample");
+    if (c.role == Role::Follower && c.safety.require_leader_velocity && !cc.enabled)
+      throw ConfigError("safety.require_leader_velocity", "true",
+                        "needs communication.enabled: the leader's velocity comes over DDS "
+                        "(or set it to false to assume a still leader)");
+    if (c.role == Role::Leader && c.leader_source == LeaderSource::CmdVel && !cc.enabled)
+      throw ConfigError("leader.source", "cmd_vel", "needs communication.enabled");
     if (c.role == Role::Follower && c.safety.velocity_stale <= cc.republish_interval)
       throw ConfigError("safety.velocity_stale_s", Section::fmt(c.safety.velocity_stale),
                         "must exceed communication.republish_interval_s (" +

@@ -142,6 +142,16 @@ follower: {leader_id: 1, slot: {l_m: 0.8, phi_deg: 180}, mark_spec: mark.json}
 cameras: []
 )"),
             "cameras");
+  EXPECT_EQ(error_key("robot: {id: 1, role: leader}\nleader: {source: cmd_vel}\n"
+                      "communication: {enabled: false}"),
+            "leader.source");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 2, role: follower}
+follower: {leader_id: 1, slot: {l_m: 0.8, phi_deg: 180}, mark_spec: mark.json}
+cameras: [{source: /dev/video0, camera_info: camera_front.yaml}]
+communication: {enabled: false}
+)"),
+            "safety.require_leader_velocity");
   EXPECT_EQ(error_key("robot: [1, 2]"), "robot");
   EXPECT_EQ(error_key("robot: {id: 1, role: leader\n"), "(file)");
 }

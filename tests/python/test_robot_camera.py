@@ -32,7 +32,8 @@ MOUNT = (0.10, 0.05, math.radians(10.0))  # camera x, y, yaw on the follower
 # Leader poses in the follower's body frame (the follower sits at the world origin).
 POSES = [(1.2, 0.10, 0.0), (1.0, -0.15, 0.25), (1.5, 0.25, -0.3), (0.9, 0.05, 0.1)]
 HOLD = 5      # frames per pose
-EMPTY = 30    # frames without the leader at the end
+EMPTY = 25    # then frames without the leader
+RESUME = 10   # then the leader again (the last frame is held)
 
 
 def camera_info(path: Path):
@@ -56,9 +57,10 @@ def scene_with(spec, poses):
     return scene
 
 
-def render_sequence(folder: Path, spec, poses, hold, empty):
-    """frame_0000.png ...: each pose `hold` times, then `empty` frames without a leader.
-    Each distinct image is drawn once; repeats are links to it."""
+def render_sequence(folder: Path, spec, poses, hold, empty, resume=0):
+    """frame_0000.png ...: each pose `hold` times, then `empty` frames without a leader,
+    then the first pose again `resume` times (held at the end). Each distinct image is
+    drawn once; repeats are links to it."""
     folder.mkdir()
     n = 0
 
@@ -81,6 +83,8 @@ def render_sequence(folder: Path, spec, poses, hold, empty):
         p = folder.parent / "empty.png"
         cv2.imwrite(str(p), img)
         emit(p, empty)
+    if resume:
+        emit(folder.parent / "pose_0.png", resume)
     return truths
 
 
@@ -130,26 +134,25 @@ def check_ramp(periods):
 def test_leader_at_known_poses_then_vanishes(tmp_path):
     spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
     frames = tmp_path / "frames"
-    render_sequence(frames, spec, POSES, HOLD, EMPTY)
+    render_sequence(frames, spec, POSES, HOLD, EMPTY, RESUME)
     xml = cyclone_config(tmp_path)
     log = tmp_path / "follower.jsonl"
+    n_seen = len(POSES) * HOLD
     with start_leader(tmp_path, xml) as leader:
         time.sleep(0.5)  # the leader's velocity is waiting (transient-local) when we start
         with Robot(write_config(tmp_path / "follower.yaml",
                                 follower_config(tmp_path, frames, xml))) as follower:
-            def stopped():
+            def resumed():
                 if not log.exists():
                     return False
                 periods, _ = read_log(log)
-                return len(periods) > len(POSES) * HOLD + 10 and periods[-1]["cmd"]["v"] == 0.0 \
-                    and periods[-1]["mode"] == "leader_lost"
-            assert wait_for(stopped, 60.0), follower.stderr
+                return len(periods) > n_seen + EMPTY + 5
+            assert wait_for(resumed, 60.0), follower.stderr
             rc = follower.stop()
         assert leader.stop() == 0
     assert rc == 0, follower.stderr
     periods, events = read_log(log)
     # Frame k is shown in period k (one image per period).
-    n_seen = len(POSES) * HOLD
     for p in periods[:n_seen]:
         x, y, th = POSES[p["k"] // HOLD]
         dets = [d for d in p["detections"] if d["id"] == 1]
@@ -166,7 +169,7 @@ def test_leader_at_known_poses_then_vanishes(tmp_path):
     assert any(abs(p["leader"]["v"] - 0.2) < 1e-9 for p in running)
     assert max(p["cmd"]["v"] for p in running) > 0.1  # it did move towards the slot
     # The leader vanishes: coasting up to the timeout, then ramping to zero within limits.
-    gone = periods[n_seen:]
+    gone = periods[n_seen:n_seen + EMPTY]
     assert all(not p["leader"]["seen"] for p in gone)
     lost_at = next(p for p in gone if p["mode"] == "leader_lost")
     assert lost_at["leader"]["unseen_s"] > 0.3 - 1e-9
@@ -177,6 +180,11 @@ def test_leader_at_known_poses_then_vanishes(tmp_path):
     assert all(b <= a + 1e-12 for a, b in zip(v, v[1:]))  # only decelerating
     assert v[-1] == 0.0 and after[-1]["cmd"]["omega"] == 0.0
     assert all("control" not in p for p in after)  # the controller is not consulted
+    # Seen again: following resumes at once, accelerating within the window.
+    back = periods[n_seen + EMPTY:]
+    assert back[0]["leader"]["seen"] and back[0]["mode"] == "ok"
+    assert back[0]["control"]["status"] == "ok"
+    assert max(p["cmd"]["v"] for p in back) > 0.0
     for p in periods:
         assert math.isfinite(p["cmd"]["v"]) and math.isfinite(p["cmd"]["omega"])
         assert 0.0 <= p["cmd"]["v"] <= 0.6 and abs(p["cmd"]["omega"]) <= 1.5
