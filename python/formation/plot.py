@@ -17,7 +17,6 @@ if "MPLBACKEND" not in os.environ:
 
     matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from formation.sim import geometry as geo  # noqa: E402
@@ -159,39 +158,59 @@ def _shape_poses(res, tick: int) -> np.ndarray:
 
 
 def animation(res, path, fps: float = 10.0, max_frames: int = 150, trail_s: float = 8.0) -> Path:
-    """An animated GIF of the run (PillowWriter): robots, their recent trails, the time."""
+    """An animated GIF of the run: robots, their recent trails, the time and worst error.
+
+    Frames are blitted: the axes, ticks and labels are drawn once, then each frame only
+    restores that background and draws the moving artists, and Pillow writes the GIF
+    (what matplotlib's PillowWriter does, without redrawing the whole figure per frame,
+    which made a 150-frame GIF take ~20 s instead of ~2 s)."""
+    from PIL import Image  # noqa: PLC0415  (matplotlib depends on Pillow)
+
     sc = res.scenario
     n = len(res.ids)
     col = _colours(n)
     stride = max(1, int(np.ceil(len(res.t) / max_frames)))
     frames = list(range(0, len(res.t), stride))
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig, ax = plt.subplots(figsize=(5.5, 5.5), dpi=72)
     _limits(ax, res.poses[:, :, :2].reshape(-1, 2))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(f"{sc.name}: {res.controller.get('spec')}")
-    discs = [ax.add_patch(Circle((0, 0), ROBOT_RADIUS_M, fill=False, ec=col[k], lw=1.0)) for k in range(n)]
-    heads = [ax.plot([], [], color=col[k], lw=1.0)[0] for k in range(n)]
-    trails = [ax.plot([], [], color=col[k], lw=0.6, alpha=0.6)[0] for k in range(n)]
-    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=8)
+    ax.grid(alpha=0.2)
+    ax.plot(res.poses[:, 0, 0], res.poses[:, 0, 1], color="0.85", lw=0.8)   # the leader's whole path
+    discs = [ax.add_patch(Circle((0, 0), ROBOT_RADIUS_M, fill=False, ec=col[k], lw=1.0, animated=True))
+             for k in range(n)]
+    heads = [ax.plot([], [], color=col[k], lw=1.0, animated=True)[0] for k in range(n)]
+    trails = [ax.plot([], [], color=col[k], lw=0.6, alpha=0.6, animated=True)[0] for k in range(n)]
+    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=8, animated=True)
     trail = max(1, int(trail_s / sc.period))
-
-    def draw(s):
-        p = res.poses[s]
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for s_ in frames:
+        canvas.restore_region(background)
+        p = res.poses[s_]
+        a = max(0, s_ - trail)
         for k in range(n):
             discs[k].center = (p[k, 0], p[k, 1])
             heads[k].set_data([p[k, 0], p[k, 0] + ROBOT_RADIUS_M * np.cos(p[k, 2])],
                               [p[k, 1], p[k, 1] + ROBOT_RADIUS_M * np.sin(p[k, 2])])
-            a = max(0, s - trail)
-            trails[k].set_data(res.poses[a:s + 1, k, 0], res.poses[a:s + 1, k, 1])
-        worst = np.abs(res.errors[s, :, 0]).max() if res.errors.shape[1] else 0.0
-        label.set_text(f"t = {res.t[s]:5.1f} s   max |e_l| = {100 * worst:5.1f} cm")
-        return discs + heads + trails + [label]
-
-    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
-    path = Path(path)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=72)
+            trails[k].set_data(res.poses[a:s_ + 1, k, 0], res.poses[a:s_ + 1, k, 1])
+        worst = np.abs(res.errors[s_, :, 0]).max() if res.errors.shape[1] else 0.0
+        label.set_text(f"t = {res.t[s_]:5.1f} s   max |e_l| = {100 * worst:5.1f} cm")
+        for art in trails + discs + heads + [label]:
+            ax.draw_artist(art)
+        canvas.blit(fig.bbox)
+        rgba = np.asarray(canvas.buffer_rgba())
+        frame = Image.fromarray(rgba[..., :3].copy())
+        # one palette for all frames (from the first): no colour flicker, and faster
+        images.append(frame.quantize(colors=64, method=Image.Quantize.MEDIANCUT) if not images
+                      else frame.quantize(palette=images[0], dither=Image.Dither.NONE))
     plt.close(fig)
+    path = Path(path)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0,
+                   optimize=False)
     return path
 
 

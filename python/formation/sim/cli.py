@@ -108,17 +108,18 @@ def _print_summary(m):
           f"in {t['wall_time_s']:.2f} s ({t['real_time_factor']:.0f}x real time)")
     shown = m["followers"] if len(m["followers"]) <= 12 else m["followers"][:12]
     for f in shown:
-        print(f"  R{f['id']} <- R{f['leader']}: settle {_fmt(f['settle_time_s'], nd=1)} s, "
+        print(f"  R{f['id']} <- R{f['leader']}: formed {_fmt(f['formed_time_s'], nd=1)} s, settle {_fmt(f['settle_time_s'], nd=1)} s, "
               f"RMS e_l {_fmt(f['rms_e_l_m'], 1000)} mm, RMS e_phi {_fmt(f['rms_e_phi_deg'], nd=2)} deg, "
               f"collisions {f['collisions']}, min distance {_fmt(f['min_distance_m'], nd=2)} m")
     if len(m["followers"]) > len(shown):
         print(f"  ... and {len(m['followers']) - len(shown)} more followers (metrics.json)")
-    print(f"  team: settled {'yes' if t['all_settled'] else 'no'} (last at {_fmt(t['settle_time_s'])} s), "
+    print(f"  team: formed at {_fmt(t['formed_time_s'])} s, settled {'yes' if t['all_settled'] else 'no'} "
+          f"(last at {_fmt(t['settle_time_s'])} s), "
           f"messages {t['messages_sent']} (periodic sending: {t['periodic_equivalent_messages']}), "
           f"collisions {t['collisions']}, min distance {_fmt(t['min_distance_m'], nd=2)} m")
 
 
-COLUMNS = ["controller", "settle [s]", "RMS e_l [mm]", "RMS e_phi [deg]", "max e_l [mm]",
+COLUMNS = ["controller", "formed [s]", "settle [s]", "RMS e_l [mm]", "RMS e_phi [deg]", "max e_l [mm]",
            "last-half RMS e_l [mm]", "peak a [m/s^2]", "messages", "collisions", "min dist [m]"]
 
 
@@ -136,7 +137,10 @@ def compare_rows(metrics_by_ctrl: dict) -> list[list[str]]:
 
         settle = t["settle_time_s"]
         unsettled = sum(f["settle_time_s"] is None for f in fs)
-        rows.append([name, _fmt(settle) if settle is not None else f"never ({unsettled}/{len(fs)})",
+        formed = t["formed_time_s"]
+        unformed = sum(f["formed_time_s"] is None for f in fs)
+        rows.append([name, _fmt(formed) if formed is not None else f"never ({unformed}/{len(fs)})",
+                     _fmt(settle) if settle is not None else f"never ({unsettled}/{len(fs)})",
                      _fmt(worst("rms_e_l_m"), 1000), _fmt(worst("rms_e_phi_deg"), nd=2),
                      _fmt(worst("max_e_l_m"), 1000), _fmt(worst("last_half_rms_e_l_m"), 1000),
                      _fmt(max(f["peak_accel_m_s2"] for f in fs), nd=2), str(t["messages_sent"]),
@@ -178,7 +182,9 @@ def cmd_compare(args) -> int:
     first = next(iter(results.values()))
     head = (f"{sc.name}: {len(first.ids)} robots, {first.t[-1] + sc.period:g} s, seed {first.extra['seed']}, "
             f"avoidance {'on' if first.controller['avoidance'] else 'off'}, comms {first.extra['comms_mode']}. "
-            "Errors are the worst follower's, after its settling (|e_l| < 2 cm and |e_phi| < 2 deg from then on).")
+            "Band: |e_l| < 2 cm and |e_phi| < 2 deg. formed = the last follower's first 3 s in the band; "
+            "settle = from then on in the band; errors are the worst follower's after its settling; "
+            "'-' = it never settled.")
     (out / "compare.md").write_text(head + "\n\n" + table + "\n")
     (out / "compare.json").write_text(json.dumps(metrics, indent=2) + "\n")
     import csv  # noqa: PLC0415

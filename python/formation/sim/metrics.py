@@ -27,6 +27,22 @@ def settle_index(e_l: np.ndarray, e_phi: np.ndarray, tol_l=SETTLE_E_L, tol_phi=S
     return 0 if len(out) == 0 else int(out[-1]) + 1
 
 
+#: "formed": the first time a follower stays in the band this long [s]
+FORMED_HOLD = 3.0
+
+
+def formed_index(e_l, e_phi, hold_samples: int, tol_l=SETTLE_E_L, tol_phi=SETTLE_E_PHI):
+    """Index of the first sample that starts a run of at least ``hold_samples`` samples
+    inside the band (the formation is established), or None."""
+    inside = (np.abs(e_l) < tol_l) & (np.abs(e_phi) < tol_phi)
+    run = 0
+    for k, ok in enumerate(inside):
+        run = run + 1 if ok else 0
+        if run >= hold_samples:
+            return k - hold_samples + 1
+    return None
+
+
 def _r(x, nd=5):
     if x is None:
         return None
@@ -41,7 +57,18 @@ def follower_metrics(res, j: int, start: float = 0.0, end: float | None = None) 
     tt = t[sel]
     e = res.errors[sel, j]
     k = settle_index(e[:, 0], e[:, 1])
-    out = {"settle_time_s": None if k is None else _r(tt[k] - start, 2)}
+    kf = formed_index(e[:, 0], e[:, 1], max(1, int(round(FORMED_HOLD / res.scenario.period))))
+    if k is not None and (kf is None or kf > k):
+        kf = k   # in the band from k to the end (of the run or the phase): formed there
+    out = {"settle_time_s": None if k is None else _r(tt[k] - start, 2),
+           "formed_time_s": None if kf is None else _r(tt[kf] - start, 2)}
+    if kf is not None:
+        inside = (np.abs(e[kf:, 0]) < SETTLE_E_L) & (np.abs(e[kf:, 1]) < SETTLE_E_PHI)
+        out["band_exits_after_formed"] = int(np.sum(inside[:-1] & ~inside[1:]))
+        out["max_e_l_after_formed_m"] = _r(np.abs(e[kf:, 0]).max())
+    else:
+        out["band_exits_after_formed"] = None
+        out["max_e_l_after_formed_m"] = None
     if k is not None:
         es = e[k:]
         out.update(rms_e_l_m=_r(np.sqrt(np.mean(es[:, 0] ** 2))),
@@ -95,6 +122,7 @@ def run_metrics(res) -> dict:
     team = {
         "all_settled": all(s is not None for s in settle),
         "settle_time_s": max(settle) if all(s is not None for s in settle) else None,
+        "formed_time_s": _max_all([f["formed_time_s"] for f in followers]),
         "worst_rms_e_l_m": _max([f["rms_e_l_m"] for f in followers]),
         "worst_rms_e_phi_deg": _max([f["rms_e_phi_deg"] for f in followers]),
         "messages_sent": int(res.messages_sent.sum()),
@@ -116,13 +144,17 @@ def run_metrics(res) -> dict:
         "period_s": sc.period,
         "robots": len(ids),
         "comms_mode": res.extra.get("comms_mode"),
-        "settle_band": {"e_l_m": SETTLE_E_L, "e_phi_deg": math.degrees(SETTLE_E_PHI)},
+        "settle_band": {"e_l_m": SETTLE_E_L, "e_phi_deg": math.degrees(SETTLE_E_PHI), "formed_hold_s": FORMED_HOLD},
         "team": team,
         "followers": followers,
         "collision_events": [{"t_s": _r(t, 2), "ids": [a, b]} for t, a, b in res.collisions],
         "diagnostics": {"tracker_rejected_readings": res.extra.get("tracker_rejected", 0),
                         "avoidance_interventions": res.extra.get("avoidance_interventions", 0)},
     }
+
+
+def _max_all(xs):
+    return None if any(x is None for x in xs) else max(xs)
 
 
 def _max(xs):

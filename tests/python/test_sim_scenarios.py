@@ -1,0 +1,141 @@
+"""Scenario files: every built-in loads; every mistake gives one line naming the file,
+the key and the problem."""
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+import yaml
+
+from formation.errors import UserError
+from formation.sim import scenario as scn
+
+GOOD = """\
+name: t
+duration_s: 10
+leader:
+  id: 1
+  path:
+    - {type: line, speed_m_s: 0.3, duration_s: 10}
+formation:
+  - {follower: 2, leader: 1, l_m: 0.8, phi_deg: 150}
+initial:
+  poses:
+    - {id: 2, x_m: -1.0, y_m: 0.5}
+"""
+
+
+def test_every_builtin_loads():
+    names = scn.builtin_names()
+    for required in ("exp1", "exp2", "exp3", "diamond", "turns", "sine", "stop_and_go", "large_team", "switching"):
+        assert required in names
+    for n in names:
+        sc = scn.load(n)
+        assert sc.duration > 0 and sc.follower_ids
+        assert sc.leader_path.duration > 0
+
+
+def test_table_1_parameters():
+    for name, phis, omega in (("exp1", [150], 0.0), ("exp2", [150], 10.0), ("exp3", [150, 220], 0.0)):
+        sc = scn.load(name)
+        assert [round(math.degrees(e.phi)) for e in sc.edges] == phis
+        assert all(e.l == 0.8 for e in sc.edges)
+        assert sc.leader_path.twist_at(5.0) == pytest.approx((0.3, math.radians(omega)))
+
+
+def test_shapes_are_trees_rooted_at_the_leader():
+    for shape, n in (("diamond", 4), ("triangle", 3), ("column", 6), ("line", 7), ("wedge", 6), ("grid", 30)):
+        ids = list(range(1, n + 1))
+        edges = scn.shape_edges(shape, ids, 1.0)
+        scn._check_tree(edges, 1, set(ids), "f", "k")
+        assert len(edges) == n - 1
+
+
+def test_leader_path_segments():
+    data = yaml.safe_load(GOOD)
+    data["leader"]["path"] = [{"type": "arc", "speed_m_s": 0.2, "radius_m": -2.0, "angle_deg": 90},
+                              {"type": "stop", "duration_s": 2},
+                              {"type": "line", "speed_m_s": 0.4, "distance_m": 2.0},
+                              {"type": "circle", "speed_m_s": 0.3, "radius_m": 1.5, "turns": 1},
+                              {"type": "sine", "speed_m_s": 0.3, "omega_amp_deg_s": 20, "period_s": 4, "duration_s": 4}]
+    p = scn.parse(data, "t.yaml").leader_path
+    arc = math.pi / 2 * 2.0 / 0.2
+    assert p.twist_at(1.0) == pytest.approx((0.2, -0.1))
+    assert p.twist_at(arc + 1.0) == (0.0, 0.0)
+    assert p.twist_at(arc + 2.5) == pytest.approx((0.4, 0.0))
+    t_circle = arc + 2 + 5 + 1
+    assert p.twist_at(t_circle) == pytest.approx((0.3, 0.2))
+    t_sine = arc + 7 + 2 * math.pi * 1.5 / 0.3 + 1.0
+    assert p.twist_at(t_sine) == pytest.approx((0.3, math.radians(20)))
+    assert p.twist_at(1e6) == (0.0, 0.0)
+
+
+def test_random_starts_are_seeded_and_separated():
+    sc = scn.load("diamond")
+    a = scn.initial_poses(sc, np.random.default_rng(1))
+    b = scn.initial_poses(sc, np.random.default_rng(1))
+    c = scn.initial_poses(sc, np.random.default_rng(2))
+    assert a == b and a != c
+    xy = np.array([p[:2] for p in a.values()])
+    d = np.linalg.norm(xy[:, None] - xy[None], axis=-1) + np.eye(len(xy)) * 10
+    assert d.min() >= 0.8
+
+
+BAD = [
+    ("duration_s: -1", "t.yaml: duration_s: must be > 0"),
+    ("duration_s: abc", "t.yaml: duration_s: expected a number, got 'abc'"),
+    ("duraton_s: 10", "t.yaml: duraton_s: unknown key"),
+    ("formation: [{follower: 2, leader: 1, l_m: 0.8, phi_deg: xx}]", "t.yaml: formation[0].phi_deg: expected a number, got 'xx'"),
+    ("formation: [{follower: 2, leader: 1, phi_deg: 150}]", "t.yaml: formation[0].l_m: missing (required)"),
+    ("formation: [{follower: 2, leader: 3, l_m: 0.8, phi_deg: 150}]", "robot 2 is not connected to the leader 1"),
+    ("formation: [{follower: 2, leader: 2, l_m: 0.8, phi_deg: 150}]", "formation[0].leader: a robot cannot follow itself"),
+    ("formation: {shape: hexagon}", "t.yaml: formation.shape: expected one of"),
+    ("formation: {shape: diamond, ids: [1, 2, 3]}", "formation.ids: a diamond needs exactly 4 robots"),
+    ("leader: {id: 1, path: [{type: zigzag}]}", "t.yaml: leader.path[0].type: expected one of"),
+    ("leader: {id: 1, path: [{type: line, speed_m_s: 0.9, duration_s: 5}]}", "leader.path[0].speed_m_s: 0.9 is above limits.v_max_m_s"),
+    ("leader: {id: 1, path: [{type: arc, speed_m_s: 0.3, radius_m: 0, angle_deg: 90}]}", "leader.path[0].radius_m: must not be 0"),
+    ("leader: {id: 1, path: []}", "t.yaml: leader.path: the path has no segments"),
+    ("limits: {v_max_m_s: 0}", "t.yaml: limits.v_max_m_s: must be > 0"),
+    ("sensor: {dropout_prob: 2}", "t.yaml: sensor.dropout_prob: must be <= 1"),
+    ("sensor: {occlusion: maybe}", "t.yaml: sensor.occlusion: expected true or false, got 'maybe'"),
+    ("comms: {mode: carrier_pigeon}", "t.yaml: comms.mode: expected one of on_change, periodic"),
+    ("controller: pid", "t.yaml: controller: unknown controller 'pid'"),
+    ("controller: 'paper:m=x'", "t.yaml: controller: 'paper:m=x': m must be a int"),
+    ("switches: [{time_s: 50, formation: {shape: column}}]", "t.yaml: switches[0].time_s: is not before duration_s"),
+    ("switches: [{time_s: 5, formation: [{follower: 3, leader: 1, l_m: 1, phi_deg: 180}]}]", "switches[0].formation: must use the same robots"),
+    ("initial: {poses: [{id: 9, x_m: 0, y_m: 0}]}", "t.yaml: initial.poses[0].id: robot 9 is not in the formation"),
+    ("initial: {}", "t.yaml: initial: no start for robot(s) [2]"),
+    ("initial: {random: {x_m: [1, -1], y_m: [0, 1]}}", "t.yaml: initial.random.x_m: low 1 is above high -1"),
+    ("sensor: [1, 2]", "t.yaml: sensor: expected a mapping, got a list"),
+]
+
+
+@pytest.mark.parametrize("patch,message", BAD, ids=[b[1][:40] for b in BAD])
+def test_bad_scenarios_name_file_key_and_problem(tmp_path, patch, message):
+    data = yaml.safe_load(GOOD)
+    data.update(yaml.safe_load(patch))
+    f = tmp_path / "t.yaml"
+    f.write_text(yaml.safe_dump(data))
+    with pytest.raises(UserError) as e:
+        scn.load(str(f))
+    text = str(e.value).replace(str(tmp_path) + "/", "")
+    assert message in text
+    assert "\n" not in text
+
+
+def test_bad_yaml_syntax_and_missing_files(tmp_path):
+    f = tmp_path / "broken.yaml"
+    f.write_text(textwrap.dedent("""\
+        name: x
+        leader: {id: 1
+        """))
+    with pytest.raises(UserError, match=r"broken.yaml: line \d+, column \d+: invalid YAML"):
+        scn.load(str(f))
+    with pytest.raises(UserError, match="no such file"):
+        scn.load(str(tmp_path / "nope.yaml"))
+    with pytest.raises(UserError, match="no such built-in scenario"):
+        scn.load("exp9")
+    (tmp_path / "empty.yaml").write_text("")
+    with pytest.raises(UserError, match="empty.yaml: the file is empty"):
+        scn.load(str(tmp_path / "empty.yaml"))
