@@ -13,6 +13,7 @@
       <MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>
       <Peers><Peer address="127.0.0.1"/></Peers>
     </Discovery>
-    <Tracing><Verbosity>warning</Verbosity></Tracing>
+    <!-- Warnings to stderr (the journal under systemd), not a file in the cwd. -->
+    <Tracing><Verbosity>warning</Verbosity><OutputFile>stderr</OutputFile></Tracing>
   </Domain>
 </CycloneDDS>

@@ -394,7 +394,8 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     j.str("name", driver->name());
     j.boolean("ok", driver_ok);
     if (!driver_ok) j.str("error", driver_error);
-    j.raw("state", driver->state_json());
+    j.key("state");
+    driver->append_state_json(j.buffer());
     j.close_object();
     if (dds) {
       const auto& c = dds->counters();

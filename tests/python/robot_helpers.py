@@ -79,10 +79,10 @@ def cyclone_config(tmp: Path) -> Path:
       <MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>
       <Peers><Peer address="127.0.0.1"/></Peers>
     </Discovery>
-    <Tracing><Verbosity>warning</Verbosity></Tracing>
+    <Tracing><Verbosity>warning</Verbosity><OutputFile>{log}</OutputFile></Tracing>
   </Domain>
 </CycloneDDS>
-""")
+""".format(log=tmp / "cyclonedds.log"))
     return p
 
 

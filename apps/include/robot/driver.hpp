@@ -44,8 +44,9 @@ class MotorDriver {
   virtual void shutdown() noexcept = 0;
   //! Releases the port; open() may follow.
   virtual void close() noexcept = 0;
-  //! A short JSON object (no newline) of driver-specific state for the log, or "".
-  virtual std::string state_json() const { return ""; }
+  //! Appends a short JSON object of driver-specific state for the log (or `null`) to
+  //! `out`, which the log reserved once: the loop allocates nothing.
+  virtual void append_state_json(std::string& out) const { out += "null"; }
 };
 
 using DriverFactory = std::function<std::unique_ptr<MotorDriver>(const DriveConfig&)>;

@@ -41,11 +41,8 @@ class JsonLine {
     key(k);
     raw_str(v);
   }
-  //! `v` must already be valid JSON (an object from a driver, say); empty gives null.
-  void raw(const char* k, const std::string& v) {
-    key(k);
-    buf_ += v.empty() ? "null" : v;
-  }
+  //! The buffer, for a writer that appends a JSON value itself after key().
+  std::string& buffer() noexcept { return buf_; }
   void open_object(const char* k) {
     key(k);
     buf_ += '{';

@@ -63,7 +63,7 @@ class OdriveCanDriver final : public MotorDriver {
   DriverStatus poll() override;
   void shutdown() noexcept override;
   void close() noexcept override;
-  std::string state_json() const override;
+  void append_state_json(std::string& out) const override;
 
  private:
   struct Axis {

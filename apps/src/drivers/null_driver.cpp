@@ -16,10 +16,10 @@ class NullDriver final : public MotorDriver {
   }
   void shutdown() noexcept override { last_ = {}; }
   void close() noexcept override {}
-  std::string state_json() const override {
+  void append_state_json(std::string& out) const override {
     char b[96];
     std::snprintf(b, sizeof b, "{\"left\":%.6g,\"right\":%.6g}", last_.left, last_.right);
-    return b;
+    out += b;
   }
 
  private:

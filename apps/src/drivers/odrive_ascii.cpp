@@ -99,10 +99,10 @@ class OdriveAsciiDriver final : public MotorDriver {
 
   void close() noexcept override { port_.close(); }
 
-  std::string state_json() const override {
+  void append_state_json(std::string& out) const override {
     char b[96];
     std::snprintf(b, sizeof b, "{\"left\":%.4f,\"right\":%.4f}", last_.left, last_.right);
-    return b;
+    out += b;
   }
 
  private:

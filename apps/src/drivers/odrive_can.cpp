@@ -149,7 +149,7 @@ void OdriveCanDriver::shutdown() noexcept {
 
 void OdriveCanDriver::close() noexcept { bus_->close(); }
 
-std::string OdriveCanDriver::state_json() const {
+void OdriveCanDriver::append_state_json(std::string& out) const {
   char b[200];
   std::snprintf(b, sizeof b,
                 "{\"nodes\":[%d,%d],\"state\":[%d,%d],\"error\":[%u,%u],\"hb_age\":[%.3f,%.3f]}",
@@ -157,7 +157,7 @@ std::string OdriveCanDriver::state_json() const {
                 axes_[1].error,
                 axes_[0].last_heartbeat < 0 ? -1.0 : clock_() - axes_[0].last_heartbeat,
                 axes_[1].last_heartbeat < 0 ? -1.0 : clock_() - axes_[1].last_heartbeat);
-  return b;
+  out += b;
 }
 
 REGISTER_MOTOR_DRIVER("odrive_can", [](const DriveConfig& c) {
