@@ -76,9 +76,33 @@ struct MarkDetector::Impl {
   bool debug_ = std::getenv("FORMATION_MARK_DEBUG") != nullptr;  // per reason, since construction (tuning aid)
 
   std::vector<std::array<uint8_t, MarkSpec::kRings>> codebook_;
+  static constexpr int kAlphas = 4;  // blur leak 0, 0.1, 0.2, 0.3 into each neighbour ring
+  struct Model {
+    double pred[MarkSpec::kRings];
+    double sp, inv_den;
+  };
+  std::vector<Model> models_;
 
   Impl(const Camera& c, const MarkSpec& s, const DetectorConfig& k) : cam(c), spec(s), cfg(k) {
     for (int id = 0; id <= MarkSpec::kMaxId; ++id) codebook_.push_back(mark_rings(id));
+    // Predicted normalised ring samples of every codeword for a few blur leak levels.
+    models_.resize(codebook_.size() * kAlphas);
+    for (size_t id = 0; id < codebook_.size(); ++id)
+      for (int ai = 0; ai < kAlphas; ++ai) {
+        const double alpha = 0.1 * ai;
+        const auto& c = codebook_[id];
+        Model& m = models_[id * kAlphas + ai];
+        double sp = 0, spp = 0;
+        for (int k = 0; k < MarkSpec::kRings; ++k) {
+          const double left = k > 0 ? c[k - 1] : 0.0, right = k + 1 < MarkSpec::kRings ? c[k + 1] : 0.0;
+          m.pred[k] = 1.0 - 2.0 * ((1 - 2 * alpha) * c[k] + alpha * (left + right));
+          sp += m.pred[k];
+          spp += m.pred[k] * m.pred[k];
+        }
+        m.sp = sp;
+        const double den = MarkSpec::kRings * spp - sp * sp;
+        m.inv_den = den > 1e-9 ? 1.0 / den : 0.0;
+      }
     cols.resize(kMaxColumns);
     tops.reserve(64);
     bottoms.reserve(64);
@@ -356,8 +380,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   const double psi_vis = std::acos(std::min(1.0, r / d));
   const double psi_max = std::min(65.0 * kPi / 180, psi_vis - 10.0 * kPi / 180);
   if (psi_max < 0.3) return reject(6);
-  int ncol = std::clamp(static_cast<int>(width_px * 0.8), 10, kMaxColumns);
-  const int nsamp = std::clamp(static_cast<int>(height_px * 2.5), 60, kMaxSamples);
+  int ncol = std::clamp(static_cast<int>(width_px * 0.8), 10, 36);
+  // Samples every ~0.4 px on small marks; near marks need less than a pixel's precision.
+  const int nsamp = std::clamp(static_cast<int>(height_px * 1.3 / std::max(0.4, height_px / 160.0)), 60, kMaxSamples);
   // Axis position in the (forward, right) plane.
   const double Ax = d * std::cos(gamma), Ay = d * std::sin(gamma);
   const double y_lo = yn_top - 0.06 * (yn_bot - yn_top), y_hi = yn_bot + 0.06 * (yn_bot - yn_top);
@@ -491,51 +516,37 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   // are free. The margin between the best and the second-best codeword, relative to the
   // contrast, is the error detection on top of the CRC.
   auto decode = [&](const double* vv, double* margin, double* rms_out) {
-    double best = 1e18, second = 1e18, best_g = 1;
+    constexpr int n = MarkSpec::kRings;
+    double sv = 0, svv = 0;
+    for (int k = 0; k < n; ++k) {
+      sv += vv[k];
+      svv += vv[k] * vv[k];
+    }
+    double best = 1e18, second = 1e18;
     int best_id = -1;
     for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
-      const uint8_t* c = codebook_[id].data();
-      double id_best = 1e18, id_g = 1;
-      for (double alpha : {0.0, 0.1, 0.2, 0.3}) {
-        double sp = 0, spp = 0, sv = 0, svp = 0;
-        double pred[MarkSpec::kRings];
-        for (int k = 0; k < MarkSpec::kRings; ++k) {
-          const double left = k > 0 ? c[k - 1] : 0.0, right = k + 1 < MarkSpec::kRings ? c[k + 1] : 0.0;
-          const double dark = (1 - 2 * alpha) * c[k] + alpha * (left + right);
-          pred[k] = 1.0 - 2.0 * dark;
-          sp += pred[k];
-          spp += pred[k] * pred[k];
-          sv += vv[k];
-          svp += vv[k] * pred[k];
-        }
-        const double n = MarkSpec::kRings;
-        const double den = n * spp - sp * sp;
-        if (den < 1e-9) continue;
-        const double g = (n * svp - sp * sv) / den;
+      double id_best = 1e18;
+      for (int ai = 0; ai < kAlphas; ++ai) {
+        const Model& mdl = models_[id * kAlphas + ai];
+        double svp = 0;
+        for (int k = 0; k < n; ++k) svp += vv[k] * mdl.pred[k];
+        // Least squares v ~ g * pred + o; residual in closed form.
+        const double g = (n * svp - mdl.sp * sv) * mdl.inv_den;
         if (g <= 0.05) continue;
-        const double o = (sv - g * sp) / n;
-        double res = 0;
-        for (int k = 0; k < MarkSpec::kRings; ++k) {
-          const double e = vv[k] - g * pred[k] - o;
-          res += e * e;
-        }
-        res /= g * g;  // relative to the contrast
-        if (res < id_best) {
-          id_best = res;
-          id_g = g;
-        }
+        const double o = (sv - g * mdl.sp) / n;
+        const double res = (svv - o * sv - g * svp) / (g * g);  // relative to the contrast
+        id_best = std::min(id_best, res);
       }
       if (id_best < best) {
         second = best;
         best = id_best;
         best_id = id;
-        best_g = id_g;
       } else if (id_best < second) {
         second = id_best;
       }
     }
-    (void)best_g;
-    const double n = MarkSpec::kRings;
+    best = std::max(best, 0.0);
+    second = std::max(second, 0.0);
     *rms_out = std::sqrt(best / n);
     *margin = std::sqrt(second / n) - std::sqrt(best / n);
     return best_id;
@@ -740,6 +751,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   const double inlier_frac = nmeas ? static_cast<double>(inliers) / nmeas : 0.0;
   if (inlier_frac < cfg.min_azimuth_inliers) return reject(16);
 
+  if (debug_) std::fprintf(stderr, "final id=%d margin=%.3f rms=%.3f d=%.2f\n", id, margin, rms, d);
   det.id = id;
   det.distance = d;
   det.bearing = wrappi(-gamma);

@@ -37,9 +37,9 @@ struct DetectorConfig {
   double min_height_px = 16.0;
   //! Minimum normalised margin between the best and second-best codeword [-].
   //! Higher rejects more far marks, lower risks a wrong ID.
-  double min_id_margin = 0.25;
+  double min_id_margin = 0.10;
   //! Largest RMS misfit of the best codeword, relative to the ring contrast [-].
-  double max_id_rms = 0.3;
+  double max_id_rms = 0.25;
   //! Largest tolerated disagreement between the width and the height distances [-].
   //! Marks cut by the border or occluded fail this and are dropped.
   double max_width_mismatch = 0.12;

@@ -6,9 +6,9 @@
 //! a reweighted least-squares fit (Lawson's iteration) on [0, 1] and [-pi/4, pi/4].
 //!
 //! Error bounds (measured in tests/cpp/test_fast_math.cpp against libm in double):
-//! - fast_atan2: |error| <= 2e-7 rad over all finite inputs (polynomial 3.8e-8 plus float
-//!   rounding); atan2(0, 0) = 0.
-//! - fast_sincos: |error| <= 2e-7 for |x| <= 100 rad (two-constant Cody-Waite reduction);
+//! - fast::atan2: |error| <= 4e-7 rad over all finite inputs (polynomial 3.8e-8 plus float
+//!   rounding, at most about one float ulp of pi); atan2(0, 0) = 0.
+//! - fast::sincos: |error| <= 2e-7 for |x| <= 100 rad (three-part Cody-Waite reduction);
 //!   the controller only needs |x| <= omega_max * horizon * period.
 
 #include <cmath>
@@ -45,12 +45,14 @@ inline float atan2(float y, float x) noexcept {
 
 //! sin(x) and cos(x), float.
 inline void sincos(float x, float* s, float* c) noexcept {
-  // Reduce to r in [-pi/4, pi/4]: x = k * pi/2 + r, pi/2 split in two floats.
+  // Reduce to r in [-pi/4, pi/4]: x = k * pi/2 + r, with pi/2 split in three floats
+  // whose leading parts have few significant bits, so k * part is exact for |k| < 2^15.
   // Round to nearest by truncation of +-0.5 (vectorises; libm's nearbyint is a call).
   const float kx = x * 0.636619772367581f;
   const float k = static_cast<float>(static_cast<std::int32_t>(kx + (kx >= 0.0f ? 0.5f : -0.5f)));
-  float r = x - k * 1.5707963705062866f;
-  r = r + k * 4.371139000186243e-08f;
+  float r = x - k * 1.5703125f;
+  r = r - k * 4.837512969970703125e-4f;
+  r = r - k * 7.549789948768648e-8f;
   const float r2 = r * r;
   const float sr = r + r * r2 * (-0.16666650669237082f +
                                  r2 * (0.008331978660350847f + r2 * -0.00019495635913704523f));
