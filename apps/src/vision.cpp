@@ -46,12 +46,13 @@ class VideoFile final : public FrameSource {
   explicit VideoFile(const std::string& path) : path_(path), cap_(path) {}
   bool ok() const { return cap_.isOpened(); }
   bool grab(cv::Mat& out) override {
-    if (cap_.read(frame_)) {
-      frame_.copyTo(out);
-      return true;
+    if (!ended_ && cap_.read(next_) && !next_.empty()) {
+      std::swap(frame_, next_);
+    } else {
+      ended_ = true;  // read() empties its output at the end: keep the last frame apart
     }
     if (frame_.empty()) return false;
-    frame_.copyTo(out);  // end of file: hold the last frame
+    frame_.copyTo(out);  // at the end of the file the last frame is held
     return true;
   }
   std::string describe() const override { return "video file " + path_; }
@@ -59,7 +60,8 @@ class VideoFile final : public FrameSource {
  private:
   std::string path_;
   cv::VideoCapture cap_;
-  cv::Mat frame_;
+  cv::Mat frame_, next_;
+  bool ended_ = false;
 };
 
 //! A live camera: a thread reads frames as fast as the device delivers them; grab() takes

@@ -218,3 +218,42 @@ def test_dead_leader_loses_liveliness_and_follower_stops(tmp_path):
     assert lost and all(p["leader"]["seen"] for p in lost)  # still in view, yet stopping
     assert lost[-1]["dds"]["n_liveliness_lost"] >= 1
     assert lost[-1]["cmd"] == {"v": 0, "omega": 0}
+
+
+def test_two_cameras_video_file_and_glob(tmp_path):
+    """A front camera playing a video file (MJPG AVI) and a rear camera playing a glob of
+    images; only the front one sees the leader, and its mount places the leader."""
+    spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
+    img, truth = render.render(scene_with(spec, [POSES[1]]), spec)
+    video = tmp_path / "front.avi"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (640, 480))
+    assert w.isOpened()
+    for _ in range(15):
+        w.write(img)
+    w.release()
+    rear = tmp_path / "rear"
+    rear.mkdir()
+    empty, _ = render.render(scene_with(spec, []), spec)
+    for i in range(3):
+        cv2.imwrite(str(rear / f"rear_{i}.png"), empty)
+    cfg = follower_config(tmp_path, tmp_path, cyclone_config(tmp_path))
+    cfg["cameras"][0]["source"] = str(video)
+    cfg["cameras"].append({"name": "rear", "source": str(rear / "*.png"),
+                           "camera_info": cfg["cameras"][0]["camera_info"],
+                           "mount": {"x_m": -0.1, "y_m": 0.0, "yaw_deg": 180}})
+    cfg["communication"] = {"enabled": False}
+    cfg["safety"]["require_leader_velocity"] = False  # a still leader, no DDS in this test
+    with Robot(write_config(tmp_path / "follower.yaml", cfg), "--duration", "2") as robot:
+        rc = robot.wait(30)
+    assert rc == 0, robot.stderr
+    periods, events = read_log(tmp_path / "follower.jsonl")
+    assert events[-1]["detail"] == "duration"
+    assert len(periods) >= 10
+    x, y, th = POSES[1]
+    for p in periods:
+        assert p["frames"] == 2  # both cameras delivered (the video holds its last frame)
+        assert [d["cam"] for d in p["detections"]] == [0]
+        L = p["leader"]
+        assert abs(L["x"] - x) < 0.03 and abs(L["y"] - y) < 0.03
+        assert abs(wrap(L["theta"] - th)) < math.radians(4.0)
+        assert p["mode"] == "ok" and p["control"]["status"] == "ok"
