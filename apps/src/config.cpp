@@ -393,6 +393,13 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     dc.error_exit_after = d.number("error_exit_s", dc.error_exit_after, 0.0, 3600.0);
     dc.retry_initial = d.number("retry_initial_s", dc.retry_initial, 0.0, 60.0, true);
     dc.retry_max = d.number("retry_max_s", dc.retry_max, dc.retry_initial, 600.0);
+    if (d.has("options")) {
+      dc.options = YAML::Clone(d.raw("options"));
+      if (!dc.options.IsMap())
+        throw ConfigError("drive.options", show(dc.options), "must be a mapping");
+    } else {
+      d.seen("options");
+    }
     d.done();
     if ((dc.driver == "odrive_ascii") && dc.port.empty())
       throw ConfigError("drive.port", "", "is required for driver odrive_ascii");
@@ -522,7 +529,9 @@ std::string to_yaml(const RobotConfig& c) {
     << Value << Flow << BeginSeq << d.node_ids[0] << d.node_ids[1] << EndSeq << Key
     << "heartbeat_timeout_s" << Value << d.heartbeat_timeout << Key << "error_exit_s" << Value
     << d.error_exit_after << Key << "retry_initial_s" << Value << d.retry_initial << Key
-    << "retry_max_s" << Value << d.retry_max << EndMap;
+    << "retry_max_s" << Value << d.retry_max;
+  if (d.options.IsDefined() && d.options.IsMap()) e << Key << "options" << Value << d.options;
+  e << EndMap;
   const auto& s = c.safety;
   e << Key << "safety" << Value << BeginMap << Key << "leader_lost_timeout_s" << Value
     << s.leader_lost_timeout << Key << "velocity_stale_s" << Value << s.velocity_stale << Key

@@ -156,6 +156,25 @@ communication: {enabled: false}
   EXPECT_EQ(error_key("robot: {id: 1, role: leader\n"), "(file)");
 }
 
+TEST(Config, DriveOptionsPassThroughForNewDrivers) {
+  auto c = parse_config(kLeader);
+  EXPECT_FALSE(c.drive.options.IsDefined() && c.drive.options.IsMap());
+  auto d = parse_config(R"(
+robot: {id: 1, role: leader}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {driver: "null", options: {address: 128, crc: true}}
+)");
+  ASSERT_TRUE(d.drive.options.IsMap());
+  EXPECT_EQ(d.drive.options["address"].as<int>(), 128);
+  EXPECT_NE(robot::to_yaml(d).find("address: 128"), std::string::npos);
+  EXPECT_EQ(error_key(R"(
+robot: {id: 1, role: leader}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {options: [1, 2]}
+)"),
+            "drive.options");
+}
+
 TEST(Config, UnknownDriverNamesTheKey) {
   auto c = parse_config(kLeader);
   c.drive.driver = "roboclaw";

@@ -76,6 +76,10 @@ struct DriveConfig {
   double error_exit_after = 5.0;  //!< [s] of continuous driver failure before exiting non-zero
   double retry_initial = 0.2;     //!< [s] first reconnect delay; doubles up to retry_max
   double retry_max = 2.0;         //!< [s]
+  //! `drive.options`: a free-form mapping for a driver's own settings (a RoboClaw's
+  //! address, say), so that a new driver needs no change here. The driver validates it
+  //! and names keys as drive.options.<key>.
+  YAML::Node options;
 };
 
 struct SafetyConfig {
