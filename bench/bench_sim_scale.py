@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import resource
 import sys
 import time
@@ -44,14 +45,25 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="10,100,1000")
     ap.add_argument("--duration", type=float, default=20.0, help="[s] simulated per team")
     ap.add_argument("--controller", default="refined")
+    ap.add_argument("--threads", type=int, default=1, help="controller threads (formation_cpp step_batch chunks)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs per team below 1000 robots; the best is reported (the machine may be shared)")
     args = ap.parse_args(argv)
+    os.environ["FORMATION_SIM_THREADS"] = str(args.threads)
+    print(f"controller {args.controller}, {args.threads} thread(s), {os.cpu_count()} CPUs, "
+          f"load average {os.getloadavg()[0]:.2f} at start")
     print(f"{'robots':>7} {'sim [s]':>8} {'wall [s]':>9} {'real-time x':>12} {'ctrl share':>10} "
           f"{'recorded [MB]':>14} {'max RSS [MB]':>13}")
     for n in [int(s) for s in args.sizes.split(",")]:
         sc = parse_scenario(team(n, args.duration, args.controller), f"<bench grid{n}>")
-        t0 = time.perf_counter()
-        res = simulate(sc, progress=False)
-        wall = time.perf_counter() - t0
+        best = None
+        for _ in range(args.repeat if n < 1000 else 1):
+            t0 = time.perf_counter()
+            r = simulate(sc, progress=False)
+            w = time.perf_counter() - t0
+            if best is None or w < best[0]:
+                best = (w, r)
+        wall, res = best
         peak = sum(getattr(res, k).nbytes for k in ("poses", "twists", "commands", "leader_of", "desired",
                                                      "measured", "errors", "status", "nearest"))
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

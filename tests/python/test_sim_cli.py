@@ -39,7 +39,7 @@ def test_the_main_job_diamond_writes_plots_gif_csv_and_metrics(tmp_path):
     assert (out / "run.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
     assert (out / "overview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     m = json.loads((out / "metrics.json").read_text())
-    assert m["scenario"] == "diamond" and len(m["followers"]) == 3 and m["seed"] == 6
+    assert m["scenario"] == "diamond" and len(m["followers"]) == 3 and m["seed"] == 1
     assert m["team"]["collisions"] == 0
     rows = list(csv.reader((out / "timeseries.csv").open()))
     assert rows[0][:4] == ["t_s", "r1_x_m", "r1_y_m", "r1_theta_rad"] and "f4_e_phi_rad" in rows[0]

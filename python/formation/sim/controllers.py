@@ -76,7 +76,9 @@ class CoreController(BatchController):
 
     With ``threads`` > 1 and enough followers the batch is cut into that many contiguous
     chunks, each stepped by its own controller instance on its own thread (step_batch
-    releases the GIL, and rows are independent, so the result is the same)."""
+    releases the GIL, and rows are independent, so the result is the same). The default
+    is one thread: on a machine whose other cores are busy a second thread only waits.
+    ``FORMATION_SIM_THREADS`` sets the default."""
 
     #: fewer followers than this per thread are not worth a thread hop
     MIN_ROWS_PER_THREAD = 24
@@ -85,7 +87,9 @@ class CoreController(BatchController):
                  samples_omega=21, threads=None, **extra):
         super().__init__(limits, period)
         fc = import_core()
-        self.threads = max(1, int(threads if threads is not None else min(2, os.cpu_count() or 1)))
+        if threads is None:
+            threads = int(os.environ.get("FORMATION_SIM_THREADS", "1") or 1)
+        self.threads = max(1, int(threads))
         self._pool = None
         self.name = method
         self.horizon = int(horizon)
@@ -188,17 +192,25 @@ def _window(limits, period, own_twists, n_v, n_w):
 def _formation_cost(cands, leaders, leader_twists, slots, horizon, heading_weight, steps=4):
     """Mean over ``steps`` times in (0, horizon] of the squared distance from the follower
     to its slot, both predicted with constant velocity, plus a heading-alignment term
-    (in metres via l_d). cands (N, S, 2) -> (N, S)."""
+    (in metres via l_d). cands (N, S, 2) -> (N, S).
+
+    The heading reference is the direction in which the slot itself moves: in the leader's
+    frame the slot point (x_s, y_s) moves at (v_L - omega_L y_s, omega_L x_s), so on a circle
+    the follower is asked to run tangent to its own concentric circle, not parallel to the
+    leader (which would pull it off the slot)."""
     n, s = cands.shape[:2]
     origin = np.zeros((n, s, 3))
     cost = np.zeros((n, s))
+    sxy = geo.slot_position(slots)
+    vl, wl = leader_twists[:, 0], leader_twists[:, 1]
+    head_ref = np.arctan2(wl * sxy[:, 0], vl - wl * sxy[:, 1])
     for k in range(1, steps + 1):
         t = horizon * k / steps
         fp = geo.predict(origin, cands, t)                        # (N, S, 3) in F-now frame
         lp = geo.predict(leaders, leader_twists, t)               # (N, 3)
         sp = geo.compose(lp, np.concatenate([geo.slot_position(slots), np.zeros((n, 1))], -1))
         e = fp[..., :2] - sp[:, None, :2]
-        head = geo.wrap_pi(fp[..., 2] - lp[:, None, 2]) * slots[:, None, 0]
+        head = geo.wrap_pi(fp[..., 2] - (lp[:, None, 2] + head_ref[:, None])) * slots[:, None, 0]
         cost += (e * e).sum(-1) + heading_weight * head * head
     return cost / steps, origin
 

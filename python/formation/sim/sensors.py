@@ -133,9 +133,14 @@ class MarkSensor(SensorModel):
         i, j = neighbour_pairs(poses[:, :2], c.max_range)
         if len(i) == 0:
             return Detections.empty()
-        rel = geo.relative(poses[i], poses[j])      # target in observer's frame (truth)
-        meas = geo.mark_from_relative(rel)          # exact distance, bearing, azimuth
-        d, b, a = meas[:, 0], meas[:, 1], meas[:, 2]
+        # exact readings (= geo.mark_from_relative(geo.relative(observer, target)), fewer passes):
+        # the world direction from observer to target gives both angles
+        dx = poses[j, 0] - poses[i, 0]
+        dy = poses[j, 1] - poses[i, 1]
+        d = np.hypot(dx, dy)
+        psi = np.arctan2(dy, dx)
+        b = geo.wrap_pi(psi - poses[i, 2])                 # target seen from the observer
+        a = geo.wrap_2pi(psi + np.pi - poses[j, 2])         # observer seen from the target
         keep = (d >= c.min_range) & self._in_view(b)
         if c.occlusion:
             keep &= ~self._occluded(i, d, b, truth.radius, c.occluders_nearest)
@@ -182,14 +187,23 @@ class MarkSensor(SensorModel):
         X[rows, cols] = d * np.cos(b)
         Y[rows, cols] = d * np.sin(b)
         D[rows, cols] = d
-        Dq = D[:, None, :m]
-        Dt = D[:, :, None]
-        # along = (p_t . p_o) / d_t; perp^2 = d_o^2 - along^2 < r^2  <=>  ...
-        dot = X[:, :, None] * X[:, None, :m] + Y[:, :, None] * Y[:, None, :m]
-        with np.errstate(invalid="ignore"):
-            along = dot / Dt
-            hides = (dot > 0) & (Dq < Dt) & (Dq * Dq - along * along < np.float32(radius * radius))
-        occ = hides.any(-1)
+        D2 = np.where(np.isfinite(D), D * D, np.float32(1.0))
+        r2 = np.float32(radius * radius)
+        occ = np.empty((len(obs), k), dtype=bool)
+        step = 64   # observers per block: the (block, K, m) temporaries stay in cache
+        for a in range(0, len(obs), step):
+            sl = slice(a, a + step)
+            x, y, dd, dd2 = X[sl], Y[sl], D[sl], D2[sl]
+            dq = dd[:, None, :m]
+            dot = x[:, :, None] * x[:, None, :m]        # p_t . p_o
+            dot += y[:, :, None] * y[:, None, :m]
+            with np.errstate(invalid="ignore"):
+                hides = dot > 0                            # in front of the observer
+                hides &= dq < dd[:, :, None]               # nearer than the target
+                dot *= dot
+                dot /= dd2[:, :, None]                     # along^2 = (p_t . p_o)^2 / d_t^2
+                hides &= (dq * dq - dot) < r2              # perp^2 = d_o^2 - along^2 < r^2
+            occ[sl] = hides.any(-1)
         out = np.empty(len(order), dtype=bool)
         out[order] = occ[rows, cols]
         return out

@@ -35,16 +35,17 @@ def neighbour_pairs(xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarr
 
     A uniform grid of cell size ``radius`` keeps this O(N k) for N robots with k
     neighbours each, so a team of 1000 costs a few milliseconds, not a 10^6 matrix.
-    Pairs come sorted by i, then j.
+    The order of the pairs is deterministic but otherwise unspecified.
     """
     xy = np.asarray(xy, dtype=float)
     n = len(xy)
     if n < 2 or radius <= 0:
         e = np.zeros(0, dtype=np.int64)
         return e, e
-    if n <= 64:  # small teams: the dense matrix is cheaper than the grid
-        d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1)
-        mask = d2 <= radius * radius
+    if n <= 256:  # small teams: the dense matrix is cheaper than the grid (measured)
+        dx = xy[:, 0, None] - xy[None, :, 0]
+        dy = xy[:, 1, None] - xy[None, :, 1]
+        mask = dx * dx + dy * dy <= radius * radius
         np.fill_diagonal(mask, False)
         i, j = np.nonzero(mask)
         return i.astype(np.int64), j.astype(np.int64)
@@ -73,9 +74,7 @@ def neighbour_pairs(xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarr
     j = np.concatenate(jj)
     d2 = ((xy[j] - xy[i]) ** 2).sum(-1)
     keep = (i != j) & (d2 <= radius * radius)
-    i, j = i[keep], j[keep]
-    o = np.lexsort((j, i))
-    return i[o], j[o]
+    return i[keep], j[keep]
 
 
 class World:
@@ -117,16 +116,27 @@ class World:
         h = dt / substeps
         v_target = np.clip(cmd[:, 0], self.v_min, self.v_max)
         w_target = np.clip(cmd[:, 1], -self.omega_max, self.omega_max)
-        for _ in range(substeps):
-            v0, w0 = self.twists[:, 0], self.twists[:, 1]
-            dv = np.clip(v_target - v0, -self.a_max * h, self.a_max * h)
-            dw = np.clip(w_target - w0, -self.alpha_max * h, self.alpha_max * h)
-            new = np.stack([v0 + dv, w0 + dw], -1)
-            np.maximum(self.peak_accel, np.abs(dv) / h, out=self.peak_accel)
-            np.maximum(self.peak_alpha, np.abs(dw) / h, out=self.peak_alpha)
-            # piecewise-constant over the substep (eq. 3) at the new velocity
-            self.poses = geo.predict(self.poses, new, h)
-            self.twists = new
+        # The actuator ramps each velocity towards its target at the acceleration limit:
+        # after j substeps it has moved min(|gap|, a_max h j) (the same as clipping the change
+        # substep by substep). All substeps at once, as (substeps, N) arrays.
+        j = np.arange(1, substeps + 1)[:, None]
+        v0, w0 = self.twists[:, 0], self.twists[:, 1]
+        gv, gw = v_target - v0, w_target - w0
+        V = v0 + np.sign(gv) * np.minimum(np.abs(gv), self.a_max * h * j)
+        W = w0 + np.sign(gw) * np.minimum(np.abs(gw), self.alpha_max * h * j)
+        prev_v = np.vstack([v0[None], V[:-1]])
+        prev_w = np.vstack([w0[None], W[:-1]])
+        np.maximum(self.peak_accel, (np.abs(V - prev_v) / h).max(0), out=self.peak_accel)
+        np.maximum(self.peak_alpha, (np.abs(W - prev_w) / h).max(0), out=self.peak_alpha)
+        # exact arc per substep (eq. 4, chord form) at that substep's velocity (eq. 3)
+        th0 = self.poses[:, 2] + h * (np.cumsum(W, 0) - W)        # heading at each substep start
+        half = 0.5 * W * h
+        chord = V * h * geo.sinc(half)
+        mid = th0 + half
+        self.poses = np.stack([self.poses[:, 0] + (chord * np.cos(mid)).sum(0),
+                               self.poses[:, 1] + (chord * np.sin(mid)).sum(0),
+                               geo.wrap_pi(self.poses[:, 2] + h * W.sum(0))], -1)
+        self.twists = np.stack([V[-1], W[-1]], -1)
         self.time += dt
 
     def contacts(self, pair_radius: float | None = None):

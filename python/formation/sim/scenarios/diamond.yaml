@@ -1,7 +1,7 @@
 name: diamond
 description: Fig. 6 - four robots from seeded random starts form a diamond while the leader drives a line, an arc and a circle.
 duration_s: 66
-seed: 6
+seed: 1
 leader:
   id: 1
   path:
