@@ -8,8 +8,8 @@ real leader binary publishing its velocity over Cyclone DDS on loopback.
    speed ramps to zero within the acceleration limits;
  - the leader process is killed: its liveliness is lost and the follower stops the same way.
 
-Skips only if formation.render (or the formation_cpp module it draws marks with) cannot be
-imported; everything else missing is a failure.
+Skips only if formation.render cannot be imported; everything else missing (the binary,
+formation_cpp that the renderer draws marks with) is a failure.
 """
 import math
 import os
@@ -23,8 +23,13 @@ from robot_helpers import (EXAMPLE_CONFIG_DIR, Robot, cyclone_config, dds_domain
                            read_log, wait_for, write_config)
 
 render = pytest.importorskip("formation.render", reason="formation.render is not available")
-fc = pytest.importorskip("formation_cpp", reason="formation_cpp (for formation.render) is not built")
 import cv2  # noqa: E402
+
+try:
+    import formation_cpp as fc  # the renderer draws the marks with it
+except ImportError as exc:  # present renderer, missing module: a broken build, not a skip
+    pytest.fail(f"formation_cpp is not importable ({exc}): build it (FORMATION_BUILD_PYTHON=ON) "
+                "or install the package", pytrace=False)
 
 PERIOD = 0.1
 A_MAX, ALPHA_MAX = 0.5, 3.0
