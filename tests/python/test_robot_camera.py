@@ -262,3 +262,56 @@ def test_two_cameras_video_file_and_glob(tmp_path):
         assert abs(L["x"] - x) < 0.03 and abs(L["y"] - y) < 0.03
         assert abs(wrap(L["theta"] - th)) < math.radians(4.0)
         assert p["mode"] == "ok" and p["control"]["status"] == "ok"
+
+
+def test_stale_leader_velocity_stops_the_follower(tmp_path, monkeypatch):
+    """The leader's writer stays alive but stops publishing (a hung leader loop): once the
+    last velocity is older than safety.velocity_stale_s the follower ramps to a stop,
+    though the leader is in view and its liveliness holds."""
+    from cyclonedds.core import Policy, Qos
+    from cyclonedds.domain import DomainParticipant
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.topic import Topic
+    from cyclonedds.util import duration
+
+    from ros2_types import Twist_, TwistStamped_, Vector3_
+
+    spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
+    frames = tmp_path / "frames"
+    render_sequence(frames, spec, POSES[:1], 1, 0)
+    xml = cyclone_config(tmp_path)
+    monkeypatch.setenv("CYCLONEDDS_URI", "file://" + str(xml))
+    dp = DomainParticipant(dds_domain())
+    writer = DataWriter(dp, Topic(dp, "rt/robot1/formation/velocity", TwistStamped_),
+                        qos=Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
+                                Policy.Durability.TransientLocal, Policy.History.KeepLast(1),
+                                Policy.Liveliness.Automatic(duration(seconds=1))))
+    cfg = follower_config(tmp_path, frames, xml)
+    cfg["safety"]["velocity_stale_s"] = 1.0
+    cfg["communication"]["republish_interval_s"] = 0.5
+    cfg["communication"]["lifespan_s"] = 1.0
+    log = tmp_path / "follower.jsonl"
+
+    def last():
+        return read_log(log)[0][-1] if log.exists() and read_log(log)[0] else None
+
+    with Robot(write_config(tmp_path / "follower.yaml", cfg)) as follower:
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end:  # publish until the follower runs on it
+            writer.write(TwistStamped_(twist=Twist_(linear=Vector3_(x=0.15))))
+            p = last()
+            if p and p["mode"] == "ok" and p["cmd"]["v"] > 0.1:
+                break
+            time.sleep(0.1)
+        assert last()["mode"] == "ok", follower.stderr
+        # Silence, writer still alive.
+        assert wait_for(lambda: last()["mode"] == "velocity_stale", 10.0), follower.stderr
+        assert wait_for(lambda: last()["cmd"]["v"] == 0.0, 10.0)
+        rc = follower.stop()
+    assert rc == 0, follower.stderr
+    periods, _ = read_log(log)
+    check_ramp(periods)
+    stale = [p for p in periods if p["mode"] == "velocity_stale"]
+    assert all(p["leader"]["seen"] and p["leader"]["alive"] for p in stale)
+    assert stale[-1]["cmd"] == {"v": 0, "omega": 0}
+    assert stale[-1]["dds"]["n_liveliness_lost"] == 0
