@@ -29,7 +29,8 @@ The search, in the follower's body frame at time k (follower at the origin, head
 * V = tw term_m + mean(term_1..term_{m-1}) (V = tw term_1 for m = 1);
 * ``PAPER``: wl = wp = tw = 1, s = 1, no refinement.  ``REFINED``: the configured
   weights, then ``refine_levels`` levels of ``refine_samples`` x ``refine_samples``
-  points centred on the best so far, spanning +-(previous spacing), clipped into the
+  points centred on the best so far, spanning the previous level's cell (+-1/2 of its
+  spacing, so the spacing shrinks by refine_samples - 1 per level), clipped into the
   acceleration box; a level's best replaces the incumbent only if strictly lower.
   Ties go to the lowest row-major index (a outer, alpha inner); costs within a relative
   1e-12 (``TIE_RTOL``) count as tied, so that float64 rounding noise between identical
@@ -80,7 +81,7 @@ class NumpyConfig:
     weight_phi: float = 1.0
     phi_as_arc: bool = True
     terminal_weight: float = 1.0
-    refine_levels: int = 4
+    refine_levels: int = 5
     refine_samples: int = 5
 
     @property
@@ -305,7 +306,7 @@ def _grids(cfg: NumpyConfig):
         ga = -a_max + 2.0 * a_max * np.arange(na) / (na - 1)
         gw = -al_max + 2.0 * al_max * np.arange(nw) / (nw - 1)
         n = cfg.refine_samples
-        lin = -1.0 + 2.0 * np.arange(n) / (n - 1)
+        lin = np.arange(n) - 0.5 * (n - 1)  # offsets in units of the level's spacing
         got = _CACHE[key] = (ga, gw, lin)
     return got
 
@@ -352,9 +353,11 @@ def _search(fr: _Frame):
     ha = 2.0 * a_max / (na - 1)
     hw = 2.0 * al_max / (nw - 1)
     n = cfg.refine_samples
-    shrink = 2.0 / (n - 1)
     evals = na * nw
     for _ in range(fr.levels):
+        # n points spanning the previous level's cell: the spacing shrinks by n - 1.
+        ha /= (n - 1)
+        hw /= (n - 1)
         ra = np.clip(best_a + ha * lin, -a_max, a_max)
         rw = np.clip(best_w + hw * lin, -al_max, al_max)
         cost = fr.cost_grid(ra, rw)
@@ -364,8 +367,6 @@ def _search(fr: _Frame):
         c = float(cost[ia, iw])
         if c < best_c - TIE_RTOL * best_c:
             best_a, best_w, best_c = float(ra[ia]), float(rw[iw]), c
-        ha *= shrink
-        hw *= shrink
     return best_a, best_w, best_c, evals
 
 
@@ -532,6 +533,8 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
     hw = 2.0 * al_max / (nw - 1)
     ns = c.refine_samples
     for _ in range(levels):
+        ha /= (ns - 1)
+        hw /= (ns - 1)
         ra = np.clip(best_a[:, None] + ha * lin, -a_max, a_max)
         rw = np.clip(best_w[:, None] + hw * lin, -al_max, al_max)
         V = cost(ra, rw).reshape(n, -1)
@@ -541,8 +544,6 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
         best_c = np.where(better, cnew, best_c)
         best_a = np.where(better, ra[rows, k // ns], best_a)
         best_w = np.where(better, rw[rows, k % ns], best_w)
-        ha *= 2.0 / (ns - 1)
-        hw *= 2.0 / (ns - 1)
     return best_a, best_w, best_c
 
 

@@ -5,7 +5,7 @@ motions (turns in steps, speed changes, other starts), for a set of controller o
 and prints settle time [s] (|e_l| < 2 cm and |e_phi| < 2 deg from then on), RMS e_l [mm]
 and e_phi [deg] over the last half, and the peak |e_l| after settling [mm].
 
-Run: python bench/tune_controller.py [--quick]
+Run: python bench/tune_controller.py [--quick] [--plot docs/img/controller_residual.png]
 """
 
 from __future__ import annotations
@@ -38,7 +38,8 @@ def leader_profile(kind: str, n: int, dt: float):
     raise ValueError(kind)
 
 
-def run(cfg, phi_deg, kind, start=(-1.0, 0.0, 0.0), seconds=40.0):
+def trace(cfg, phi_deg, kind, start=(-1.0, 0.0, 0.0), seconds=40.0):
+    """Errors e_l [m] and e_phi [rad] of every period of one closed-loop run."""
     ctrl = fc.FormationController(cfg)
     dt = cfg.period
     n = int(round(seconds / dt))
@@ -58,6 +59,13 @@ def run(cfg, phi_deg, kind, start=(-1.0, 0.0, 0.0), seconds=40.0):
         own = ctrl.step(seen, lt, own, slot).twist
         F = fc.predict(F, own, dt)
         L = fc.predict(L, lt, dt)
+    return el, ep
+
+
+def run(cfg, phi_deg, kind, start=(-1.0, 0.0, 0.0), seconds=40.0):
+    """(settle [s], RMS e_l [mm], RMS e_phi [deg] over the last half, peak |e_l| [mm])."""
+    el, ep = trace(cfg, phi_deg, kind, start, seconds)
+    n, dt = len(el), cfg.period
     bad = (np.abs(el) >= 0.02) | (np.abs(ep) >= 2 * DEG)
     if not bad.any():
         settle = 0.0
@@ -86,7 +94,10 @@ SCENARIOS = [
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="m = 10 only, fewer variants")
+    ap.add_argument("--plot", metavar="PNG", help="also draw |e_l(t)| on Exp. 1, paper vs refined")
     args = ap.parse_args()
+    if args.plot:
+        plot(args.plot)
     variants = [
         ("paper (as written)", dict(method=fc.Method.PAPER)),
         ("refined, default", dict()),
@@ -111,6 +122,30 @@ def main():
                 s, el, ep, _ = run(cfg, phi, kind, start)
                 cells.append(f"{s:5.1f}/{el:6.2f}/{ep:5.2f}")
             print(f"{label:34s}" + "".join(f"{c:>20s}" for c in cells), flush=True)
+
+
+def plot(path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+    for a, kind, title in ((ax[0], "line", "Exp. 1 (line)"), (ax[1], "turns", "turns in steps")):
+        for m, style in ((3, ":"), (10, "-"), (20, "--")):
+            for method, colour in ((fc.Method.PAPER, "tab:red"), (fc.Method.REFINED, "tab:blue")):
+                el, _ = trace(fc.ControllerConfig(horizon=m, method=method), 150, kind)
+                t = np.arange(len(el)) * 0.1
+                a.semilogy(t, np.maximum(np.abs(el), 1e-6) * 1000, style, color=colour, lw=1,
+                           label=f"{'paper' if method == fc.Method.PAPER else 'refined'} m={m}")
+        a.set_title(title)
+        a.set_xlabel("t [s]")
+        a.grid(True, which="both", alpha=0.3)
+    ax[0].set_ylabel("|e_l| [mm]")
+    ax[0].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
