@@ -1,6 +1,8 @@
 #include "robot/config.hpp"
 
+#include <climits>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -464,9 +466,15 @@ RobotConfig load_config(const std::string& path) {
   if (!f) throw ConfigError("--config", path, "cannot open the file");
   std::stringstream ss;
   ss << f.rdbuf();
+  // Relative paths in the file are relative to the file, and resolved to absolute ones
+  // (what --check prints, and what a service with another working directory needs).
   std::string dir = ".";
   auto slash = path.find_last_of('/');
   if (slash != std::string::npos) dir = path.substr(0, slash == 0 ? 1 : slash);
+  if (char* abs = ::realpath(dir.c_str(), nullptr)) {
+    dir = abs;
+    std::free(abs);
+  }
   RobotConfig c = parse_config(ss.str(), dir);
   c.source_path = path;
   return c;
