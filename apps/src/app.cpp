@@ -54,6 +54,7 @@ struct Camera {
   std::unique_ptr<FrameSource> source;
   std::unique_ptr<MarkFinder> finder;
   cv::Mat frame;
+  bool size_checked = false;
 };
 
 class LogFile {
@@ -206,6 +207,16 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     obs.clear();
     for (std::size_t i = 0; i < cams.size(); ++i) {
       if (!got[i]) continue;
+      if (!cams[i].size_checked) {  // once: a camera running at another resolution than
+        cams[i].size_checked = true;  // its calibration gives wrong distances
+        const cv::Size want = cams[i].finder->calibrated_size();
+        if (cams[i].frame.cols != want.width || cams[i].frame.rows != want.height)
+          event(t, "camera_size_mismatch",
+                cfg.cameras[i].name + ": frames are " + std::to_string(cams[i].frame.cols) + "x" +
+                    std::to_string(cams[i].frame.rows) + ", camera_info is " +
+                    std::to_string(want.width) + "x" + std::to_string(want.height) +
+                    " (set cameras[" + std::to_string(i) + "].width/height or recalibrate)");
+      }
       const std::size_t before = obs.size();
       cams[i].finder->find(cams[i].frame, obs);
       for (std::size_t n = before; n < obs.size(); ++n) obs[n].camera = static_cast<int>(i);

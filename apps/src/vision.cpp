@@ -140,6 +140,9 @@ std::vector<std::string> expand_pattern(const std::string& pattern) {
 class DetectorFinder final : public MarkFinder {
  public:
   explicit DetectorFinder(formation::MarkDetector det) : det_(std::move(det)) {}
+  cv::Size calibrated_size() const override {
+    return {det_.camera().width, det_.camera().height};
+  }
   void find(const cv::Mat& bgr, std::vector<MarkObservation>& out) override {
     det_.detect(bgr, dets_);
     for (const auto& d : dets_) {

@@ -239,8 +239,8 @@ def test_two_cameras_video_file_and_glob(tmp_path):
     rear = tmp_path / "rear"
     rear.mkdir()
     empty, _ = render.render(scene_with(spec, []), spec)
-    for i in range(3):
-        cv2.imwrite(str(rear / f"rear_{i}.png"), empty)
+    for i in range(3):  # at half the calibrated resolution: flagged once in the log
+        cv2.imwrite(str(rear / f"rear_{i}.png"), cv2.resize(empty, (320, 240)))
     cfg = follower_config(tmp_path, tmp_path, cyclone_config(tmp_path))
     cfg["cameras"][0]["source"] = str(video)
     cfg["cameras"].append({"name": "rear", "source": str(rear / "*.png"),
@@ -253,6 +253,8 @@ def test_two_cameras_video_file_and_glob(tmp_path):
     assert rc == 0, robot.stderr
     periods, events = read_log(tmp_path / "follower.jsonl")
     assert events[-1]["detail"] == "duration"
+    mismatch = [e for e in events if e["event"] == "camera_size_mismatch"]
+    assert len(mismatch) == 1 and mismatch[0]["detail"].startswith("rear: frames are 320x240")
     assert len(periods) >= 10
     x, y, th = POSES[1]
     for p in periods:

@@ -44,6 +44,8 @@ class MarkFinder {
   virtual ~MarkFinder() = default;
   //! Appends the marks found in `bgr` to `out` (camera index filled by the caller).
   virtual void find(const cv::Mat& bgr, std::vector<MarkObservation>& out) = 0;
+  //! [px] the image size of the calibration (frames of another size measure wrongly).
+  virtual cv::Size calibrated_size() const = 0;
 };
 
 //! The project's MarkDetector for one camera. Throws ConfigError naming `key_prefix`.camera_info
