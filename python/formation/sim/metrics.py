@@ -17,14 +17,17 @@ SETTLE_E_L = 0.02
 SETTLE_E_PHI = math.radians(2.0)
 
 
-def settle_index(e_l: np.ndarray, e_phi: np.ndarray, tol_l=SETTLE_E_L, tol_phi=SETTLE_E_PHI):
+def settle_index(e_l: np.ndarray, e_phi: np.ndarray, tol_l=SETTLE_E_L, tol_phi=SETTLE_E_PHI,
+                 min_tail: int = 1):
     """Index of the first sample from which every later sample is inside the band, or None
-    if the last sample is outside (never settled)."""
+    if that tail is shorter than ``min_tail`` samples (never settled: entering the band in
+    the last instants of a run proves nothing)."""
     inside = (np.abs(e_l) < tol_l) & (np.abs(e_phi) < tol_phi)
     if len(inside) == 0 or not inside[-1]:
         return None
     out = np.nonzero(~inside)[0]
-    return 0 if len(out) == 0 else int(out[-1]) + 1
+    k = 0 if len(out) == 0 else int(out[-1]) + 1
+    return k if len(inside) - k >= min_tail else None
 
 
 #: "formed": the first time a follower stays in the band this long [s]
@@ -56,10 +59,9 @@ def follower_metrics(res, j: int, start: float = 0.0, end: float | None = None) 
     sel = (t >= start - 1e-9) & ((t < end - 1e-9) if end is not None else True)
     tt = t[sel]
     e = res.errors[sel, j]
-    k = settle_index(e[:, 0], e[:, 1])
-    kf = formed_index(e[:, 0], e[:, 1], max(1, int(round(FORMED_HOLD / res.scenario.period))))
-    if k is not None and (kf is None or kf > k):
-        kf = k   # in the band from k to the end (of the run or the phase): formed there
+    hold = max(1, int(round(FORMED_HOLD / res.scenario.period)))
+    k = settle_index(e[:, 0], e[:, 1], min_tail=hold)
+    kf = formed_index(e[:, 0], e[:, 1], hold)
     out = {"settle_time_s": None if k is None else _r(tt[k] - start, 2),
            "formed_time_s": None if kf is None else _r(tt[kf] - start, 2)}
     if kf is not None:
