@@ -78,15 +78,16 @@ def test_formation_switching():
     k20 = int(round(15.5 / 0.1))
     # line abreast from 15 s: every follower beside its leader (90 deg left or 270 deg right)
     assert np.allclose(np.sort(np.degrees(res.desired[k20, :, 1])), [90, 90, 270])
-    leader_by_phase = {0: {2: 1, 3: 1, 4: 2}, 1: {2: 1, 3: 1, 4: 2}, 2: {2: 1, 3: 1, 4: 2}}
-    for f in m["followers"]:
+    ticks = [int(round(t / 0.1)) for t in res.phase_starts]
+    for j, f in enumerate(m["followers"]):
         assert len(f["phases"]) == 3
         for p, ph in enumerate(f["phases"]):
+            leader = int(res.ids[res.leader_of[ticks[p], j]])
             # every follower holds its new slot after each switch; those that follow the
             # leader itself get into the 2 cm / 2 deg band within 12 s (R4, second in its
             # chain, wavers around it: see docs/simulator.md, "Chains")
             assert ph["last_half_rms_e_l_m"] < 0.08, (f["id"], p, ph)
-            if leader_by_phase[p][f["id"]] == 1:
+            if leader == 1:
                 assert ph["formed_time_s"] is not None and ph["formed_time_s"] < 12.0, (f["id"], p, ph)
 
 
