@@ -405,6 +405,18 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     d.done();
     if ((dc.driver == "odrive_ascii") && dc.port.empty())
       throw ConfigError("drive.port", "", "is required for driver odrive_ascii");
+    // The ODrive's watchdog is fed once per period: a timeout under two periods trips it
+    // on the first late period.
+    if (dc.driver == "odrive_ascii" && dc.watchdog_timeout > 0.0 &&
+        dc.watchdog_timeout < 2.0 * c.period)
+      throw ConfigError("drive.watchdog_timeout_s", Section::fmt(dc.watchdog_timeout),
+                        "must be at least twice robot.period_s (" + Section::fmt(c.period) +
+                            "), or 0 to leave the ODrive's watchdog alone");
+    if (dc.driver == "odrive_can" && dc.heartbeat_timeout > 0.0 &&
+        dc.heartbeat_timeout < 2.0 * c.period)
+      throw ConfigError("drive.heartbeat_timeout_s", Section::fmt(dc.heartbeat_timeout),
+                        "must be at least twice robot.period_s (" + Section::fmt(c.period) +
+                            "): heartbeats are read once per period");
   }
 
   {

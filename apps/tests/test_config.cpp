@@ -106,6 +106,18 @@ drive: {driver: odrive_ascii}
 )"),
             "drive.port");
   EXPECT_EQ(error_key(R"(
+robot: {id: 1, role: leader, period_s: 0.3}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {driver: odrive_ascii, port: /dev/ttyACM0, watchdog_timeout_s: 0.5}
+)"),
+            "drive.watchdog_timeout_s");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 1, role: leader, period_s: 0.3}
+leader: {script: [{v: 0.1, duration_s: 1}]}
+drive: {driver: odrive_can, heartbeat_timeout_s: 0.5}
+)"),
+            "drive.heartbeat_timeout_s");
+  EXPECT_EQ(error_key(R"(
 robot: {id: 1, role: leader}
 leader: {script: [{v: 0.1, duration_s: 1}]}
 drive: {node_ids: [3, 64]}
