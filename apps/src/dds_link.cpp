@@ -80,7 +80,9 @@ void DdsLink::subscribe_cmd_vel(const std::string& ns) {
   dds_qos_t* q = dds_create_qos();
   dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
   dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
+  // A few samples deep: every sample of a period is checked (and a bad one counted), the
+  // newest valid one is used.
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 8);
   impl_->cmd_reader = dds_create_reader(impl_->participant, impl_->cmd_topic, q, nullptr);
   dds_delete_qos(q);
   check(impl_->cmd_reader, "create cmd_vel reader");

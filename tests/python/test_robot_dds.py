@@ -123,14 +123,15 @@ def test_cmd_vel_drives_a_leader_and_bad_samples_are_dropped(tmp_path, participa
                 break
             time.sleep(0.05)
         assert abs(last_cmd()["cmd"]["v"] - 0.2) < 1e-9, robot.stderr
-        # Garbage: non-finite and beyond the physical limits. Interleaved with good ones so
-        # that the leader keeps going; none of the bad values may reach the command.
+        # Garbage: non-finite and beyond the physical limits, in one burst (all within one
+        # period), then a good one; none of the bad values may reach the command.
         bad = [(math.nan, 0.0), (math.inf, 0.0), (0.1, math.nan), (100.0, 0.0), (0.1, -50.0)]
         for v, w in bad:
             send(v, w)
+        send(0.2, -0.1)
+        for _ in range(5):
             time.sleep(0.06)
             send(0.2, -0.1)
-            time.sleep(0.06)
             seen.extend(vel_reader.take(N=10))
         assert wait_for(lambda: last_cmd()["dds"]["n_dropped"] >= len(bad), 5.0)
         # Then silence: cmd_vel times out and the leader ramps to a stop.
