@@ -52,8 +52,8 @@ case "$what" in
     echo "installed: $venv/bin/formation"
     ;;
   demo)
-    say "demo: formation demo"
-    "$venv/bin/formation" demo --out "$root/out/demo"
+    say "demo: formation simulate diamond (the paper's Fig. 6) -> out/diamond"
+    "$venv/bin/formation" simulate diamond --out "$root/out/diamond"
     ;;
   test)
     say "C++: configure, build, ctest"
