@@ -82,6 +82,7 @@ struct MarkDetector::Impl {
     double sp, inv_den;
   };
   std::vector<Model> models_;
+  int best_alpha_ = 0;
 
   Impl(const Camera& c, const MarkSpec& s, const DetectorConfig& k) : cam(c), spec(s), cfg(k) {
     for (int id = 0; id <= MarkSpec::kMaxId; ++id) codebook_.push_back(mark_rings(id));
@@ -526,6 +527,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     int best_id = -1;
     for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
       double id_best = 1e18;
+      int id_alpha = 0;
       for (int ai = 0; ai < kAlphas; ++ai) {
         const Model& mdl = models_[id * kAlphas + ai];
         double svp = 0;
@@ -535,12 +537,16 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
         if (g <= 0.05) continue;
         const double o = (sv - g * mdl.sp) / n;
         const double res = (svv - o * sv - g * svp) / (g * g);  // relative to the contrast
-        id_best = std::min(id_best, res);
+        if (res < id_best) {
+          id_best = res;
+          id_alpha = ai;
+        }
       }
       if (id_best < best) {
         second = best;
         best = id_best;
         best_id = id;
+        best_alpha_ = id_alpha;
       } else if (id_best < second) {
         second = id_best;
       }
@@ -563,6 +569,33 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     if (read_rings(best_shift, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(12);
   }
   const auto rings = mark_rings(id);
+  // Per-column levels from the decoded codeword's model: the threshold halfway between
+  // the modelled white and black, not between the extremes of the (blurred) samples.
+  {
+    const Model& mdl = models_[id * kAlphas + best_alpha_];
+    for (int c = 0; c < ncol; ++c) {
+      Column& col = cols[c];
+      if (!col.valid) continue;
+      const double half = 0.5 * (col.hi - col.lo);
+      double vv[MarkSpec::kRings], sv = 0, svp = 0;
+      bool ok = true;
+      for (int k = 0; k < MarkSpec::kRings && ok; ++k) {
+        const double L = lum_at(col, r0 + (k + 0.5 + best_shift) * rh);
+        ok = !std::isnan(L);
+        vv[k] = (L - col.thr) / half;
+        sv += vv[k];
+        svp += vv[k] * mdl.pred[k];
+      }
+      if (!ok) continue;
+      const double n = MarkSpec::kRings;
+      const double g = (n * svp - mdl.sp * sv) * mdl.inv_den;
+      const double o = (sv - g * mdl.sp) / n;
+      if (!(g > 0.2)) continue;
+      col.thr += half * o;
+      col.hi = col.thr + half * g;
+      col.lo = col.thr - half * g;
+    }
+  }
 
   // --- Refined vertical mapping from the ring edges (section 6). ---
   // Known luminance transitions: guard->start, between rings of different colour, stop->guard.
@@ -745,6 +778,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   }
   int inliers = 0;
   cost(best_a, &inliers);
+  if (debug_) for (int c = 0; c < ncol; ++c) if (cols[c].valid) std::fprintf(stderr, "col %d psi=%.4f fc=%.4f ff=%.4f zpx=%.2f\n", c, cols[c].psi, cols[c].f_coarse, cols[c].f_fine, cols[c].zone_px);
   int nmeas = 0;
   for (int c = 0; c < ncol; ++c)
     if (cols[c].valid) nmeas += (cols[c].f_coarse >= 0) + (cols[c].f_fine >= 0);

@@ -135,12 +135,18 @@ def _pixel_rays(cam: CameraModel, sub: int = 1, region=None):
     vs = (np.arange(y0, y1)[:, None] + offs[None, :]).ravel()
     uu, vv = np.meshgrid(us, vs)
     pts = np.stack([uu.ravel(), vv.ravel()], axis=1).astype(np.float64)[:, None, :]
+    xd = (pts[:, 0, 0] - cam.cx) / cam.fx
+    yd = (pts[:, 0, 1] - cam.cy) / cam.fy
+    x, y = xd.copy(), yd.copy()
     if any(cam.dist):
-        und = cv2.undistortPointsIter(pts, cam.K(), np.array(cam.dist, float), None, None,
-                                      (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10))
-        und = und.reshape(-1, 2)
-    else:
-        und = np.stack([(pts[:, 0, 0] - cam.cx) / cam.fx, (pts[:, 0, 1] - cam.cy) / cam.fy], 1)
+        k1, k2, p1, p2, k3 = cam.dist
+        for _ in range(30):  # fixed point, as cv::undistortPoints
+            r2 = x * x + y * y
+            icd = 1.0 / (1 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+            dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+            dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+            x, y = (xd - dx) * icd, (yd - dy) * icd
+    und = np.stack([x, y], 1)
     rays = und.reshape(len(vs), len(us), 2).astype(np.float32)
     if region is None and sub == 1:
         _RAYS[key] = rays
