@@ -189,21 +189,28 @@ def _window(limits, period, own_twists, n_v, n_w):
     return np.stack([V, W], -1)
 
 
-def _formation_cost(cands, leaders, leader_twists, slots, horizon, heading_weight, steps=4):
+def _formation_cost(cands, leaders, leader_twists, slots, horizon, heading_weight, steps=4, heading_ref="slot"):
     """Mean over ``steps`` times in (0, horizon] of the squared distance from the follower
     to its slot, both predicted with constant velocity, plus a heading-alignment term
     (in metres via l_d). cands (N, S, 2) -> (N, S).
 
-    The heading reference is the direction in which the slot itself moves: in the leader's
-    frame the slot point (x_s, y_s) moves at (v_L - omega_L y_s, omega_L x_s), so on a circle
-    the follower is asked to run tangent to its own concentric circle, not parallel to the
-    leader (which would pull it off the slot)."""
+    ``heading_ref="slot"``: the heading reference is the direction in which the slot itself
+    moves: in the leader's frame the slot point (x_s, y_s) moves at (v_L - omega_L y_s,
+    omega_L x_s), so on a circle the follower is asked to run tangent to its own concentric
+    circle, not parallel to the leader (which would pull it off the slot). But a leader that
+    is itself a correcting follower has a jittery omega, and the reference swings with it
+    (about 20 deg for 0.1 rad/s at 1.2 m behind): deep chains and grids go unstable.
+    ``heading_ref="leader"``: parallel to the leader (string-stable, biased on circles)."""
     n, s = cands.shape[:2]
     origin = np.zeros((n, s, 3))
     cost = np.zeros((n, s))
     sxy = geo.slot_position(slots)
     vl, wl = leader_twists[:, 0], leader_twists[:, 1]
-    head_ref = np.arctan2(wl * sxy[:, 0], vl - wl * sxy[:, 1])
+    svx, svy = vl - wl * sxy[:, 1], wl * sxy[:, 0]
+    # a slot that barely moves has no direction: fade to the leader's heading below 5 cm/s
+    # (otherwise a leader at rest with a little omega would ask for +-90 deg)
+    fade = np.clip((np.hypot(svx, svy) - 0.02) / 0.03, 0.0, 1.0)
+    head_ref = fade * np.arctan2(svy, svx) if heading_ref == "slot" else np.zeros(n)
     for k in range(1, steps + 1):
         t = horizon * k / steps
         fp = geo.predict(origin, cands, t)                        # (N, S, 3) in F-now frame
@@ -240,14 +247,18 @@ class DynamicWindowController(BatchController):
     Each is held constant for ``horizon_s`` [s]; the leader is predicted with its received
     velocity; the score is the mean squared distance to the moving slot over the horizon
     plus ``heading_weight`` times the squared heading misalignment (as arc length l_d *
-    angle). Unlike the paper's method it never plans a change of velocity.
+    angle) against ``heading_ref`` (see :func:`_formation_cost`). Unlike the paper's method
+    it never plans a change of velocity.
     """
 
     name = "dwa"
 
     def __init__(self, limits, period, horizon_s=1.0, samples_v=21, samples_omega=21,
-                 heading_weight=0.1):
+                 heading_weight=0.1, heading_ref="slot"):
         super().__init__(limits, period)
+        if heading_ref not in ("slot", "leader"):
+            raise UserError(f"controller dwa: heading_ref must be slot or leader, got {heading_ref!r}")
+        self.heading_ref = heading_ref
         if not horizon_s > 0:
             raise UserError(f"controller dwa: horizon_s must be > 0 [s], got {horizon_s}")
         self.horizon_s, self.heading_weight = float(horizon_s), float(heading_weight)
@@ -257,7 +268,7 @@ class DynamicWindowController(BatchController):
 
     def describe(self):
         return {"name": self.name, "horizon_s": self.horizon_s, "samples_v": self.n_v,
-                "samples_omega": self.n_w, "heading_weight": self.heading_weight}
+                "samples_omega": self.n_w, "heading_weight": self.heading_weight, "heading_ref": self.heading_ref}
 
     def step(self, leaders, leader_twists, own_twists, slots, neighbours=None):
         ok = np.isfinite(leaders).all(1) & np.isfinite(leader_twists).all(1) & \
@@ -268,7 +279,7 @@ class DynamicWindowController(BatchController):
             k = np.nonzero(ok)[0]
             cands = _window(self.limits, self.period, own[k], self.n_v, self.n_w)
             cost, _ = _formation_cost(cands, leaders[k], leader_twists[k], slots[k],
-                                      self.horizon_s, self.heading_weight)
+                                      self.horizon_s, self.heading_weight, heading_ref=self.heading_ref)
             best = cost.argmin(1)
             out[k] = cands[np.arange(len(k)), best]
         return out, np.where(ok, 0, 1).astype(np.int32)
@@ -339,7 +350,8 @@ CONTROLLERS = {
                 "weight_phi": float, "terminal_weight": float, "refine_levels": int,
                 "refine_samples": int},
     "desai": {"d": float, "k_l": float, "k_psi": float},
-    "dwa": {"horizon_s": float, "samples_v": int, "samples_omega": int, "heading_weight": float},
+    "dwa": {"horizon_s": float, "samples_v": int, "samples_omega": int, "heading_weight": float,
+            "heading_ref": str},
 }
 
 #: the paper does not give m; 10 periods (1 s) settles Table 1 quickly (FIELD_NOTES)
