@@ -43,7 +43,7 @@ def test_the_main_job_diamond_writes_plots_gif_csv_and_metrics(tmp_path):
     assert m["team"]["collisions"] == 0
     rows = list(csv.reader((out / "timeseries.csv").open()))
     assert rows[0][:4] == ["t_s", "r1_x_m", "r1_y_m", "r1_theta_rad"] and "f4_e_phi_rad" in rows[0]
-    assert len(rows) == 1 + 660
+    assert len(rows) == 1 + 720
     assert "formed" in r.stdout and "wrote" in r.stdout
 
 
@@ -96,6 +96,7 @@ output: {gif: false}
     (["simulate", "nope.yaml", "--out", "o"], "nope.yaml: no such file"),
     (["compare", "exp1", "--controllers", "paper,pid", "--out", "o"], "--controllers: unknown controller 'pid'"),
     (["simulate", "exp1"], "--out DIR is required"),
+    (["simulate", "BADCTRL", "--out", "o"], "BADCTRL.yaml: controller: controller refined: ControllerConfig.horizon = 0"),
 ])
 def test_bad_input_is_one_line_exit_2_no_traceback(tmp_path, args, needle):
     (tmp_path / "BAD.yaml").write_text("""\
@@ -104,7 +105,14 @@ leader: {id: 1, path: [{type: line, speed_m_s: 0.3, duration_s: 5}]}
 formation: [{follower: 2, leader: 1, l_m: 0.8, phi_deg: left}]
 initial: {in_formation: {}}
 """)
-    args = [str(tmp_path / "BAD.yaml") if a == "BAD" else a for a in args]
+    (tmp_path / "BADCTRL.yaml").write_text("""\
+duration_s: 5
+controller: 'refined:m=0'
+leader: {id: 1, path: [{type: line, speed_m_s: 0.3, duration_s: 5}]}
+formation: [{follower: 2, leader: 1, l_m: 0.8, phi_deg: 150}]
+initial: {in_formation: {}}
+""")
+    args = [str(tmp_path / f"{a}.yaml") if a in ("BAD", "BADCTRL") else a for a in args]
     r = run(*args, cwd=tmp_path)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr

@@ -106,3 +106,11 @@ def test_random_starts_collide_without_avoidance_and_not_with_it(seed):
 def test_every_controller_runs_and_follows(ctrl):
     m = run_metrics(simulate(load_scenario("exp1"), controller=ctrl))
     assert m["followers"][0]["last_half_rms_e_l_m"] < 0.02
+
+
+def test_large_team_keeps_its_grid():
+    sc = replace(load_scenario("large_team"), duration=12.0)
+    res = simulate(sc)
+    m = run_metrics(res)
+    assert len(res.ids) == 100 and m["team"]["collisions"] == 0
+    assert np.median(np.abs(res.errors[-1, :, 0])) < 0.05

@@ -202,7 +202,6 @@ def _formation_cost(cands, leaders, leader_twists, slots, horizon, heading_weigh
     (about 20 deg for 0.1 rad/s at 1.2 m behind): deep chains and grids go unstable.
     ``heading_ref="leader"``: parallel to the leader (string-stable, biased on circles)."""
     n, s = cands.shape[:2]
-    origin = np.zeros((n, s, 3))
     cost = np.zeros((n, s))
     sxy = geo.slot_position(slots)
     vl, wl = leader_twists[:, 0], leader_twists[:, 1]
@@ -211,15 +210,25 @@ def _formation_cost(cands, leaders, leader_twists, slots, horizon, heading_weigh
     # (otherwise a leader at rest with a little omega would ask for +-90 deg)
     fade = np.clip((np.hypot(svx, svy) - 0.02) / 0.03, 0.0, 1.0)
     head_ref = fade * np.arctan2(svy, svx) if heading_ref == "slot" else np.zeros(n)
+    v, w = cands[..., 0], cands[..., 1]
+    l_d = slots[:, None, 0]
     for k in range(1, steps + 1):
         t = horizon * k / steps
-        fp = geo.predict(origin, cands, t)                        # (N, S, 3) in F-now frame
-        lp = geo.predict(leaders, leader_twists, t)               # (N, 3)
-        sp = geo.compose(lp, np.concatenate([geo.slot_position(slots), np.zeros((n, 1))], -1))
-        e = fp[..., :2] - sp[:, None, :2]
-        head = geo.wrap_pi(fp[..., 2] - (lp[:, None, 2] + head_ref[:, None])) * slots[:, None, 0]
-        cost += (e * e).sum(-1) + heading_weight * head * head
-    return cost / steps, origin
+        # the candidate's exact arc from the follower's origin (chord form, as geo.predict)
+        half = 0.5 * w * t
+        s1, c1 = np.sin(half), np.cos(half)
+        small = np.abs(half) < 1e-6
+        chord = v * t * np.where(small, 1.0, s1 / np.where(small, 1.0, half))   # v t sinc(half)
+        ex = chord * c1
+        ey = chord * s1
+        lp = geo.predict(leaders, leader_twists, t)               # (N, 3) in F-now frame
+        c, sn = np.cos(lp[:, 2]), np.sin(lp[:, 2])
+        ex -= (lp[:, 0] + c * sxy[:, 0] - sn * sxy[:, 1])[:, None]
+        ey -= (lp[:, 1] + sn * sxy[:, 0] + c * sxy[:, 1])[:, None]
+        head = np.mod(2 * half - (lp[:, 2] + head_ref)[:, None] + np.pi, 2 * np.pi) - np.pi
+        head *= l_d
+        cost += ex * ex + ey * ey + heading_weight * head * head
+    return cost / steps, None
 
 
 def _separation_penalty(cands, neighbours, neigh_twists, horizon, safe, steps=5):

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from formation.errors import UserError
 from formation.sim import geometry as geo
 from formation.sim.agents import FollowerGroup, LeaderAgent
 from formation.sim.comms import Network
@@ -94,8 +95,14 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
     ss = np.random.SeedSequence(seed)
     rng_init, rng_sense, rng_comms = (np.random.default_rng(s) for s in ss.spawn(3))
     spec = controller or sc.controller
-    name, params = parse_spec(spec)
-    ctrl = make_controller(name, params, sc.limits, sc.period)
+    try:
+        name, params = parse_spec(spec)
+        ctrl = make_controller(name, params, sc.limits, sc.period)
+    except UserError as exc:
+        if controller is None:   # the scenario's own spec: name the file and key
+            raise UserError(f"{sc.file}: controller: {exc}") from None
+        raise
+
     use_avoid = sc.avoidance.enabled if avoidance is None else bool(avoidance)
     if use_avoid:
         ctrl = CollisionAvoidance(ctrl, sc.avoidance.safe_distance, sc.avoidance.horizon, sc.avoidance.weight)

@@ -1,6 +1,6 @@
 name: diamond
 description: Fig. 6 - four robots from seeded random starts form a diamond while the leader drives a line, an arc and a circle.
-duration_s: 66
+duration_s: 72
 seed: 1
 leader:
   id: 1
