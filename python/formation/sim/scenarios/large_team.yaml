@@ -10,5 +10,5 @@ leader:
 formation: {shape: grid, n: 100, cols: 10, spacing_m: 1.2}
 initial:
   in_formation: {offset_m: 0.15}
-controller: 'dwa:heading_ref=leader'   # string-stable in deep chains: docs/simulator.md, "Chains"
+controller: 'dwa:heading_ref=leader:horizon_s=2'   # string-stable in deep chains: docs/simulator.md, "Chains"
 output: {gif_max_frames: 80}
