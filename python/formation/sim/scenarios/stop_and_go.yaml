@@ -12,3 +12,4 @@ leader:
 formation: {shape: column, ids: [1, 2, 3], spacing_m: 0.9}
 initial:
   in_formation: {offset_m: 0.15}
+avoidance: {enabled: true}   # chains and stops: without it the predictive controllers touch (docs/simulator.md)

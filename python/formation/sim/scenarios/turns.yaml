@@ -12,3 +12,4 @@ leader:
 formation: {shape: diamond, ids: [1, 2, 3, 4], spacing_m: 1.0}
 initial:
   in_formation: {offset_m: 0.2}
+avoidance: {enabled: true}   # chains and stops: without it the predictive controllers touch (docs/simulator.md)
