@@ -2,7 +2,6 @@
 are fewer than periodic ones, a seed reproduces a run, agents act only on what their
 sensor tells them, formation switching and collision avoidance work."""
 
-import math
 from dataclasses import replace
 
 import numpy as np

@@ -226,8 +226,6 @@ def shape_edges(shape: str, ids: list[int], spacing: float, angle_deg: float = 3
         cols = cols or int(math.ceil(math.sqrt(n)))
         front = ids[:cols]
         e = shape_edges("line", front, spacing)
-        order = [front[0]] + front[1::2][::-1] + front[2::2]   # not needed for edges, kept simple
-        del order
         for k in range(cols, n):
             e.append(Edge(ids[k], ids[k - cols], spacing, r(180)))
     return e
