@@ -119,3 +119,10 @@ initial: {in_formation: {}}
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("formation: error: ")
     assert needle in lines[0]
+
+
+def test_progress_bar_on_request_only(tmp_path):
+    r = run("simulate", "exp1", "--out", str(tmp_path), "--no-plots", "--progress")
+    assert r.returncode == 0 and "100%" in r.stderr and "exp1/refined" in r.stderr
+    r = run("simulate", "exp1", "--out", str(tmp_path), "--no-plots")
+    assert r.returncode == 0 and r.stderr == ""
