@@ -177,16 +177,22 @@ struct MarkDetector::Impl {
 
   // Sub-pixel position of the strongest gradient of the colour score along a row between
   // u_from and u_to (sign +1: rising to the right). Returns NaN when none is clear.
-  double row_edge(int v, double u_from, double u_to, int sign, bool use_red) const {
+  double row_edge(int v, double u_from, double u_to, int sign, bool use_red, bool smooth = false) const {
     const int W = img->cols;
     int a = std::max(1, static_cast<int>(std::floor(std::min(u_from, u_to))));
     int b = std::min(W - 2, static_cast<int>(std::ceil(std::max(u_from, u_to))));
     if (b - a < 2) return std::numeric_limits<double>::quiet_NaN();
     const uint8_t* p = img->ptr<uint8_t>(v);
-    auto score = [&](int u) {
-      const int bb = p[3 * u], gg = p[3 * u + 1], rr = p[3 * u + 2];
+    const uint8_t* pu = smooth && v > 0 ? img->ptr<uint8_t>(v - 1) : p;
+    const uint8_t* pd = smooth && v + 1 < img->rows ? img->ptr<uint8_t>(v + 1) : p;
+    auto one = [&](const uint8_t* q, int u) {
+      const int bb = q[3 * u], gg = q[3 * u + 1], rr = q[3 * u + 2];
       const int s = use_red ? rr - std::max(gg, bb) : bb - std::max(gg, rr);
-      return static_cast<double>(std::max(s, 0));
+      return std::max(s, 0);
+    };
+    // Optionally the mean of three rows: the zone is tall enough and noise dominates.
+    auto score = [&](int u) {
+      return smooth ? (one(pu, u) + 2 * one(p, u) + one(pd, u)) * 0.25 : static_cast<double>(one(p, u));
     };
     double best = 0;
     int bi = -1;
@@ -203,7 +209,7 @@ struct MarkDetector::Impl {
       prev = cur;
       cur = next;
     }
-    if (bi < 0 || best < 0.12 * peak || best < 6) return std::numeric_limits<double>::quiet_NaN();
+    if (bi < 0 || best < 0.1 * peak || best < (smooth ? 4 : 5)) return std::numeric_limits<double>::quiet_NaN();
     // Parabola through the gradient at bi-1, bi, bi+1.
     auto grad = [&](int u) { return sign * (score(u + 1) - score(u - 1)) * 0.5; };
     if (bi - 1 < 1 || bi + 1 > W - 2) return bi;
@@ -297,36 +303,31 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   const double dl0 = std::asin(r / d0);
   const double zc0 = (d0 - r) * std::cos(g0);
   const double tl0 = std::sqrt(d0 * d0 - r * r);
-  double zl[2][256], zr[2][256];
-  int zn[2] = {0, 0};
+  double zs[2][2][256];  // [zone][side][row]: limb angle
+  int zn[2][2] = {{0, 0}, {0, 0}};
   auto rows_of = [&](double va, double vb, int zone) {
     const bool red = zone == 0;
     int a0 = static_cast<int>(std::ceil(va + 0.6)), b0 = static_cast<int>(std::floor(vb - 0.6));
     if (a0 > b0) a0 = b0 = static_cast<int>(std::lround(0.5 * (va + vb)));
-    for (int v = std::max(0, a0); v <= std::min(Hh - 1, b0) && zn[zone] < 256; ++v) {
+    const bool smooth = vb - va >= 4.5;
+    for (int v = std::max(0, a0); v <= std::min(Hh - 1, b0) && zn[zone][0] < 256 && zn[zone][1] < 256; ++v) {
       double xn, yn;
       cam.undistort_pixel(uc, v, &xn, &yn);
-      double side[2];
-      bool ok = true;
-      for (int k = 0; k < 2 && ok; ++k) {
+      for (int k = 0; k < 2; ++k) {
         const double th = g0 + (k ? dl0 : -dl0);
         const double yl = yn * zc0 / (tl0 * std::cos(th));
         double u_s, v_s;
         cam.project_normalized(std::tan(th), yl, &u_s, &v_s);
         const int vr = static_cast<int>(std::lround(v_s));
-        if (vr < 0 || vr >= Hh) { ok = false; break; }
+        if (vr < 0 || vr >= Hh) continue;
         const double win = 0.3 * w_exp + 2;
-        const double e = k == 0 ? row_edge(vr, u_s - win, std::min(u_s + win, double(uc)), +1, red)
-                                : row_edge(vr, std::max(u_s - win, double(uc)), u_s + win, -1, red);
-        if (std::isnan(e)) { ok = false; break; }
+        const double e = k == 0 ? row_edge(vr, u_s - win, std::min(u_s + win, double(uc)), +1, red, smooth)
+                                : row_edge(vr, std::max(u_s - win, double(uc)), u_s + win, -1, red, smooth);
+        if (std::isnan(e)) continue;
         double xa, ya;
         cam.undistort_pixel(e, vr, &xa, &ya);
-        side[k] = std::atan(xa);
+        zs[zone][k][zn[zone][k]++] = std::atan(xa);
       }
-      if (!ok) continue;
-      zl[zone][zn[zone]] = side[0];
-      zr[zone][zn[zone]] = side[1];
-      ++zn[zone];
     }
   };
   rows_of(v_top_px, v_rb, 0);
@@ -335,34 +336,21 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     std::nth_element(v, v + n / 2, v + n);
     return v[n / 2];
   };
-  double th_l, th_r;
-  {
-    double ml[2], mr[2];
-    bool have[2];
-    for (int z = 0; z < 2; ++z) {
-      have[z] = zn[z] >= 1;
-      if (have[z]) {
-        ml[z] = median(zl[z], zn[z]);
-        mr[z] = median(zr[z], zn[z]);
-      }
-    }
-    if (!have[0] && !have[1]) return reject(23);
-    const double px_ang = 1.0 / cam.fx;
-    if (have[0] && have[1] && std::abs(ml[0] - ml[1]) < 1.2 * px_ang && std::abs(mr[0] - mr[1]) < 1.2 * px_ang) {
-      // Both agree: weight by rows.
-      th_l = (ml[0] * zn[0] + ml[1] * zn[1]) / (zn[0] + zn[1]);
-      th_r = (mr[0] * zn[0] + mr[1] * zn[1]) / (zn[0] + zn[1]);
-    } else if (have[0] && have[1]) {
-      // One zone merged with a background of its colour: trust the narrower one.
-      const int z = (mr[0] - ml[0]) < (mr[1] - ml[1]) ? 0 : 1;
-      th_l = ml[z];
-      th_r = mr[z];
+  // Per side: both zones agree, or one zone merged with a background of its colour
+  // (its edge moves out or vanishes): take the inner one.
+  double th_side[2];
+  for (int k = 0; k < 2; ++k) {
+    const bool h0 = zn[0][k] > 0, h1 = zn[1][k] > 0;
+    if (!h0 && !h1) return reject(23);
+    const double m0 = h0 ? median(zs[0][k], zn[0][k]) : 0, m1 = h1 ? median(zs[1][k], zn[1][k]) : 0;
+    if (h0 && h1) {
+      if (std::abs(m0 - m1) < 1.2 / cam.fx) th_side[k] = (m0 * zn[0][k] + m1 * zn[1][k]) / (zn[0][k] + zn[1][k]);
+      else th_side[k] = k == 0 ? std::max(m0, m1) : std::min(m0, m1);
     } else {
-      const int z = have[0] ? 0 : 1;
-      th_l = ml[z];
-      th_r = mr[z];
+      th_side[k] = h0 ? m0 : m1;
     }
   }
+  const double th_l = th_side[0], th_r = th_side[1];
   const double gamma = 0.5 * (th_l + th_r);      // axis direction, image-right positive
   const double delta = 0.5 * (th_r - th_l);      // half the angular width
   if (!(delta > 1e-3 && delta < 1.2)) return reject(2);
@@ -477,6 +465,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   if (nvalid < std::max(5, ncol / 3)) return reject(8);
   // Mean normalised ring samples over the central columns, with a small shift search
   // (the colour edges are good to about half a pixel only).
+  const double Yc = 0.5 * (r0 + r1);
+  double scale_ = 1.0;
   auto read_rings = [&](double shift, double* v, int c_from, int c_to) {
     for (int k = 0; k < MarkSpec::kRings; ++k) v[k] = 0;
     int n = 0;
@@ -487,7 +477,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
       bool ok = true;
       double tmpv[MarkSpec::kRings];
       for (int k = 0; k < MarkSpec::kRings && ok; ++k) {
-        const double L = lum_at(col, r0 + (k + 0.5 + shift) * rh);
+        const double Y = r0 + (k + 0.5) * rh;
+        const double L = lum_at(col, Yc + (Y - Yc) * scale_ + shift * rh);
         ok = !std::isnan(L);
         tmpv[k] = (L - col.thr) / half;
       }
@@ -499,19 +490,33 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     for (int k = 0; k < MarkSpec::kRings; ++k) v[k] /= n;
     return n;
   };
-  double best_shift = 0, best_energy = -1;
+  // Registration: the colour edges fix the rings to about half a pixel and their span to a
+  // few per cent (JPEG halves the chroma resolution); search shift and scale for the
+  // largest ring contrast, then fold them into every column's mapping.
+  double best_shift = 0, best_energy = -1, best_scale = 1.0;
   double v[MarkSpec::kRings];
-  for (int si = -4; si <= 4; ++si) {
-    const double sh = 0.1 * si;
-    if (read_rings(sh, v, 0, ncol) == 0) continue;
-    double e = 0;
-    for (double x : v) e += std::abs(x);
-    if (e > best_energy) {
-      best_energy = e;
-      best_shift = sh;
+  for (int gi = -3; gi <= 3; ++gi) {
+    scale_ = 1.0 + 0.012 * gi;
+    for (int si = -5; si <= 5; ++si) {
+      const double sh = 0.08 * si;
+      if (read_rings(sh, v, 0, ncol) == 0) continue;
+      double e = 0;
+      for (double x : v) e += std::abs(x);
+      if (e > best_energy) {
+        best_energy = e;
+        best_shift = sh;
+        best_scale = scale_;
+      }
     }
   }
   if (best_energy < 0) return reject(9);
+  for (int c = 0; c < ncol; ++c) {
+    Column& col = cols[c];
+    col.a += col.b * (Yc * (1.0 - best_scale) + best_shift * rh);
+    col.b *= best_scale;
+  }
+  scale_ = 1.0;
+  best_shift = 0.0;
   // Maximum-likelihood decoding over the 256 codewords (section 5): a ring's sample
   // leaks a fraction alpha into its neighbours (blur at ~1 px per ring), gain and offset
   // are free. The margin between the best and the second-best codeword, relative to the
@@ -756,18 +761,19 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     if (inl) *inl = in;
     return acc;
   };
+  // Coarse grid (2 deg: well inside one zigzag tooth), then two local refinements.
   double best_a = 0, best_c = 1e18;
-  for (int k = 0; k < 720; ++k) {
-    const double a = kTau * k / 720.0;
+  for (int k = 0; k < 180; ++k) {
+    const double a = kTau * k / 180.0;
     const double cst = cost(a, nullptr);
     if (cst < best_c) {
       best_c = cst;
       best_a = a;
     }
   }
-  for (double step : {0.1 * kPi / 180, 0.02 * kPi / 180}) {
+  for (double step : {0.25 * kPi / 180, 0.03 * kPi / 180}) {
     const double centre = best_a;
-    for (int k = -6; k <= 6; ++k) {
+    for (int k = -8; k <= 8; ++k) {
       const double a = centre + k * step;
       const double cst = cost(a, nullptr);
       if (cst < best_c) {
