@@ -81,12 +81,17 @@ class NumpyConfig:
     weight_phi: float = 1.0
     phi_as_arc: bool = True
     terminal_weight: float = 1.0
+    weight_omega: float = 0.0
     refine_levels: int = 5
     refine_samples: int = 5
 
     @property
     def is_paper(self) -> bool:
         return self.method == "PAPER"
+
+    def effective_omega(self) -> float:
+        """Weight of (omega_F - omega_L)^2 actually used (0 for the paper's method)."""
+        return 0.0 if self.is_paper else float(self.weight_omega)
 
     def effective(self):
         """(wl, wp, phi_scale_is_l_d, tw, refine_levels) actually used by the search."""
@@ -203,7 +208,7 @@ class _Frame:
     """
 
     __slots__ = ("cfg", "v0", "w0", "l_d", "wl", "wp2", "levels", "steps_dt", "neg_off_x", "neg_off_y",
-                 "rot_tri", "step_w")
+                 "rot_tri", "step_w", "wo", "omega_l")
 
     def __init__(self, leader, leader_twist, own_twist, slot, cfg: NumpyConfig):
         self.cfg = cfg
@@ -211,6 +216,7 @@ class _Frame:
         self.v0, self.w0 = float(own_twist[0]), float(own_twist[1])
         self.l_d, phi_d = float(slot[0]), float(slot[1])
         wl, wp, arc, tw, levels = cfg.effective()
+        self.wo, self.omega_l = cfg.effective_omega(), float(leader_twist[1])
         s = self.l_d if arc else 1.0
         self.wl, self.wp2, self.levels = wl, wp * s * s, levels
         self.steps_dt, tri, self.step_w = _horizon_constants(m, cfg.period, tw)
@@ -280,6 +286,9 @@ class _Frame:
         ang *= ang
         ang *= self.wp2
         e_l += ang
+        if self.wo:
+            dw = self.w_seq(alphas) - self.omega_l        # (n_w, m)
+            e_l += self.wo * dw * dw
         return e_l @ self.step_w
 
 
@@ -395,6 +404,7 @@ def numpy_cost(leader, leader_twist, own_twist, slot, accel, alpha, cfg=None) ->
     v0, w0 = float(own_twist[0]), float(own_twist[1])
     l_d, phi_d = float(slot[0]), float(slot[1])
     wl, wp, arc, tw, _ = c.effective()
+    wo = c.effective_omega()
     s = l_d if arc else 1.0
     xl, yl, thl = (float(q) for q in leader)
     vl, wlr = (float(q) for q in leader_twist)
@@ -416,7 +426,7 @@ def numpy_cost(leader, leader_twist, own_twist, slot, accel, alpha, cfg=None) ->
         qy = -math.sin(thl) * dx + math.cos(thl) * dy
         e_l = l_d - math.hypot(qx, qy)
         e_phi = float(wrap_pi(phi_d - math.atan2(qy, qx)))
-        terms.append(wl * e_l * e_l + wp * (s * e_phi) ** 2)
+        terms.append(wl * e_l * e_l + wp * (s * e_phi) ** 2 + wo * (w - wlr) ** 2)
     if m == 1:
         return tw * terms[0]
     return tw * terms[-1] + math.fsum(terms[:-1]) / (m - 1)
@@ -461,6 +471,7 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
     m, delta = c.horizon, c.period
     n = L.shape[0]
     wl, wp, arc, tw, levels = c.effective()
+    wo = c.effective_omega()
     l_d = S[:, 0, None, None]                        # (n,1,1)
     wp2 = (wp * (S[:, 0] ** 2 if arc else np.ones(n)))[:, None, None]
     steps_dt, tri, step_w = _horizon_constants(m, delta, tw)
@@ -518,7 +529,11 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
         ang *= ang
         ang *= wp2
         e_l += ang
-        return e_l.reshape(n, na, nw, m) @ step_w
+        e4 = e_l.reshape(n, na, nw, m)
+        if wo:
+            dw = w - LT[:, 1, None, None]                           # (n, nw, m)
+            e4 += wo * (dw * dw)[:, None]
+        return e4 @ step_w
 
     a_max, al_max = float(c.a_max), float(c.alpha_max)
     na, nw = c.samples_v, c.samples_omega

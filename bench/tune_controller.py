@@ -20,6 +20,14 @@ import formation_cpp as fc
 DEG = math.pi / 180
 
 
+def ramp(x, step):
+    """x limited to change by at most `step` per sample (a leader's acceleration limit)."""
+    out = np.array(x, dtype=float)
+    for k in range(1, len(out)):
+        out[k] = out[k - 1] + np.clip(out[k] - out[k - 1], -step, step)
+    return out
+
+
 def leader_profile(kind: str, n: int, dt: float):
     t = np.arange(n) * dt
     if kind == "line":
@@ -35,6 +43,9 @@ def leader_profile(kind: str, n: int, dt: float):
         return np.stack([v, np.full(n, 0.1)], 1)
     if kind == "sine":
         return np.stack([np.full(n, 0.3), 0.4 * np.sin(2 * math.pi * t / 12)], 1)
+    if kind == "stopgo":  # 8 s at 0.3 m/s, 8 s stopped, ... braking at a_max
+        v = np.where((t // 8) % 2 == 0, 0.3, 0.0)
+        return np.stack([ramp(v, 0.5 * dt), np.zeros(n)], 1)
     raise ValueError(kind)
 
 
@@ -86,6 +97,7 @@ SCENARIOS = [
     ("turns", 150, "turns", (-1.0, 0.0, 0.0)),
     ("speeds", 220, "speeds", (-1.0, 0.0, 0.0)),
     ("sine", 180, "sine", (-1.0, 0.0, 0.0)),
+    ("stopgo", 150, "stopgo", (-1.0, 0.0, 0.0)),
     ("ahead", 150, "line", (1.2, 0.3, 0.0)),
     ("side", 220, "line", (0.0, 1.5, 1.5)),
 ]
@@ -107,6 +119,8 @@ def main():
         ("refined, terminal 0.25", dict(terminal_weight=0.25)),
         ("refined, terminal 4", dict(terminal_weight=4.0)),
         ("refined, 2 levels of 5x5", dict(refine_levels=2)),
+        ("refined, weight_omega 0", dict(weight_omega=0.0)),
+        ("refined, weight_omega 0.01", dict(weight_omega=0.01)),
     ]
     horizons = [10] if args.quick else [3, 10, 20]
     if args.quick:

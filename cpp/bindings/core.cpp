@@ -166,7 +166,8 @@ void bind_core(py::module_& m) {
   py::class_<ControllerConfig>(m, "ControllerConfig", "Controller configuration (units in docs)")
       .def(py::init([](double period, int horizon, int samples_v, int samples_omega, const Limits& limits,
                        Method method, double weight_l, double weight_phi, bool phi_as_arc,
-                       double terminal_weight, int refine_levels, int refine_samples) {
+                       double terminal_weight, double weight_omega, int refine_levels,
+                       int refine_samples) {
              ControllerConfig c;
              c.period = period;
              c.horizon = horizon;
@@ -178,6 +179,7 @@ void bind_core(py::module_& m) {
              c.weight_phi = weight_phi;
              c.phi_as_arc = phi_as_arc;
              c.terminal_weight = terminal_weight;
+             c.weight_omega = weight_omega;
              c.refine_levels = refine_levels;
              c.refine_samples = refine_samples;
              c.validate();
@@ -190,6 +192,7 @@ void bind_core(py::module_& m) {
            py::arg("weight_phi") = ControllerConfig{}.weight_phi,
            py::arg("phi_as_arc") = ControllerConfig{}.phi_as_arc,
            py::arg("terminal_weight") = ControllerConfig{}.terminal_weight,
+           py::arg("weight_omega") = ControllerConfig{}.weight_omega,
            py::arg("refine_levels") = ControllerConfig{}.refine_levels,
            py::arg("refine_samples") = ControllerConfig{}.refine_samples)
       .def_readwrite("period", &ControllerConfig::period)
@@ -202,6 +205,7 @@ void bind_core(py::module_& m) {
       .def_readwrite("weight_phi", &ControllerConfig::weight_phi)
       .def_readwrite("phi_as_arc", &ControllerConfig::phi_as_arc)
       .def_readwrite("terminal_weight", &ControllerConfig::terminal_weight)
+      .def_readwrite("weight_omega", &ControllerConfig::weight_omega)
       .def_readwrite("refine_levels", &ControllerConfig::refine_levels)
       .def_readwrite("refine_samples", &ControllerConfig::refine_samples)
       .def("validate", &ControllerConfig::validate);

@@ -82,6 +82,8 @@ void ControllerConfig::validate() const {
     throw Error(describe("weight_l + weight_phi", weight_l + weight_phi, "must be > 0"));
   if (!(std::isfinite(terminal_weight) && terminal_weight >= 0.0))
     throw Error(describe("terminal_weight", terminal_weight, "must be finite and >= 0"));
+  if (!(std::isfinite(weight_omega) && weight_omega >= 0.0))
+    throw Error(describe("weight_omega", weight_omega, "must be finite and >= 0"));
   if (refine_levels < 0 || refine_levels > 20)
     throw Error(describe("refine_levels", refine_levels, "must be in [0, 20]"));
   if (refine_samples < 3 || refine_samples > 101 || refine_samples % 2 == 0)
@@ -95,6 +97,7 @@ FormationController::FormationController(const ControllerConfig& config) : confi
     config_.weight_phi = 1.0;
     config_.phi_as_arc = false;
     config_.terminal_weight = 1.0;
+    config_.weight_omega = 0.0;
     config_.refine_levels = 0;
   }
   const int m = config_.horizon;
@@ -116,6 +119,7 @@ FormationController::FormationController(const ControllerConfig& config) : confi
   plan_v_.assign(static_cast<std::size_t>(m) * pa_max, 0.0f);
   plan_dx_.assign(static_cast<std::size_t>(m) * pw_max, 0.0f);
   plan_dy_.assign(static_cast<std::size_t>(m) * pw_max, 0.0f);
+  plan_wt_.assign(static_cast<std::size_t>(m) * pw_max, 0.0f);
   acc_x_.assign(static_cast<std::size_t>(pw_max) * pa_max, 0.0f);
   acc_y_.assign(static_cast<std::size_t>(pw_max) * pa_max, 0.0f);
   acc_cost_.assign(static_cast<std::size_t>(pw_max) * pa_max, 0.0f);
@@ -166,8 +170,10 @@ double FormationController::plan_cost(const Pose2& leader, const Twist2& leader_
     l = predict(l, leader_twist, dt);
     const Slot meas = slot_from_relative(relative(f, l));
     const SlotError e = slot_error(slot, meas);
+    const double dw = u.omega - leader_twist.omega;
     const double term = config_.weight_l * e.e_l * e.e_l +
-                        config_.weight_phi * (s * e.e_phi) * (s * e.e_phi);
+                        config_.weight_phi * (s * e.e_phi) * (s * e.e_phi) +
+                        config_.weight_omega * dw * dw;
     cost += (i == m ? config_.terminal_weight : 1.0 / (m - 1)) * term;
   }
   return cost;
@@ -219,6 +225,9 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
   p.v = plan_v_.data();
   p.dx = plan_dx_.data();
   p.dy = plan_dy_.data();
+  p.wt = plan_wt_.data();
+  p.w_omega = static_cast<float>(config_.weight_omega);
+  p.omega_l = static_cast<float>(omega_l_);
   p.head = head_.data();
   kernel::fill_plans(p);
 
@@ -230,6 +239,7 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
   g.v = plan_v_.data();
   g.dx = plan_dx_.data();
   g.dy = plan_dy_.data();
+  g.wt = plan_wt_.data();
   g.lx = leader_x_.data(); g.ly = leader_y_.data();
   g.lc = leader_c_.data(); g.ls = leader_s_.data();
   g.step_w = step_w_.data();
@@ -267,6 +277,7 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
   l_d_ = slot.l;
   phi_d_ = wrap_2pi(slot.phi);
   wl_ = config_.weight_l;
+  omega_l_ = leader_twist.omega;
   const double s = config_.phi_as_arc ? slot.l : 1.0;
   phi_scale2_ = config_.weight_phi * s * s;
   ud_c_ = static_cast<float>(std::cos(phi_d_));

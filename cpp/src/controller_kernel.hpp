@@ -25,9 +25,11 @@ struct PlanArgs {
   const float* w_lo = nullptr;
   const float* w_hi = nullptr;
   float v0 = 0, w0 = 0, dt = 0;
+  float w_omega = 0, omega_l = 0;  // weight and leader's omega of the (omega - omega_l)^2 term
   float* v = nullptr;     // out [step][pad(n_a)] speed of period k+i
   float* dx = nullptr;    // out [step][pad(n_w)] displacement of period k+i per unit speed
   float* dy = nullptr;
+  float* wt = nullptr;    // out [step][pad(n_w)] w_omega * (omega(k+i) - omega_l)^2
   float* head = nullptr;  // scratch [pad(n_w)]
 };
 
@@ -38,6 +40,7 @@ struct ScoreArgs {
   const float* v = nullptr;   // [step][pa]
   const float* dx = nullptr;  // [step][pw]
   const float* dy = nullptr;
+  const float* wt = nullptr;  // [step][pw] per-row term added to every lane
   const float* lx = nullptr;  // [step] leader pose in F's frame at k+i
   const float* ly = nullptr;
   const float* lc = nullptr;  // cos, sin of the leader's heading at k+i

@@ -15,7 +15,7 @@ void FORMATION_CAT(fill_plans_, FORMATION_KERNEL_SUFFIX)(const PlanArgs& p) noex
   // Locals first: the float stores below could otherwise alias p's own float fields,
   // which stops the vectoriser.
   const int steps = p.steps, n_a = p.n_a, n_w = p.n_w;
-  const float v0 = p.v0, w0 = p.w0, dt = p.dt;
+  const float v0 = p.v0, w0 = p.w0, dt = p.dt, w_omega = p.w_omega, omega_l = p.omega_l;
   const float* __restrict accels = p.accels;
   const float* __restrict alphas = p.alphas;
   float* __restrict vs = p.v;
@@ -49,6 +49,7 @@ void FORMATION_CAT(fill_plans_, FORMATION_KERNEL_SUFFIX)(const PlanArgs& p) noex
       float* __restrict hb = head + j0;
       float* __restrict bx = dxs + i * pw + j0;
       float* __restrict by = dys + i * pw + j0;
+      float* __restrict bt = p.wt + i * pw + j0;
       const float* __restrict al = alphas + j0;
 #pragma GCC ivdep
       for (int jj = 0; jj < kBlock; ++jj) {
@@ -60,6 +61,7 @@ void FORMATION_CAT(fill_plans_, FORMATION_KERNEL_SUFFIX)(const PlanArgs& p) noex
         const float chord = dt * fast::sinc(half);
         bx[jj] = chord * c;
         by[jj] = chord * s;
+        bt[jj] = w_omega * (w - omega_l) * (w - omega_l);
         hb[jj] += 2.0f * half;
       }
     }
@@ -83,7 +85,7 @@ void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) no
     for (int i = 0; i < steps; ++i) {
       const float* __restrict v = g.v + i * pa;
       // The unit-speed arc of this row's period k+i and the leader at k+i.
-      const float dx = g.dx[i * pw + j], dy = g.dy[i * pw + j];
+      const float dx = g.dx[i * pw + j], dy = g.dy[i * pw + j], ot = g.wt[i * pw + j];
       const float lx = g.lx[i], ly = g.ly[i], lc = g.lc[i], ls = g.ls[i], wi = g.step_w[i];
       // pa is a multiple of kBlock: no scalar remainder. ivdep: the arrays never overlap
       // (GCC would otherwise version the loop on more alias checks than it allows).
@@ -102,7 +104,7 @@ void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) no
         const float e_l = l_d - l;
         // e_phi = wrap(phi_d - phi): the signed angle from q to the desired direction.
         const float e_phi = fast::atan2(qx * us - qy * uc, qx * uc + qy * us);
-        cr[k] += wi * (w_l * e_l * e_l + w_phi * e_phi * e_phi);
+        cr[k] += wi * (w_l * e_l * e_l + w_phi * e_phi * e_phi + ot);
       }
     }
   }

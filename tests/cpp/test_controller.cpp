@@ -108,6 +108,7 @@ TEST(ControllerConfig, InvalidFieldsAreNamed) {
   EXPECT_NE(with([](auto& c) { c.weight_l = -1; }).find("weight_l"), std::string::npos);
   EXPECT_NE(with([](auto& c) { c.weight_phi = INFINITY; }).find("weight_phi"), std::string::npos);
   EXPECT_NE(with([](auto& c) { c.terminal_weight = -2; }).find("terminal_weight"), std::string::npos);
+  EXPECT_NE(with([](auto& c) { c.weight_omega = -1; }).find("weight_omega"), std::string::npos);
   EXPECT_NE(with([](auto& c) { c.refine_levels = -1; }).find("refine_levels"), std::string::npos);
   EXPECT_NE(with([](auto& c) { c.refine_samples = 4; }).find("refine_samples"), std::string::npos);
   EXPECT_EQ(with([](auto&) {}), "");
@@ -324,4 +325,25 @@ TEST(ClosedLoop, LeaderTurningInStepsIsTrackedWithBoundedError) {
   EXPECT_LE(r.settle, 60.0);
   EXPECT_LT(r.rms_l, 0.02);
   EXPECT_LT(r.rms_phi, 3 * kDeg);
+}
+
+TEST(ClosedLoop, WeightOmegaStopsSpinningBehindAStoppedLeader) {
+  // F 8 cm too close behind a stopped leader, forward-only: with weight_omega = 0 the
+  // best plan turns away to creep back (a spin that swings the slots of F's own
+  // followers); a small weight_omega keeps it still.
+  auto heading_after = [](double weight_omega) {
+    ControllerConfig cfg;
+    cfg.weight_omega = weight_omega;
+    FormationController ctrl(cfg);
+    Pose2 F{0, 0, 0};
+    const Pose2 L{0.72, 0, 0};
+    Twist2 own{0, 0};
+    for (int k = 0; k < 30; ++k) {
+      own = ctrl.step(relative(F, L), Twist2{0, 0}, own, Slot{0.8, kPi}).twist;
+      F = predict(F, own, cfg.period);
+    }
+    return std::fabs(F.theta);
+  };
+  EXPECT_GT(heading_after(0.0), 30 * kDeg);
+  EXPECT_LT(heading_after(0.001), 1 * kDeg);
 }

@@ -129,6 +129,7 @@ def cpp_config(fc, c: nc.NumpyConfig):
                          a_max=c.a_max, alpha_max=c.alpha_max),
         method=getattr(fc.Method, c.method), weight_l=c.weight_l, weight_phi=c.weight_phi,
         phi_as_arc=c.phi_as_arc, terminal_weight=c.terminal_weight,
+        weight_omega=c.weight_omega,
         refine_levels=c.refine_levels, refine_samples=c.refine_samples)
 
 
@@ -251,8 +252,9 @@ def test_tied_plans_break_to_lowest_index(fc):
          terminal_weight=3.0, refine_levels=2, refine_samples=7, horizon=7),
     dict(v_min=-0.2, v_max=0.4, omega_max=0.8, a_max=1.0, alpha_max=1.0, period=0.05,
          horizon=12),
+    dict(weight_omega=0.01, horizon=10),
     dict(method="PAPER", samples_v=5, samples_omega=41, horizon=4, weight_l=9.0,
-         terminal_weight=5.0),
+         terminal_weight=5.0, weight_omega=0.5),  # the paper ignores weight_omega
 ])
 def test_cpp_matches_numpy_on_other_configs(fc, overrides):
     # Every config field reaches the search (no two swapped or ignored).

@@ -14,8 +14,8 @@ namespace formation {
 enum class Method {
   //! The paper exactly as written: a samples_v x samples_omega grid of constant
   //! accelerations, cost V of eq. (8) with the raw (metre, radian) errors, the best grid
-  //! point wins. weight_l, weight_phi, phi_as_arc, terminal_weight and refine_levels are
-  //! ignored (taken as 1, 1, false, 1 and 0).
+  //! point wins. weight_l, weight_phi, phi_as_arc, terminal_weight, weight_omega and
+  //! refine_levels are ignored (taken as 1, 1, false, 1, 0 and 0).
   Paper = 0,
   //! The default: the same grid, then refine_levels finer grids centred on the best point
   //! so far (see refine_levels), and the configured cost weights.
@@ -42,6 +42,12 @@ struct ControllerConfig {
   //! Weight of the terminal term (k + m) against the mean of the intermediate terms of
   //! eq. (8). The paper: 1.
   double terminal_weight = 1.0;
+  //! Weight of (omega_F - omega_L)^2 in every term [m^2 s^2 / rad^2]: turning unlike the
+  //! leader costs as much as weight_omega * (1 rad/s)^2 of squared error. Zero in a rigid
+  //! formation's steady state (all robots turn alike), it stops a follower that is a few
+  //! centimetres off a stopped leader from spinning on the spot to creep back, which
+  //! swings the slots of its own followers (chains). The paper: 0.
+  double weight_omega = 0.0;
   //! Number of finer search levels after the grid (Method::Refined). Each level searches
   //! refine_samples^2 plans centred on the best so far, spanning the previous level's
   //! cell (+-1/2 of its spacing), so the spacing shrinks by refine_samples - 1 per level.
@@ -116,11 +122,13 @@ class FormationController {
   std::vector<float> box_v_lo_, box_v_hi_, box_w_lo_, box_w_hi_;  // [step] velocity boxes
   std::vector<float> plan_v_;             // [step][pad(n_a)] speeds of eq. (10)
   std::vector<float> plan_dx_, plan_dy_;  // [step][pad(n_w)] unit-speed arcs of eq. (4)
+  std::vector<float> plan_wt_;            // [step][pad(n_w)] weight_omega term
   std::vector<float> head_;               // [pad(n_w)] heading scratch
   std::vector<float> acc_x_, acc_y_, acc_cost_;  // [pad(n_w)][pad(n_a)] per plan
   std::vector<float> grid_a_, grid_w_, ref_a_, ref_w_;
   // Per-step context of the current solve.
   double v0_ = 0.0, w0_ = 0.0, l_d_ = 0.0, phi_d_ = 0.0, phi_scale2_ = 0.0, wl_ = 1.0;
+  double omega_l_ = 0.0;  // leader's angular speed of the current solve
   float ud_c_ = 1.0f, ud_s_ = 0.0f;
 };
 
