@@ -356,8 +356,8 @@ class CollisionAvoidance(BatchController):
 CONTROLLERS = {
     "paper": {"m": int, "samples_v": int, "samples_omega": int},
     "refined": {"m": int, "samples_v": int, "samples_omega": int, "weight_l": float,
-                "weight_phi": float, "terminal_weight": float, "refine_levels": int,
-                "refine_samples": int},
+                "weight_phi": float, "terminal_weight": float, "weight_omega": float,
+                "refine_levels": int, "refine_samples": int},
     "desai": {"d": float, "k_l": float, "k_psi": float},
     "dwa": {"horizon_s": float, "samples_v": int, "samples_omega": int, "heading_weight": float,
             "heading_ref": str},
