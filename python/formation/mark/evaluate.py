@@ -102,3 +102,260 @@ def run_random(spec, n, seed=0, detector=None, camera=None, progress=False, **kw
         if progress and (i + 1) % 100 == 0:
             print(i + 1, st.summary(), flush=True)
     return st
+
+
+# ------------------------------------------------------------------ AprilTag side
+
+_APRIL = None
+
+
+def apriltag_detector():
+    """One pupil-apriltags detector for the process (FIELD_NOTES: deleting one can corrupt
+    memory), tag36h11, decimate 2, one thread."""
+    global _APRIL
+    if _APRIL is None:
+        from pupil_apriltags import Detector
+
+        _APRIL = Detector(families="tag36h11", nthreads=1, quad_decimate=2.0, quad_sigma=0.0,
+                          refine_edges=1, decode_sharpening=0.25)
+    return _APRIL
+
+
+class TagReading:
+    """An AprilTag box read as a mark: id, distance, bearing, azimuth (camera body frame)."""
+
+    def __init__(self, rid, distance, bearing, azimuth, area):
+        self.id, self.distance, self.bearing, self.azimuth, self.area = rid, distance, bearing, azimuth, area
+        self.quality = 1.0
+
+
+def apriltag_read(gray, cam, spec, tag_size):
+    """Detects tags and turns each box's most face-on tag into (id, d, bearing, azimuth)."""
+    det = apriltag_detector()
+    tags = det.detect(gray, estimate_tag_pose=True, camera_params=(cam.fx, cam.fy, cam.cx, cam.cy),
+                      tag_size=tag_size)
+    best = {}
+    for t in tags:
+        rid, face = divmod(int(t.tag_id), 4)
+        R_ = np.asarray(t.pose_R)
+        tv = np.asarray(t.pose_t).ravel()
+        z = R_[:, 2]  # into the tag, camera optical frame
+        axis = tv + spec.radius_m * z
+        fwd, left = axis[2], -axis[0]
+        n_f, n_l = -z[2], z[0]  # outward normal in (forward, left)
+        c_f, c_l = -fwd, -left  # axis -> camera
+        ang = math.atan2(n_f * c_l - n_l * c_f, n_f * c_f + n_l * c_l)
+        facing = abs(ang)
+        rd = TagReading(rid, math.hypot(fwd, left), math.atan2(left, fwd), (face * math.pi / 2 + ang) % TAU, facing)
+        if rid not in best or facing < best[rid].area:
+            best[rid] = rd
+    return list(best.values())
+
+
+# ------------------------------------------------------------------ scene sets
+
+def sweep_scene(rng, spec, distance, azimuth, kind="mark", rid=None, distortion=False):
+    """One robot at a given distance and azimuth, random bearing and height, clutter."""
+    cam = R.CameraModel()
+    if distortion:
+        import dataclasses
+
+        cam = dataclasses.replace(cam, dist=R.random_distortion(rng))
+    sc = R.random_scene(rng, spec, n_robots=0, camera=cam)
+    half = math.atan(320 / cam.fx) * 0.75
+    rid = int(rng.integers(0, 140)) if rid is None else rid
+    sc.robots = [R.place_robot(sc, rid, distance, rng.uniform(-half, half), azimuth, kind)]
+    keep = []
+    rb = sc.robots[0]
+    for b in sc.boxes:
+        if not (b.lo[0] - 0.35 < rb.x < b.hi[0] + 0.35 and b.lo[1] - 0.35 < rb.y < b.hi[1] + 0.35):
+            keep.append(b)
+    sc.boxes = keep
+    return sc
+
+
+def run_set(scenes, spec, which, cam_fc=None, tag_size=0.15):
+    """Runs a detector ('mark' or 'apriltag') on rendered scenes -> Stats."""
+    import cv2
+    import formation_cpp as fc
+
+    st = Stats()
+    dets_cache = {}
+    for sc in scenes:
+        img, truth = R.render(sc, spec)
+        if which == "mark":
+            key = tuple(sc.camera.dist)
+            if key not in dets_cache:
+                dets_cache[key] = fc.MarkDetector(sc.camera.to_fc(), spec)
+            det = dets_cache[key]
+            t0 = time.perf_counter()
+            found = det.detect(img)
+            dt = time.perf_counter() - t0
+        else:
+            gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+            t0 = time.perf_counter()
+            found = apriltag_read(gray, sc.camera, spec, tag_size)
+            dt = time.perf_counter() - t0
+        st.add(found, truth, dt)
+    return st
+
+
+def main_evaluate(args):
+    """`formation mark evaluate`: Fig. 7 sweeps for both designs and AprilTag, random
+    scenes, timing side by side; plots and a markdown table in args.out."""
+    import os
+
+    import formation_cpp as fc
+
+    os.makedirs(args.out, exist_ok=True)
+    designs = [d for d in args.designs.split(",") if d]
+    specs = {d: fc.MarkSpec(azimuth_design=d) for d in designs}
+    use_tag = not args.no_apriltag
+    if use_tag:
+        try:
+            apriltag_detector()
+        except ImportError:
+            print("formation: pupil-apriltags is not installed: skipping AprilTag", flush=True)
+            use_tag = False
+    kinds = [(d, "mark") for d in designs] + ([("apriltag", "apriltag")] if use_tag else [])
+    base = specs[designs[0]]
+    results = {}
+    # Fig. 7 (a): distance sweep.
+    dists = np.round(np.arange(0.5, 5.01, 0.25), 2)
+    dist_rows = {}
+    for name, kind in kinds:
+        spec = specs.get(name, base)
+        rng = np.random.default_rng(args.seed)
+        per = []
+        for d in dists:
+            scenes = [sweep_scene(rng, spec, float(d), rng.uniform(0, TAU), kind) for _ in range(args.sweep)]
+            st = run_set(scenes, spec, "mark" if kind == "mark" else "apriltag")
+            per.append(st)
+        dist_rows[name] = per
+        print(f"distance sweep {name}: done", flush=True)
+    # Fig. 7 (b): azimuth sweep at 1-3 m.
+    azs = np.arange(0, 360, 10)
+    az_rows = {}
+    for name, kind in kinds:
+        spec = specs.get(name, base)
+        rng = np.random.default_rng(args.seed + 1)
+        per = []
+        for a in azs:
+            scenes = [sweep_scene(rng, spec, rng.uniform(1.0, 3.0), math.radians(a), kind) for _ in range(max(4, args.sweep // 2))]
+            per.append(run_set(scenes, spec, "mark" if kind == "mark" else "apriltag"))
+        az_rows[name] = per
+        print(f"azimuth sweep {name}: done", flush=True)
+    # Random rooms (0-4 robots, distortion only for the mark: AprilTag wants rectified images).
+    for name, kind in kinds:
+        spec = specs.get(name, base)
+        rng = np.random.default_rng(args.seed + 2)
+        scenes = [R.random_scene(rng, spec, kind=kind, distortion=False) for _ in range(args.frames)]
+        if kind == "apriltag":
+            for sc in scenes:
+                for rb in sc.robots:
+                    rb.id = rb.id % 140
+        results[name] = run_set(scenes, spec, "mark" if kind == "mark" else "apriltag").summary()
+        print(f"random rooms {name}: {results[name]}", flush=True)
+    # The same frames for both detectors' time: the mark's own random rooms.
+    if use_tag:
+        import cv2
+
+        rng = np.random.default_rng(args.seed + 3)
+        det = fc.MarkDetector(R.CameraModel().to_fc(), base)
+        tm, ta = [], []
+        for _ in range(min(args.frames, 200)):
+            sc = R.random_scene(rng, base, distortion=False)
+            img, _ = R.render(sc, base)
+            t0 = time.perf_counter()
+            det.detect(img)
+            tm.append(time.perf_counter() - t0)
+            gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+            t0 = time.perf_counter()
+            apriltag_read(gray, R.CameraModel(), base, 0.15)
+            ta.append(time.perf_counter() - t0)
+        results["same_frames_ms"] = {"mark": float(np.mean(tm) * 1e3), "apriltag": float(np.mean(ta) * 1e3),
+                                     "ratio": float(np.mean(tm) / np.mean(ta))}
+    _plots(args.out, dists, dist_rows, azs, az_rows)
+    table = _table(results, dist_rows, dists)
+    with open(os.path.join(args.out, "table.md"), "w") as f:
+        f.write(table)
+    import json
+
+    with open(os.path.join(args.out, "results.json"), "w") as f:
+        json.dump({"random": results, "distance_sweep": {k: [s.summary() for s in v] for k, v in dist_rows.items()},
+                   "azimuth_sweep": {k: [s.summary() for s in v] for k, v in az_rows.items()},
+                   "dists": dists.tolist(), "azimuths_deg": azs.tolist()}, f, indent=1, default=float)
+    print(table)
+    return 0
+
+
+def _plots(out, dists, dist_rows, azs, az_rows):
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    colours = {"zigzag": "tab:blue", "triangle": "tab:orange", "apriltag": "tab:green"}
+    fig, axs = plt.subplots(1, 2, figsize=(10, 3.8))
+    for name, per in dist_rows.items():
+        p95, med, rate = [], [], []
+        for st in per:
+            e = [abs(r["e_dist"]) * 100 for r in st.rows if r["found"]]
+            p95.append(np.percentile(e, 95) if e else np.nan)
+            med.append(np.median(e) if e else np.nan)
+            rate.append(100 * np.mean([r["found"] for r in st.rows]) if st.rows else np.nan)
+        axs[0].plot(dists, p95, "-o", ms=3, color=colours.get(name), label=f"{name} p95")
+        axs[0].plot(dists, med, "--", color=colours.get(name), label=f"{name} median")
+        axs[1].plot(dists, rate, "-o", ms=3, color=colours.get(name), label=name)
+    axs[0].axhline(5, color="grey", lw=0.8, ls=":")
+    axs[0].text(0.6, 5.1, "paper: < 5 % within 3 m", fontsize=7, color="grey")
+    axs[0].set_xlabel("distance [m]")
+    axs[0].set_ylabel("|distance error| [%]")
+    axs[0].set_yscale("log")
+    axs[0].legend(fontsize=7)
+    axs[0].set_title("Fig. 7(a): distance error")
+    axs[1].set_xlabel("distance [m]")
+    axs[1].set_ylabel("detected [%]")
+    axs[1].set_ylim(0, 102)
+    axs[1].legend(fontsize=7)
+    axs[1].set_title("detection rate (unoccluded, in frame)")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "mark_fig7_distance.png"), dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    for name, per in az_rows.items():
+        p90, mx = [], []
+        for st in per:
+            e = [abs(math.degrees(r["e_az"])) for r in st.rows if r["found"]]
+            p90.append(np.percentile(e, 90) if e else np.nan)
+            mx.append(np.max(e) if e else np.nan)
+        ax.plot(azs, p90, "-o", ms=3, color=colours.get(name), label=f"{name} p90")
+        ax.plot(azs, mx, ":", color=colours.get(name), label=f"{name} max")
+    ax.axhline(6, color="grey", lw=0.8, ls=":")
+    ax.set_xlabel("azimuth [deg]")
+    ax.set_ylabel("|azimuth error| [deg]")
+    ax.set_yscale("log")
+    ax.set_title("Fig. 7(b): azimuth error, 1-3 m")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "mark_fig7_azimuth.png"), dpi=110)
+    plt.close(fig)
+
+
+def _table(results, dist_rows, dists):
+    lines = ["| detector | frames | detected <= 4 m | wrong ID | false | dist p95 <= 3 m | az p90 / max <= 3 m | bearing p95 / max | ms/frame |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, s in results.items():
+        if name == "same_frames_ms":
+            continue
+        lines.append(f"| {name} | {s['frames']} | {100 * s['rate']:.1f} % ({s['detected']}/{s['eligible']}) | {s['wrong_id']} | "
+                     f"{s['false']} | {100 * s.get('dist_p95', float('nan')):.2f} % | {s.get('az_p90', float('nan')):.2f} / "
+                     f"{s.get('az_max', float('nan')):.1f} deg | {s.get('bear_p95', float('nan')):.3f} / {s.get('bear_max', float('nan')):.3f} deg | "
+                     f"{s['ms_mean']:.2f} |")
+    if "same_frames_ms" in results:
+        t = results["same_frames_ms"]
+        lines.append("")
+        lines.append(f"Same frames: mark {t['mark']:.2f} ms, AprilTag {t['apriltag']:.2f} ms, ratio {t['ratio']:.2f}.")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,147 @@
+"""MarkDetector through the bindings: the API of CONVENTIONS.md, bad input, a fuzz run,
+rendered scenes with tolerances, and `formation mark detect`."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+fc = pytest.importorskip("formation_cpp")
+cv2 = pytest.importorskip("cv2")
+from formation import render as R  # noqa: E402
+from formation.mark import evaluate as E  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+CAM = dict(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480, dist=[0, 0, 0, 0, 0])
+
+
+@pytest.fixture(scope="module")
+def det():
+    return fc.MarkDetector(fc.Camera(**CAM), fc.MarkSpec())
+
+
+def test_bad_inputs_raise_clear_errors(det):
+    with pytest.raises(TypeError, match="uint8"):
+        det.detect(np.zeros((48, 64, 3), np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        det.detect(np.zeros((48, 64), np.uint8))
+    with pytest.raises(ValueError, match="shape"):
+        det.detect(np.zeros((48, 64, 4), np.uint8))
+    with pytest.raises(ValueError, match="contiguous"):
+        det.detect(np.zeros((48, 64, 3), np.uint8)[:, ::2])
+    with pytest.raises(ValueError, match="fx"):
+        fc.Camera(fx=-1, fy=525, cx=1, cy=1, width=640, height=480, dist=[0] * 5)
+    with pytest.raises(ValueError, match="dist"):
+        fc.Camera(fx=5, fy=525, cx=1, cy=1, width=640, height=480, dist=[0] * 3)
+
+
+def test_empty_tiny_uniform_random_give_nothing(det):
+    rng = np.random.default_rng(3)
+    for shape in [(0, 0, 3), (1, 1, 3), (3, 700, 3), (480, 640, 3)]:
+        assert det.detect(np.zeros(shape, np.uint8)) == []
+    assert det.detect(np.full((480, 640, 3), 255, np.uint8)) == []
+    for _ in range(40):  # fuzz: random sizes and content
+        h, w = rng.integers(1, 600), rng.integers(1, 800)
+        img = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        if rng.random() < 0.5:  # blocks in the bands' colours and black/white stripes
+            for _ in range(15):
+                y, x = rng.integers(0, h), rng.integers(0, w)
+                img[y:y + rng.integers(1, 30), x:x + rng.integers(1, 90)] = [(40, 40, 210), (170, 60, 20), (0, 0, 0), (255, 255, 255)][rng.integers(4)]
+        assert det.detect(img) == []
+
+
+def test_zero_copy_and_detection_fields(det):
+    sc = R.Scene()
+    sc.robots = [R.place_robot(sc, 77, 1.5, 0.1, 2.0)]
+    img, truth = R.render(sc, fc.MarkSpec())
+    ds = det.detect(img)
+    assert len(ds) == 1
+    d = ds[0]
+    assert d.id == 77 and 0 <= d.azimuth < 2 * math.pi and -math.pi < d.bearing <= math.pi
+    x, y, w, h = d.box
+    assert w > 0 and h > 0 and 0 < d.quality <= 1
+    assert d.distance == pytest.approx(1.5, rel=0.01)
+    assert d.bearing == pytest.approx(0.1, abs=math.radians(0.15))
+
+
+@pytest.mark.parametrize("design", ["zigzag", "triangle"])
+def test_rendered_scenes_accuracy(design):
+    """Random rooms within 3 m (clutter, light, distortion, noise 3, blur, JPEG): no wrong
+    ID, no false detection; distance within 1 %, azimuth within 6 deg for 90 %."""
+    spec = fc.MarkSpec(azimuth_design=design)
+    st = E.run_random(spec, 25, seed=11 if design == "zigzag" else 12, n_robots=2, d_range=(0.6, 3.0))
+    s = st.summary()
+    assert s["wrong_id"] == 0 and s["false"] == 0
+    assert s["rate"] >= 0.75
+    assert s["dist_p95"] <= 0.01
+    assert s["az_p90"] <= (3.0 if design == "zigzag" else 9.0)  # the paper design is coarser
+    assert s["bear_p95"] <= 0.2
+
+
+def test_several_marks_and_occlusion(det):
+    spec = fc.MarkSpec()
+    sc = R.Scene()
+    sc.robots = [R.place_robot(sc, 10, 1.2, 0.25, 1.0), R.place_robot(sc, 20, 2.0, -0.2, 3.0),
+                 R.place_robot(sc, 30, 2.6, 0.262, 5.0)]  # 30 is hidden behind 10
+    img, truth = R.render(sc, spec)
+    ids = sorted(d.id for d in det.detect(img))
+    assert 10 in ids and 20 in ids
+    assert set(ids) <= {10, 20, 30}
+    hidden = [t for t in truth if t["id"] == 30][0]
+    if hidden["visible"] < 0.6:
+        found = [d for d in det.detect(img) if d.id == 30]
+        for d in found:  # reported only when still sound
+            assert d.distance == pytest.approx(hidden["distance"], rel=0.02)
+
+
+def test_camera_from_yaml_both_formats(tmp_path):
+    ros = tmp_path / "ros.yaml"
+    ros.write_text("image_width: 640\nimage_height: 480\ncamera_name: t\n"
+                   "camera_matrix: {rows: 3, cols: 3, data: [525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1]}\n"
+                   "distortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [-0.1, 0.01, 0, 0, 0]}\n")
+    c = fc.Camera.from_yaml(str(ros))
+    assert c.fx == 525.0 and c.dist[0] == -0.1
+    cvp = tmp_path / "cv.yaml"
+    fs = cv2.FileStorage(str(cvp), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 800)
+    fs.write("image_height", 600)
+    fs.write("camera_matrix", np.array([[600.0, 0, 400], [0, 601, 300], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.array([[-0.2, 0.05, 0, 0, 0.01]]))
+    fs.release()
+    c = fc.Camera.from_yaml(str(cvp))
+    assert c.width == 800 and c.fy == 601 and c.dist[4] == pytest.approx(0.01)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("image_width: 640\n")
+    with pytest.raises(ValueError, match="bad.yaml: image_height"):
+        fc.Camera.from_yaml(str(bad))
+
+
+def run(*args):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env["PYTHONPATH"] = os.pathsep.join([p for p in (env.get("PYTHONPATH"), str(ROOT / "python")) if p])
+    return subprocess.run([sys.executable, "-m", "formation", *args], capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_cli_detect_json_and_annotate(tmp_path):
+    spec = fc.MarkSpec()
+    sc = R.Scene()
+    sc.robots = [R.place_robot(sc, 5, 1.4, -0.1, 0.5)]
+    img, _ = R.render(sc, spec)
+    cv2.imwrite(str(tmp_path / "f.png"), img)
+    cam = tmp_path / "cam.yaml"
+    cam.write_text("image_width: 640\nimage_height: 480\ncamera_matrix:\n  rows: 3\n  cols: 3\n"
+                   "  data: [525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1]\ndistortion_coefficients:\n"
+                   "  rows: 1\n  cols: 5\n  data: [0, 0, 0, 0, 0]\n")
+    r = run("mark", "detect", str(tmp_path / "f.png"), "--camera", str(cam), "--json", "--annotate", str(tmp_path / "a.png"))
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert [d["id"] for d in out["detections"]] == [5]
+    assert out["detections"][0]["distance_m"] == pytest.approx(1.4, rel=0.01)
+    assert (tmp_path / "a.png").exists()
+    r = run("mark", "detect", str(tmp_path / "f.png"), "--camera", str(tmp_path / "none.yaml"))
+    assert r.returncode == 2 and "none.yaml" in r.stderr
