@@ -1,7 +1,9 @@
 """No wrong ID, no false detection: the mark detector on N random rendered rooms.
 
-Rooms with 0-4 robots (a quarter of the frames have none), clutter in the bands'
-colours, striped posters, random light, lens distortion, blur 0.6 px, noise 3, JPEG.
+Rooms with 0-4 robots (a quarter of the scenes have none), clutter in the bands'
+colours, striped posters, random light, lens distortion, blur 0.5-0.8 px, noise 3, JPEG.
+Each scene is cast once and shot with --looks different exposures, white balances,
+vignetting, noise and JPEG qualities (frames = scenes x looks).
 Prints running totals and a final JSON line. Usage:
 
     PYTHONPATH=build/mark/cpp/bindings:python .venv/bin/python bench/bench_mark_false.py --frames 10000
@@ -23,6 +25,7 @@ def main():
     ap.add_argument("--frames", type=int, default=10000)
     ap.add_argument("--seed", type=int, default=2024)
     ap.add_argument("--design", default="zigzag")
+    ap.add_argument("--looks", type=int, default=4, help="frames per cast scene")
     args = ap.parse_args()
     spec = fc.MarkSpec(azimuth_design=args.design)
     rng = np.random.default_rng(args.seed)
@@ -30,24 +33,26 @@ def main():
     dets = {}
     empty = 0
     t0 = time.time()
-    for i in range(args.frames):
+    i = 0
+    while i < args.frames:
         n = 0 if rng.random() < 0.25 else int(rng.integers(1, 5))
-        empty += n == 0
         sc = R.random_scene(rng, spec, n_robots=n)
-        img, truth = R.render(sc, spec)
         key = tuple(sc.camera.dist)
         if key not in dets:
             if len(dets) > 64:
                 dets.clear()
             dets[key] = fc.MarkDetector(sc.camera.to_fc(), spec)
         d = dets[key]
-        found = d.detect(img)
-        st.add(found, truth, d.last_time)
-        if (i + 1) % 500 == 0:
-            s = st.summary()
-            print(f"{i + 1} frames ({empty} empty) {time.time() - t0:.0f} s: false {s['false']} wrong_id {s['wrong_id']} "
-                  f"rate<=4m {s['rate']:.4f} dist_p95 {s.get('dist_p95', 0):.4f} az_p90 {s.get('az_p90', 0):.2f} "
-                  f"az_max {s.get('az_max', 0):.1f} ms {s['ms_mean']:.2f}", flush=True)
+        for img, truth in R.render_looks(sc, spec, rng, min(args.looks, args.frames - i)):
+            found = d.detect(img)
+            st.add(found, truth, d.last_time)
+            empty += n == 0
+            i += 1
+            if i % 500 == 0:
+                s = st.summary()
+                print(f"{i} frames ({empty} empty) {time.time() - t0:.0f} s: false {s['false']} wrong_id {s['wrong_id']} "
+                      f"rate<=4m {s['rate']:.4f} dist_p95 {s.get('dist_p95', 0):.4f} az_p90 {s.get('az_p90', 0):.2f} "
+                      f"az_max {s.get('az_max', 0):.1f} ms {s['ms_mean']:.2f}", flush=True)
     s = st.summary()
     s["empty_frames"] = empty
     print(json.dumps(s))

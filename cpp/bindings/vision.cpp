@@ -205,6 +205,7 @@ void bind_vision(py::module_& m) {
       .def_readwrite("min_height_px", &DetectorConfig::min_height_px)
       .def_readwrite("min_id_margin", &DetectorConfig::min_id_margin)
       .def_readwrite("max_id_rms", &DetectorConfig::max_id_rms)
+      .def_readwrite("min_ring_px", &DetectorConfig::min_ring_px)
       .def_readwrite("max_width_mismatch", &DetectorConfig::max_width_mismatch)
       .def_readwrite("min_azimuth_inliers", &DetectorConfig::min_azimuth_inliers);
 

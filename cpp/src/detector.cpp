@@ -285,7 +285,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   const double yscale = (yn_bt - yn_rb) / (Yb - Yr);
   const double yn_top = yn_rb - Yr * yscale, yn_bot = yn_rb + (1.0 - Yr) * yscale;
   const double height_px = (yn_bot - yn_top) * cam.fy;
-  if (height_px < cfg.min_height_px) return reject(5);
+  if (height_px < cfg.min_height_px || height_px * s.ring < cfg.min_ring_px) return reject(5);
   if (red_h > 3.0 * Yr * height_px + 3) return reject(5);
   const double v_top_px = v_rb - Yr * (v_bt - v_rb) / (Yb - Yr);
   const double v_bot_px = v_bt + s.bottom_colour * (v_bt - v_rb) / (Yb - Yr);

@@ -441,12 +441,26 @@ def truth_of(scene: Scene, rb: Robot):
     return dict(id=rb.id, distance=distance, bearing=bearing, azimuth=azimuth, kind=rb.kind)
 
 
+def render_looks(scene: Scene, spec, rng, n: int, supersample: int = 3):
+    """Casts the scene once and yields n (image, truth) with different exposure, white
+    balance, vignetting, noise, blur and JPEG: cheap extra frames of the same geometry."""
+    colour, truth = _render_geometry(scene, spec, supersample)
+    for _ in range(n):
+        random_look(rng, scene)
+        scene.blur_px = float(rng.uniform(0.5, 0.8))
+        yield _camera_effects(scene, colour), truth
+
+
 def render(scene: Scene, spec, supersample: int = 3):
+    colour, truth = _render_geometry(scene, spec, supersample)
+    return _camera_effects(scene, colour), truth
+
+
+def _render_geometry(scene: Scene, spec, supersample: int = 3):
     """Renders the scene: (BGR uint8 image, list of truth dicts). Truth dicts carry
     ``visible`` (fraction of the mark's pixels not hidden by something in front),
     ``in_image`` (box inside the frame with a 2 px margin) and ``box``."""
     cam = scene.camera
-    rng = np.random.default_rng(scene.seed)
     rays = _pixel_rays(cam)
     hit = _cast(scene, spec, rays)
     colour = hit.colour * hit.shade[..., None]
@@ -477,6 +491,12 @@ def render(scene: Scene, spec, supersample: int = 3):
                 region = colour[y0:y1, x0:x1]
                 region[touched] = avg[touched]
         truth.append(t)
+    return colour, truth
+
+
+def _camera_effects(scene: Scene, colour):
+    cam = scene.camera
+    rng = np.random.default_rng(scene.seed)
     # Lighting: exposure, white balance, vignetting.
     yy, xx = np.mgrid[0:cam.height, 0:cam.width].astype(np.float32)
     rr = ((xx - cam.cx) ** 2 + (yy - cam.cy) ** 2) / (cam.cx ** 2 + cam.cy ** 2)
@@ -490,7 +510,7 @@ def render(scene: Scene, spec, supersample: int = 3):
     if scene.jpeg_quality:
         ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, int(scene.jpeg_quality)])
         img = cv2.imdecode(buf, cv2.IMREAD_COLOR)
-    return img, truth
+    return img
 
 
 # ---------------------------------------------------------------------------- scenes

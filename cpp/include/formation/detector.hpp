@@ -37,9 +37,12 @@ struct DetectorConfig {
   double min_height_px = 16.0;
   //! Minimum normalised margin between the best and second-best codeword [-].
   //! Higher rejects more far marks, lower risks a wrong ID.
-  double min_id_margin = 0.10;
+  double min_id_margin = 0.12;
   //! Largest RMS misfit of the best codeword, relative to the ring contrast [-].
-  double max_id_rms = 0.25;
+  double max_id_rms = 0.12;
+  //! Smallest ring pitch [px] decoded at all (0.04 x 0.2 m is 1.1 px at 4.0 m, f = 525 px):
+  //! below it the blur merges rings and a misread becomes likely.
+  double min_ring_px = 1.1;
   //! Largest tolerated disagreement between the width and the height distances [-].
   //! Marks cut by the border or occluded fail this and are dropped.
   double max_width_mismatch = 0.12;
