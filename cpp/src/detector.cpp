@@ -49,7 +49,7 @@ struct Column {
   bool valid = false;
   int n = 0;           // samples
   double y0 = 0, dy = 0;  // sample i is at normalised y0 + i*dy
-  float lum[kMaxSamples];   // min(B, G, R): colour zones and black print are dark
+  float lum[kMaxSamples];   // luma: the (dark) colour zones and the black print are below half
   float red[kMaxSamples];   // R - max(G, B)
   float blue[kMaxSamples];  // B - max(G, R)
   // Vertical mapping y_n = a + b * Y (Y: fraction of the mark height from the top).
@@ -124,7 +124,9 @@ struct MarkDetector::Impl {
       const float bt = p1[k] + fu * (p1[k + 3] - p1[k]);
       c[k] = t + fv * (bt - t);
     }
-    *lum = std::min(c[0], std::min(c[1], c[2]));
+    // Luma: the only full-resolution signal of a JPEG (4:2:0 halves the chroma, and a
+    // per-channel value bleeds red into the white below the coarse edge).
+    *lum = 0.114f * c[0] + 0.587f * c[1] + 0.299f * c[2];
     *red = c[2] - std::max(c[0], c[1]);
     *blue = c[0] - std::max(c[1], c[2]);
     return true;

@@ -49,8 +49,8 @@ struct MarkSpec {
   double bottom_colour = 0.10;  //!< [-] bottom colour zone
   double edge_margin = 0.12;    //!< [-] the azimuth edge stays in [m, 1-m] of its zone
 
-  std::array<int, 3> top_bgr{{40, 40, 210}};     //!< printed top colour (red), BGR 0-255
-  std::array<int, 3> bottom_bgr{{170, 60, 20}};  //!< printed bottom colour (blue), BGR
+  std::array<int, 3> top_bgr{{25, 25, 150}};     //!< printed top colour (deep red), BGR 0-255; luma 24 %
+  std::array<int, 3> bottom_bgr{{150, 50, 15}};  //!< printed bottom colour (blue), BGR; luma 20 %
 
   static constexpr int kDataBits = 8;   //!< 256 IDs: 0..255
   static constexpr int kCrcBits = 3;    //!< CRC-3, polynomial x^3 + x + 1
