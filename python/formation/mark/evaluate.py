@@ -23,15 +23,28 @@ def wrap_pi(a):
 
 
 def match(dets, truth, id_of=lambda d: d.id):
-    """Pairs (det, truth) and the lists of unmatched detections."""
+    """Pairs (det, truth) and the unmatched detections. A detection near a truth of its
+    own ID is that truth's (a robot right behind another is not a wrong ID); otherwise
+    the nearest truth in bearing within the tolerances, and then a different ID there is
+    an ID error."""
     pairs, unmatched = [], []
     used = set()
+
+    def near(d, t):
+        db = abs(wrap_pi(d.bearing - t["bearing"]))
+        return db < math.radians(1.5) and abs(d.distance / t["distance"] - 1) < 0.25, db
+
     for d in dets:
         best, bi = 1e9, -1
-        for i, t in enumerate(truth):
-            db = abs(wrap_pi(d.bearing - t["bearing"]))
-            if db < math.radians(1.5) and abs(d.distance / t["distance"] - 1) < 0.25 and db < best and i not in used:
-                best, bi = db, i
+        for same in (True, False):
+            for i, t in enumerate(truth):
+                if i in used or (t["id"] == id_of(d)) != same:
+                    continue
+                ok, db = near(d, t)
+                if ok and db < best:
+                    best, bi = db, i
+            if bi >= 0:
+                break
         if bi >= 0:
             used.add(bi)
             pairs.append((d, truth[bi]))
