@@ -46,6 +46,13 @@ def main():
         for img, truth in R.render_looks(sc, spec, rng, min(args.looks, args.frames - i)):
             found = d.detect(img)
             st.add(found, truth, d.last_time)
+            pairs, unmatched = E.match(found, truth)
+            for det, t in pairs:
+                if det.id != t["id"]:
+                    print(f"WRONG ID frame {i}: read {det.id} for {t['id']} at {t['distance']:.2f} m, "
+                          f"visible {t['visible']:.2f}, quality {det.quality:.3f}", flush=True)
+            for det in unmatched:
+                print(f"FALSE frame {i}: {det}", flush=True)
             empty += n == 0
             i += 1
             if i % 500 == 0:
