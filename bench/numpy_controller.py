@@ -562,6 +562,20 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
     return best_a, best_w, best_c
 
 
+def to_cpp_config(fc, cfg=None):
+    """The ``formation_cpp.ControllerConfig`` (module ``fc``) equal to a numpy config."""
+    c = cfg if isinstance(cfg, NumpyConfig) else make_config(cfg)
+    return fc.ControllerConfig(
+        period=c.period, horizon=c.horizon, samples_v=c.samples_v,
+        samples_omega=c.samples_omega,
+        limits=fc.Limits(v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
+                         a_max=c.a_max, alpha_max=c.alpha_max),
+        method=getattr(fc.Method, c.method), weight_l=c.weight_l, weight_phi=c.weight_phi,
+        phi_as_arc=c.phi_as_arc, terminal_weight=c.terminal_weight,
+        weight_omega=c.weight_omega,
+        refine_levels=c.refine_levels, refine_samples=c.refine_samples)
+
+
 # ------------------------------------------------------------------ shared test inputs
 
 def random_inputs(rng, n: int, cfg=None):

@@ -122,15 +122,7 @@ def fc():
 
 
 def cpp_config(fc, c: nc.NumpyConfig):
-    return fc.ControllerConfig(
-        period=c.period, horizon=c.horizon, samples_v=c.samples_v,
-        samples_omega=c.samples_omega,
-        limits=fc.Limits(v_min=c.v_min, v_max=c.v_max, omega_max=c.omega_max,
-                         a_max=c.a_max, alpha_max=c.alpha_max),
-        method=getattr(fc.Method, c.method), weight_l=c.weight_l, weight_phi=c.weight_phi,
-        phi_as_arc=c.phi_as_arc, terminal_weight=c.terminal_weight,
-        weight_omega=c.weight_omega,
-        refine_levels=c.refine_levels, refine_samples=c.refine_samples)
+    return nc.to_cpp_config(fc, c)
 
 
 def cpp_args(fc, a):
