@@ -600,7 +600,8 @@ def random_scene(rng, spec, n_robots=None, d_range=(0.5, 5.0), kind="mark", dist
         scene.boxes = random_clutter(rng, scene)
     n = int(rng.integers(0, 5)) if n_robots is None else n_robots
     half_fov = math.atan((cam.width / 2) / cam.fx) * max_bearing_frac
-    ids = rng.choice(256, size=n, replace=False) if n else []
+    # tag36h11 has 587 tags, four per box: AprilTag boxes use IDs 0..139.
+    ids = rng.choice(256 if kind == "mark" else 140, size=n, replace=False) if n else []
     for k in range(n):
         for _ in range(20):
             d = rng.uniform(*d_range)

@@ -167,5 +167,6 @@ def register(subparsers):
     e.add_argument("--seed", type=int, default=100)
     e.add_argument("--no-apriltag", action="store_true", help="skip the AprilTag comparison")
     e.add_argument("--designs", default="zigzag,triangle")
+    e.add_argument("--no-timing", action="store_true", help="skip the same-frames timing (see bench/bench_mark.py)")
     e.set_defaults(func=cmd_evaluate)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])

@@ -269,8 +269,9 @@ def main_evaluate(args):
                     rb.id = rb.id % 140
         results[name] = run_set(scenes, spec, "mark" if kind == "mark" else "apriltag").summary()
         print(f"random rooms {name}: {results[name]}", flush=True)
+    _plots(args.out, dists, dist_rows, azs, az_rows)
     # The same frames for both detectors' time: the mark's own random rooms.
-    if use_tag:
+    if use_tag and not getattr(args, "no_timing", False):
         import cv2
 
         rng = np.random.default_rng(args.seed + 3)
@@ -288,7 +289,6 @@ def main_evaluate(args):
             ta.append(time.perf_counter() - t0)
         results["same_frames_ms"] = {"mark": float(np.mean(tm) * 1e3), "apriltag": float(np.mean(ta) * 1e3),
                                      "ratio": float(np.mean(tm) / np.mean(ta))}
-    _plots(args.out, dists, dist_rows, azs, az_rows)
     table = _table(results, dist_rows, dists)
     with open(os.path.join(args.out, "table.md"), "w") as f:
         f.write(table)
