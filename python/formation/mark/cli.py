@@ -50,15 +50,20 @@ def cmd_generate(args):
     return 0
 
 
-def _load_camera(path):
-    import formation_cpp as fc
-
+def _load(path, loader):
+    """loader(path), with a missing file or a bad one as a one-line UserError."""
     if not os.path.exists(path):
         raise UserError(f"{path}: no such file")
     try:
-        return fc.Camera.from_yaml(path)
+        return loader(path)
     except ValueError as exc:
         raise UserError(str(exc)) from None
+
+
+def _load_camera(path):
+    import formation_cpp as fc
+
+    return _load(path, fc.Camera.from_yaml)
 
 
 def _load_spec(path):
@@ -66,12 +71,7 @@ def _load_spec(path):
 
     if path is None:
         return fc.MarkSpec()
-    if not os.path.exists(path):
-        raise UserError(f"{path}: no such file")
-    try:
-        return fc.MarkSpec.from_json(path)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    return _load(path, fc.MarkSpec.from_json)
 
 
 def annotate(image, dets):
