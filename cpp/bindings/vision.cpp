@@ -45,7 +45,7 @@ std::string design_name(AzimuthDesign d) { return d == AzimuthDesign::Triangle ?
 void bind_vision(py::module_& m) {
   py::class_<Camera>(m, "Camera", "Pinhole camera with OpenCV plumb_bob distortion (K and D of camera_info).")
       .def(py::init([](double fx, double fy, double cx, double cy, int width, int height,
-                       std::vector<double> dist) {
+                       std::vector<double> dist, double pitch) {
              Camera c;
              c.fx = fx;
              c.fy = fy;
@@ -56,11 +56,15 @@ void bind_vision(py::module_& m) {
              if (dist.size() != 5 && dist.size() != 4 && !dist.empty())
                throw Error("dist: expected [k1, k2, p1, p2, k3], got " + std::to_string(dist.size()) + " values");
              for (size_t i = 0; i < dist.size(); ++i) c.dist[i] = dist[i];
+             c.pitch = pitch;
              c.validate();
              return c;
            }),
            py::kw_only(), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
-           py::arg("width"), py::arg("height"), py::arg("dist") = std::vector<double>{})
+           py::arg("width"), py::arg("height"), py::arg("dist") = std::vector<double>{},
+           py::arg("pitch") = 0.0,
+           "pitch [rad]: tilt of the optical axis below the horizontal (positive looks down);\n"
+           "project_normalized / undistort_pixel then work in the level camera's coordinates.")
       .def_static("from_yaml", &Camera::from_yaml, py::arg("path"),
                   "Reads a ROS camera_info YAML or an OpenCV FileStorage YAML.")
       .def_readwrite("fx", &Camera::fx)
@@ -69,6 +73,8 @@ void bind_vision(py::module_& m) {
       .def_readwrite("cy", &Camera::cy)
       .def_readwrite("width", &Camera::width)
       .def_readwrite("height", &Camera::height)
+      .def_readwrite("pitch", &Camera::pitch,
+                     "[rad] tilt of the optical axis below the horizontal (positive looks down)")
       .def_property(
           "dist", [](const Camera& c) { return std::vector<double>(c.dist.begin(), c.dist.end()); },
           [](Camera& c, const std::vector<double>& d) {
@@ -92,7 +98,9 @@ void bind_vision(py::module_& m) {
         std::ostringstream os;
         os << "Camera(fx=" << c.fx << ", fy=" << c.fy << ", cx=" << c.cx << ", cy=" << c.cy
            << ", width=" << c.width << ", height=" << c.height << ", dist=[" << c.dist[0] << ", "
-           << c.dist[1] << ", " << c.dist[2] << ", " << c.dist[3] << ", " << c.dist[4] << "])";
+           << c.dist[1] << ", " << c.dist[2] << ", " << c.dist[3] << ", " << c.dist[4] << "]";
+        if (c.pitch != 0.0) os << ", pitch=" << c.pitch;
+        os << ")";
         return os.str();
       });
 

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include <opencv2/core.hpp>
@@ -21,6 +22,11 @@ void Camera::validate() const {
   if (height <= 0 || height > 20000) bad("height", "must be 1..20000");
   for (double d : dist)
     if (!std::isfinite(d) || std::abs(d) > 100) bad("dist", "coefficients must be finite (|d| <= 100)");
+  if (!(std::isfinite(pitch) && std::abs(pitch) < kMaxPitch)) {
+    std::ostringstream os;
+    os << "must be finite with |pitch| < 80 deg (1.396 rad), got " << pitch << " rad";
+    bad("pitch", os.str().c_str());
+  }
 }
 
 bool Camera::is_pinhole() const noexcept {
@@ -30,6 +36,20 @@ bool Camera::is_pinhole() const noexcept {
 }
 
 void Camera::project_normalized(double x, double y, double* u, double* v) const noexcept {
+  if (pitch != 0.0) {
+    // Level ray (x, y, 1) into the real camera's frame (rotation about x by +pitch).
+    const double s = std::sin(pitch), c = std::cos(pitch);
+    const double yc = y * c - s, zc = y * s + c;
+    // Behind or grazing the real camera (or NaN): far outside the image, in the ray's
+    // direction. 1e-6: beyond 89.9999 deg off the axis, where no lens model holds.
+    if (!(zc > 1e-6 * (1.0 + std::abs(x) + std::abs(y)))) {
+      *u = cx + (x >= 0 ? kFarPixel : -kFarPixel);
+      *v = cy + (yc >= 0 ? kFarPixel : -kFarPixel);
+      return;
+    }
+    x /= zc;
+    y = yc / zc;
+  }
   const double k1 = dist[0], k2 = dist[1], p1 = dist[2], p2 = dist[3], k3 = dist[4];
   const double r2 = x * x + y * y;
   const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
@@ -57,6 +77,17 @@ void Camera::undistort_pixel(double u, double v, double* x, double* y) const noe
       if (done) break;
     }
   }
+  if (pitch != 0.0) {
+    // Real ray (xn, yn, 1) into the level frame (rotation about x by -pitch).
+    const double s = std::sin(pitch), c = std::cos(pitch);
+    const double yl = yn * c + s, zl = c - yn * s;
+    if (!(zl > 0)) {
+      *x = *y = std::numeric_limits<double>::quiet_NaN();
+      return;
+    }
+    xn /= zl;
+    yn = yl / zl;
+  }
   *x = xn;
   *y = yn;
 }
@@ -79,6 +110,27 @@ std::vector<double> read_matrix(const cv::FileNode& node, const std::string& pat
     out.push_back(static_cast<double>(*it));
   }
   return out;
+}
+
+//! Optional camera pitch: `pitch_deg` or `pitch_rad` (not both), in radians; 0 if absent.
+double read_pitch(const cv::FileStorage& fs, const std::string& path) {
+  const cv::FileNode nd = fs["pitch_deg"], nr = fs["pitch_rad"];
+  if (!nd.empty() && !nr.empty()) fail(path, "pitch_deg: give pitch_deg or pitch_rad, not both");
+  if (nd.empty() && nr.empty()) return 0.0;
+  const bool deg = !nd.empty();
+  const std::string key = deg ? "pitch_deg" : "pitch_rad";
+  const cv::FileNode& n = deg ? nd : nr;
+  if (!n.isInt() && !n.isReal())
+    fail(path, key + ": expected a number (" + (deg ? "degrees" : "radians") + ", positive looks down)");
+  const double v = static_cast<double>(n);
+  const double limit = deg ? 80.0 : Camera::kMaxPitch;
+  if (!(std::isfinite(v) && std::abs(v) < limit)) {
+    std::ostringstream os;
+    os << key << ": must be finite and within (-" << (deg ? "80" : "1.396") << ", "
+       << (deg ? "80" : "1.396") << ") " << (deg ? "degrees" : "radians") << ", got " << v;
+    fail(path, os.str());
+  }
+  return deg ? v * 3.14159265358979323846 / 180.0 : v;
 }
 
 int read_int(const cv::FileStorage& fs, const char* key, const std::string& path) {
@@ -130,6 +182,7 @@ Camera Camera::from_yaml(const std::string& path) {
         if (D[i] != 0.0) fail(path, "distortion_coefficients: only plumb_bob (5) is supported");
     for (size_t i = 0; i < 5 && i < D.size(); ++i) c.dist[i] = D[i];
   }
+  c.pitch = read_pitch(fs, path);
   try {
     c.validate();
   } catch (const Error& e) {
