@@ -11,10 +11,11 @@ comparison) are supersampled 3 x 3 so their edges are area-averaged like a real 
     scene = render.random_scene(np.random.default_rng(1), spec)
     image, truth = render.render(scene, spec)
 
-Frames follow CONVENTIONS.md: world z up, robot x forward; the camera is level and
-looks along its yaw. Ground truth per robot is in the camera body frame: ``distance``
-(horizontal, optical centre to the mark axis), ``bearing`` (CCW) and ``azimuth`` (the
-camera's direction seen from the robot, [0, 2 pi)).
+Frames follow CONVENTIONS.md: world z up, robot x forward; the camera looks along its
+yaw, tilted down by ``CameraModel.pitch`` (0: level; no roll). Ground truth per robot is in the camera body frame: ``distance``
+(horizontal, optical centre to the mark axis), ``bearing`` (CCW, from the optical axis
+projected on the floor, so the pitch does not change it) and ``azimuth`` (the camera's
+direction seen from the robot, [0, 2 pi)).
 """
 
 from __future__ import annotations
@@ -31,7 +32,11 @@ TAU = 2.0 * math.pi
 
 @dataclass
 class CameraModel:
-    """Pinhole + plumb_bob, in the same terms as formation_cpp.Camera."""
+    """Pinhole + plumb_bob, in the same terms as formation_cpp.Camera.
+
+    ``pitch`` [rad] tilts the optical axis below the horizontal (positive looks down, no
+    roll), as ``formation_cpp.Camera.pitch``: a level ray (x, y, 1) (x right, y down, z
+    horizontal forward) is (x, y cos p - sin p, y sin p + cos p) in the real camera."""
 
     fx: float = 525.0  # [px]
     fy: float = 525.0  # [px]
@@ -40,6 +45,7 @@ class CameraModel:
     width: int = 640  # [px]
     height: int = 480  # [px]
     dist: tuple = (0.0, 0.0, 0.0, 0.0, 0.0)  # k1, k2, p1, p2, k3
+    pitch: float = 0.0  # [rad] optical axis below the horizontal (positive looks down)
 
     def K(self):
         return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
@@ -48,7 +54,11 @@ class CameraModel:
         import formation_cpp as fc
 
         return fc.Camera(fx=self.fx, fy=self.fy, cx=self.cx, cy=self.cy, width=self.width,
-                         height=self.height, dist=list(self.dist))
+                         height=self.height, dist=list(self.dist), pitch=float(self.pitch))
+
+    def rvec(self):
+        """cv2 rotation vector from the level camera frame to the real camera frame."""
+        return np.array([float(self.pitch), 0.0, 0.0])
 
 
 @dataclass
@@ -122,8 +132,9 @@ def tag_image(tag_id):
 
 
 def _pixel_rays(cam: CameraModel, sub: int = 1, region=None):
-    """Normalised ray directions (x right, y down, z = 1) of pixels (or sub-pixels)."""
-    key = (cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height, tuple(cam.dist), sub, region)
+    """Normalised ray directions of pixels (or sub-pixels) in the LEVEL camera frame
+    (x right, y down, z = 1 horizontal forward): undistorted, then rotated by the pitch."""
+    key = (cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height, tuple(cam.dist), cam.pitch, sub, region)
     if key in _RAYS:
         return _RAYS[key]
     if region is None:
@@ -146,6 +157,13 @@ def _pixel_rays(cam: CameraModel, sub: int = 1, region=None):
             dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
             dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
             x, y = (xd - dx) * icd, (yd - dy) * icd
+    if cam.pitch:
+        s, c = math.sin(cam.pitch), math.cos(cam.pitch)
+        zl = c - y * s  # horizontal forward component of the real ray (x, y, 1)
+        if not (zl > 1e-3).all():
+            raise ValueError(f"camera.pitch: {math.degrees(cam.pitch):.1f} deg is too steep for "
+                             "the renderer (some pixels look behind the camera)")
+        x, y = x / zl, (y * c + s) / zl
     und = np.stack([x, y], 1)
     rays = und.reshape(len(vs), len(us), 2).astype(np.float32)
     if region is None and sub == 1:
@@ -154,7 +172,7 @@ def _pixel_rays(cam: CameraModel, sub: int = 1, region=None):
 
 
 def _world_dirs(scene: Scene, rays):
-    """Camera rays -> world directions (not normalised): forward*1 - left*x - up*y."""
+    """Level camera rays -> world directions (not normalised): forward*1 - left*x - up*y."""
     c, s = math.cos(scene.cam_yaw), math.sin(scene.cam_yaw)
     x, y = rays[..., 0], rays[..., 1]
     dx = c + s * x
@@ -411,7 +429,7 @@ def _nearest(img, u, v):
 
 def project_box(scene: Scene, spec, rb: Robot):
     """Pixel bounding box (x0, y0, x1, y1) of a robot's mark (unclipped), or None when
-    behind the camera."""
+    behind the camera (pitch included)."""
     cam = scene.camera
     c, s = math.cos(scene.cam_yaw), math.sin(scene.cam_yaw)
     pts = []
@@ -424,8 +442,12 @@ def project_box(scene: Scene, spec, rb: Robot):
                 return None
             pts.append((-left / fwd, -(z - scene.cam_z) / fwd))
     pts = np.array(pts, float)[:, None, :]
-    img, _ = cv2.projectPoints(np.concatenate([pts[:, 0], np.ones((len(pts), 1))], 1),
-                               np.zeros(3), np.zeros(3), cam.K(), np.array(cam.dist, float))
+    level = np.concatenate([pts[:, 0], np.ones((len(pts), 1))], 1)  # level frame
+    if cam.pitch:
+        s, c = math.sin(cam.pitch), math.cos(cam.pitch)
+        if (level[:, 1] * s + c < 0.05).any():  # depth along the real optical axis
+            return None
+    img, _ = cv2.projectPoints(level, cam.rvec(), np.zeros(3), cam.K(), np.array(cam.dist, float))
     img = img.reshape(-1, 2)
     return (float(img[:, 0].min()), float(img[:, 1].min()), float(img[:, 0].max()), float(img[:, 1].max()))
 
