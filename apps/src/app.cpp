@@ -95,7 +95,7 @@ void check_resources(const RobotConfig& cfg) {
   if (cfg.role == Role::Follower)
     for (std::size_t i = 0; i < cfg.cameras.size(); ++i)
       (void)make_mark_finder(cfg.cameras[i].camera_info, cfg.mark_spec,
-                             "cameras[" + std::to_string(i) + "]");
+                             "cameras[" + std::to_string(i) + "]", cfg.cameras[i].mount.pitch);
 }
 
 int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
@@ -116,7 +116,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     for (std::size_t i = 0; i < cfg.cameras.size(); ++i) {
       Camera c;
       c.finder = make_mark_finder(cfg.cameras[i].camera_info, cfg.mark_spec,
-                                  "cameras[" + std::to_string(i) + "]");
+                                  "cameras[" + std::to_string(i) + "]", cfg.cameras[i].mount.pitch);
       c.source = open_frame_source(cfg.cameras[i], static_cast<int>(i));
       cams.push_back(std::move(c));
     }

@@ -344,6 +344,16 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
         cam.mount.x = m.number("x_m", 0.0, -10.0, 10.0);
         cam.mount.y = m.number("y_m", 0.0, -10.0, 10.0);
         cam.mount.yaw = formation::wrap_pi(m.number("yaw_deg", 0.0, -360.0, 360.0) * kDeg);
+        if (m.has("pitch_deg")) {
+          const double pd = m.number("pitch_deg", 0.0, -80.0, 80.0);
+          if (std::abs(pd) >= 80.0) {
+            std::ostringstream v;
+            v << pd;
+            throw ConfigError(m.key("pitch_deg"), v.str(),
+                              "must be in (-80, 80) (degrees below the horizontal, positive looks down)");
+          }
+          cam.mount.pitch = pd * kDeg;
+        }
         m.done();
         cam.width = s.integer("width", 0, 0, 10000);
         cam.height = s.integer("height", 0, 0, 10000);
@@ -522,7 +532,9 @@ std::string to_yaml(const RobotConfig& c) {
       e << BeginMap << Key << "name" << Value << cam.name << Key << "source" << Value << cam.source
         << Key << "camera_info" << Value << cam.camera_info << Key << "mount" << Value << Flow
         << BeginMap << Key << "x_m" << Value << cam.mount.x << Key << "y_m" << Value << cam.mount.y
-        << Key << "yaw_deg" << Value << cam.mount.yaw / kDeg << EndMap << Key << "width" << Value
+        << Key << "yaw_deg" << Value << cam.mount.yaw / kDeg;
+      if (cam.mount.pitch) e << Key << "pitch_deg" << Value << *cam.mount.pitch / kDeg;
+      e << EndMap << Key << "width" << Value
         << cam.width << Key << "height" << Value << cam.height << EndMap;
     }
     e << EndSeq;

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include <glob.h>
@@ -184,9 +186,11 @@ std::unique_ptr<FrameSource> open_frame_source(const CameraConfig& cam, int inde
 
 std::unique_ptr<MarkFinder> make_mark_finder(const std::string& camera_info,
                                              const std::string& mark_spec,
-                                             const std::string& key_prefix) {
+                                             const std::string& key_prefix,
+                                             std::optional<double> pitch) {
 #ifndef FORMATION_ROBOT_HAS_DETECTOR
   (void)mark_spec;
+  (void)pitch;
   throw ConfigError(key_prefix + ".camera_info", camera_info,
                     "this build of formation-robot has no mark detector (formation_core)");
 #else
@@ -195,6 +199,17 @@ std::unique_ptr<MarkFinder> make_mark_finder(const std::string& camera_info,
     cam = formation::Camera::from_yaml(camera_info);
   } catch (const std::exception& e) {
     throw ConfigError(key_prefix + ".camera_info", camera_info, e.what());
+  }
+  if (pitch) {
+    // One place for the pitch: the mount, or the camera_info file, or both agreeing.
+    if (cam.pitch != 0.0 && std::abs(cam.pitch - *pitch) > 1e-9) {
+      std::ostringstream v, p;
+      v << *pitch * 180.0 / formation::kPi;
+      p << "disagrees with the pitch in " << camera_info << " (" << cam.pitch * 180.0 / formation::kPi
+        << " deg): set it in one place";
+      throw ConfigError(key_prefix + ".mount.pitch_deg", v.str(), p.str());
+    }
+    cam.pitch = *pitch;
   }
   formation::MarkSpec spec;
   try {

@@ -1,10 +1,15 @@
 // Config validation: every error names the key, the value and the problem.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
 #include <string>
+
+#include <formation/geometry.hpp>
 
 #include "robot/config.hpp"
 #include "robot/driver.hpp"
+#include "robot/vision.hpp"
 
 using robot::ConfigError;
 using robot::parse_config;
@@ -198,3 +203,59 @@ TEST(Config, UnknownDriverNamesTheKey) {
     EXPECT_NE(std::string(e.what()).find("odrive_can"), std::string::npos);  // lists known
   }
 }
+
+namespace {
+std::string follower_with_mount(const std::string& mount) {
+  return "robot: {id: 2, role: follower}\n"
+         "follower: {leader_id: 1, slot: {l_m: 0.8, phi_deg: 180}, mark_spec: mark.json}\n"
+         "cameras: [{source: /dev/video0, camera_info: camera_front.yaml, mount: " + mount + "}]\n";
+}
+}  // namespace
+
+TEST(Config, CameraMountPitch) {
+  const std::string dir = FORMATION_ROBOT_CONFIG_DIR;
+  auto level = parse_config(follower_with_mount("{x_m: 0.1}"), dir);
+  EXPECT_FALSE(level.cameras[0].mount.pitch.has_value());
+  EXPECT_EQ(robot::to_yaml(level).find("pitch_deg"), std::string::npos);
+  auto c = parse_config(follower_with_mount("{x_m: 0.1, yaw_deg: 0, pitch_deg: 12}"), dir);
+  ASSERT_TRUE(c.cameras[0].mount.pitch.has_value());
+  EXPECT_NEAR(*c.cameras[0].mount.pitch, 12.0 * formation::kPi / 180.0, 1e-12);
+  auto again = parse_config(robot::to_yaml(c), dir);  // --check's YAML keeps it
+  ASSERT_TRUE(again.cameras[0].mount.pitch.has_value());
+  EXPECT_NEAR(*again.cameras[0].mount.pitch, *c.cameras[0].mount.pitch, 1e-12);
+  for (const char* bad : {"{pitch_deg: 80}", "{pitch_deg: -95}", "{pitch_deg: steep}", "{pitch_deg: .nan}"})
+    EXPECT_EQ(error_key(follower_with_mount(bad)), "cameras[0].mount.pitch_deg") << bad;
+  try {
+    parse_config(follower_with_mount("{pitch_deg: 80}"), dir);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.value(), "80");
+    EXPECT_NE(e.problem().find("(-80, 80)"), std::string::npos) << e.problem();
+  }
+}
+
+#ifdef FORMATION_ROBOT_HAS_DETECTOR
+TEST(Config, MountPitchAndCameraInfoPitchMustAgree) {
+  const std::string dir = FORMATION_ROBOT_CONFIG_DIR;
+  std::string text;
+  {
+    std::ifstream in(dir + "/camera_front.yaml");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    text = ss.str();
+  }
+  const std::string pitched = ::testing::TempDir() + "camera_pitched.yaml";
+  std::ofstream(pitched) << text << "\npitch_deg: 5\n";
+  const double deg = formation::kPi / 180.0;
+  EXPECT_NO_THROW(robot::make_mark_finder(pitched, dir + "/mark.json", "cameras[0]"));
+  EXPECT_NO_THROW(robot::make_mark_finder(pitched, dir + "/mark.json", "cameras[0]", 5.0 * deg));
+  EXPECT_NO_THROW(robot::make_mark_finder(dir + "/camera_front.yaml", dir + "/mark.json", "cameras[0]", 10.0 * deg));
+  try {
+    robot::make_mark_finder(pitched, dir + "/mark.json", "cameras[0]", 10.0 * deg);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "cameras[0].mount.pitch_deg");
+    EXPECT_NE(e.problem().find("set it in one place"), std::string::npos) << e.problem();
+  }
+}
+#endif

@@ -5,6 +5,7 @@
 //! User-facing angles are in degrees and their keys say so (`phi_deg`, `yaw_deg`);
 //! everything here is SI (metres, seconds, radians).
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -44,6 +45,11 @@ struct Mount {
   double x = 0.0;    //!< [m] forward of the robot's centre
   double y = 0.0;    //!< [m] left of the centre
   double yaw = 0.0;  //!< [rad] optical axis direction, CCW from the robot's +x
+  //! [rad] tilt of the optical axis below the horizontal (positive looks down), from
+  //! `mount.pitch_deg`. Unset: the camera_info file's `pitch_deg` / `pitch_rad`, else level.
+  //! The detector undoes it (measurements stay horizontal), so it does not enter the
+  //! planar mount transform.
+  std::optional<double> pitch;
 };
 
 struct CameraConfig {

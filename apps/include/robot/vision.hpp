@@ -5,6 +5,7 @@
 //! advances one image per period) and the mark finder, behind small interfaces.
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -49,10 +50,13 @@ class MarkFinder {
 };
 
 //! The project's MarkDetector for one camera. Throws ConfigError naming `key_prefix`.camera_info
-//! or follower.mark_spec when a file does not load.
+//! or follower.mark_spec when a file does not load. `pitch` [rad] (the mount's pitch_deg),
+//! when set, is the camera's pitch; `key_prefix`.mount.pitch_deg is the error when the
+//! camera_info file sets a different one.
 std::unique_ptr<MarkFinder> make_mark_finder(const std::string& camera_info,
                                              const std::string& mark_spec,
-                                             const std::string& key_prefix);
+                                             const std::string& key_prefix,
+                                             std::optional<double> pitch = std::nullopt);
 
 //! The leader's pose in the robot's body frame from one observation and the camera's
 //! mounting: compose(mount, relative_pose_from_mark(d, beta, alpha)).
