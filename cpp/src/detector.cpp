@@ -57,6 +57,8 @@ struct Column {
   double lo = 0, hi = 0, thr = 0;  // luminance levels in the ring region
   double f_coarse = -1, f_fine = -1;
   double zone_px = 0;  // [px] mark height at this column
+  double rho = 0;      // [m] horizontal range to the surface point of this line
+  double fit_rms = 1;  // misfit of the decoded codeword's rings, relative to their contrast
 };
 
 }  // namespace
@@ -79,7 +81,7 @@ struct MarkDetector::Impl {
   static constexpr int kAlphas = 4;  // blur leak 0, 0.1, 0.2, 0.3 into each neighbour ring
   struct Model {
     double pred[MarkSpec::kRings];
-    double sp, inv_den;
+    double sp, spp, inv_den;
   };
   std::vector<Model> models_;
   int best_alpha_ = 0;
@@ -101,6 +103,7 @@ struct MarkDetector::Impl {
           spp += m.pred[k] * m.pred[k];
         }
         m.sp = sp;
+        m.spp = spp;
         const double den = MarkSpec::kRings * spp - sp * sp;
         m.inv_den = den > 1e-9 ? 1.0 / den : 0.0;
       }
@@ -222,12 +225,14 @@ struct MarkDetector::Impl {
     return bi + off;
   }
 
-  bool measure(const Blob& T, const Blob& B, Detection& det);
+  // `forced`: limb angles (left, right) to use instead of measuring the silhouette: the
+  // second pass of a candidate whose silhouette disagreed with its height (section 6).
+  bool measure(const Blob& T, const Blob& B, Detection& det, const double* forced = nullptr);
   void detect(const cv::Mat& bgr, std::vector<Detection>& out);
 };
 
 // Silhouette, columns, code, distance and azimuth of one candidate (sections 3-6).
-bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
+bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, const double* forced) {
   const MarkSpec& s = spec;
   const double r = s.radius_m, Hm = s.height_m;
   auto reject = [&](int why) { ++rejects[std::min(why, 31)]; return false; };
@@ -264,10 +269,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     if (rs[i] < 0.5f * pr) { v_rb = i - 1 + (rs[i - 1] - 0.5 * pr) / (rs[i - 1] - rs[i]); break; }
   for (int i = ir - 1; i >= 0; --i)
     if (rs[i] < 0.5f * pr) { v_rt = i + 1 - (rs[i + 1] - 0.5 * pr) / (rs[i + 1] - rs[i]); break; }
-  if (v_rb < 0 || v_rt < 0) return reject(20);
+  // The red zone's top edge is missing when a red background continues above the mark:
+  // only its bottom edge (red -> black) is a reference, so the top is optional.
+  if (v_rb < 0) return reject(20);
   // Blue: the first strong blue run below the red, where the layout puts it.
   const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
-  const double red_h = v_rb - v_rt;
+  const double red_h = v_rt >= 0 ? v_rb - v_rt : 0.0;
   const int ib0 = static_cast<int>(v_rb + 0.45 * h_seed), ib1 = std::min(nv - 1, static_cast<int>(v_rb + 1.2 * h_seed) + 1);
   int ib = -1;
   float pb = 0;
@@ -332,8 +339,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
       }
     }
   };
-  rows_of(v_top_px, v_rb, 0);
-  rows_of(v_bt, v_bot_px, 1);
+  if (!forced) {
+    rows_of(v_top_px, v_rb, 0);
+    rows_of(v_bt, v_bot_px, 1);
+  }
   auto median = [](double* v, int n) {
     std::nth_element(v, v + n / 2, v + n);
     return v[n / 2];
@@ -341,9 +350,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   // Per side: both zones agree, or one zone merged with a background of its colour
   // (its edge moves out or vanishes): take the inner one.
   double th_side[2];
-  for (int k = 0; k < 2; ++k) {
+  int missing_side = -1;  // a side without any limb edge (merged with its background)
+  for (int k = 0; k < 2 && !forced; ++k) {
     const bool h0 = zn[0][k] > 0, h1 = zn[1][k] > 0;
-    if (!h0 && !h1) return reject(23);
+    if (!h0 && !h1) {
+      if (missing_side >= 0) return reject(23);
+      missing_side = k;
+      continue;
+    }
     const double m0 = h0 ? median(zs[0][k], zn[0][k]) : 0, m1 = h1 ? median(zs[1][k], zn[1][k]) : 0;
     if (h0 && h1) {
       if (std::abs(m0 - m1) < 1.2 / cam.fx) th_side[k] = (m0 * zn[0][k] + m1 * zn[1][k]) / (zn[0][k] + zn[1][k]);
@@ -351,6 +365,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     } else {
       th_side[k] = h0 ? m0 : m1;
     }
+  }
+  if (forced) {
+    th_side[0] = forced[0];
+    th_side[1] = forced[1];
+  } else if (missing_side >= 0) {
+    // Provisional: the other limb and the rough width; the second pass fixes it.
+    th_side[missing_side] = th_side[1 - missing_side] + (missing_side ? 2.0 : -2.0) * dl0;
   }
   const double th_l = th_side[0], th_r = th_side[1];
   const double gamma = 0.5 * (th_l + th_r);      // axis direction, image-right positive
@@ -381,6 +402,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   for (int c = 0; c < ncol; ++c) {
     Column& col = cols[c];
     col.valid = false;
+    col.fit_rms = 1;
     col.psi = -psi_max + 2.0 * psi_max * (c + 0.5) / ncol;
     const double px = Ax - r * std::cos(gamma - col.psi), py = Ay - r * std::sin(gamma - col.psi);
     col.theta = std::atan2(py, px);
@@ -539,11 +561,16 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
         const Model& mdl = models_[id * kAlphas + ai];
         double svp = 0;
         for (int k = 0; k < n; ++k) svp += vv[k] * mdl.pred[k];
-        // Least squares v ~ g * pred + o; residual in closed form.
-        const double g = (n * svp - mdl.sp * sv) * mdl.inv_den;
+        // Least squares v ~ g * pred + o, with the gain and offset held near the levels
+        // the samples were normalised with (white +1, black -1): a free fit lets a
+        // codeword with a few matching rings explain a clean read almost as well as
+        // the right one (tiny gain, large offset), which collapses the margin.
+        double g = (n * svp - mdl.sp * sv) * mdl.inv_den;
         if (g <= 0.05) continue;
-        const double o = (sv - g * mdl.sp) / n;
-        const double res = (svv - o * sv - g * svp) / (g * g);  // relative to the contrast
+        g = std::clamp(g, 0.5, 1.5);
+        const double o = std::clamp((sv - g * mdl.sp) / n, -0.4, 0.4);
+        const double res = (svv - 2 * g * svp - 2 * o * sv + g * g * mdl.spp + 2 * g * o * mdl.sp + n * o * o) /
+                           (g * g);  // relative to the contrast
         if (res < id_best) {
           id_best = res;
           id_alpha = ai;
@@ -567,7 +594,11 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   read_rings(best_shift, v, 0, ncol);
   double margin = 0, rms = 0;
   const int id = decode(v, &margin, &rms);
-  if (debug_) std::fprintf(stderr, "decode id=%d margin=%.3f rms=%.3f\n", id, margin, rms);
+  if (debug_) {
+    std::fprintf(stderr, "decode id=%d margin=%.3f rms=%.3f shift=%.2f scale=%.3f v:", id, margin, rms, best_shift, best_scale);
+    for (double x : v) std::fprintf(stderr, " %.2f", x);
+    std::fprintf(stderr, "\n");
+  }
   if (id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) return reject(10);
   // Both halves of the face must agree on their own.
   {
@@ -598,9 +629,29 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
       const double g = (n * svp - mdl.sp * sv) * mdl.inv_den;
       const double o = (sv - g * mdl.sp) / n;
       if (!(g > 0.2)) continue;
+      double e2 = 0;
+      for (int k = 0; k < MarkSpec::kRings; ++k) e2 += (vv[k] - g * mdl.pred[k] - o) * (vv[k] - g * mdl.pred[k] - o);
+      col.fit_rms = std::sqrt(e2 / n) / g;
       col.thr += half * o;
       col.hi = col.thr + half * g;
       col.lo = col.thr - half * g;
+    }
+  }
+
+  // A second pass with trusted limbs: the outer columns on both sides must show this
+  // codeword too, or the limb (and the bearing) is not sound.
+  if (forced) {
+    for (int side = 0; side < 2; ++side) {
+      int n = 0, good = 0;
+      for (int c = 0; c < ncol; ++c) {
+        const Column& col = cols[c];
+        if ((side == 0 ? col.psi > -0.6 * psi_max : col.psi < 0.6 * psi_max)) continue;
+        ++n;
+        good += col.valid && col.fit_rms < 0.3;
+        if (debug_) std::fprintf(stderr, "  side %d col %d psi %.2f valid %d fit %.3f\n", side, c, col.psi, col.valid, col.fit_rms);
+      }
+      if (debug_) std::fprintf(stderr, "forced side %d: %d/%d outer columns fit\n", side, good, n);
+      if (n == 0 || good * 4 < n * 3) return reject(24);
     }
   }
 
@@ -667,6 +718,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     // Depth of this line, range to its surface point, then distance to the axis.
     const double Z = Hm / col.b;
     const double rho = Z * std::sqrt(1.0 + col.x_n * col.x_n);
+    col.rho = rho;
     const double phi = col.theta - gamma;
     const double disc = r * r - rho * rho * std::sin(phi) * std::sin(phi);
     if (disc < 0 || std::abs(col.psi) > 0.7) continue;
@@ -682,12 +734,146 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
     ++dn;
   }
   d = dacc / dn;
-  const double mismatch = std::abs(d_width / d - 1.0);
-  if (debug_) std::fprintf(stderr, "cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d zn=%d,%d\n", uc, d_width, d, gamma, nd, zn[0], zn[1]);
-  if (mismatch > cfg.max_width_mismatch) return reject(14);
+
+  // --- Limbs in luma (section 6): the silhouette above came from the colour zones, whose
+  // edges JPEG's half-resolution chroma shifts and a background of the same colour hides.
+  // With the ID and the distance known, the limbs are where the decoded ring pattern
+  // ends: along vertical lines stepped outwards across each expected limb, the pattern's
+  // gain (least squares against the codeword model) falls from its plateau to zero; its
+  // half crossing is the limb, in full-resolution luma and whatever the background. ---
+  double gam = gamma;
+  double d_w_luma = -1;  // the width distance from the luma limbs, when both were found
+  if (d > 1.02 * r) {
+    const double dd = std::asin(r / d);
+    const Model& mdl = models_[id * kAlphas + best_alpha_];
+    // y_n = a + b Y on every line, with a / b the same for all (camera height over Hm).
+    double q[kMaxColumns];
+    int nq = 0;
+    for (int c = 0; c < ncol; ++c)
+      if (cols[c].valid && cols[c].b > 0) q[nq++] = cols[c].a / cols[c].b;
+    double contrast[kMaxColumns];
+    int nc = 0;
+    for (int c = 0; c < ncol; ++c)
+      if (cols[c].valid && std::abs(cols[c].psi) < 0.7) contrast[nc++] = 0.5 * (cols[c].hi - cols[c].lo);
+    if (nq >= 3 && nc >= 3) {
+      const double qa = median(q, nq), g_mid = median(contrast, nc);
+      const double width_px = 2.0 * std::tan(dd) * cam.fx;
+      const double step = 0.25 / cam.fx;  // [rad] about a quarter pixel
+      const int nstep = std::clamp(static_cast<int>((3.0 + 0.12 * width_px) / 0.25), 8, 120);
+      double limb[2] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
+      for (int k = 0; k < 2; ++k) {
+        const double out_sign = k == 0 ? -1.0 : 1.0;
+        const double th0 = gamma + out_sign * dd;
+        double gain[2 * 120 + 1];
+        const int ns = 2 * nstep + 1;
+        bool ok = true;
+        for (int j = 0; j < ns && ok; ++j) {
+          const double th = th0 + out_sign * (j - nstep) * step;
+          const double xn = std::tan(th);
+          // Depth of the line: where the ray meets the cylinder (inside the limb), or
+          // its closest approach to the axis (outside; the background is not modelled).
+          const double proj = d * std::cos(th - gamma);
+          const double disc = r * r - (d * d - proj * proj);
+          const double t_hit = disc > 0 ? proj - std::sqrt(disc) : proj;
+          const double bl = Hm / (t_hit * std::cos(th)), al = qa * bl;
+          double sv = 0, svp = 0;
+          for (int kk = 0; kk < MarkSpec::kRings && ok; ++kk) {
+            double u, v;
+            cam.project_normalized(xn, al + bl * (r0 + (kk + 0.5) * rh), &u, &v);
+            float L, rr_, bb_;
+            ok = sample(u, v, &L, &rr_, &bb_);
+            sv += L;
+            svp += L * mdl.pred[kk];
+          }
+          gain[j] = (MarkSpec::kRings * svp - mdl.sp * sv) * mdl.inv_den;
+        }
+        if (!ok) continue;
+        // Plateau: the inner third of the scan (on the mark); then the first fall below
+        // half of it going outwards, which must stay low beyond (background).
+        double plateau = 0;
+        int np = 0;
+        for (int j = 0; j < ns / 3; ++j) {
+          plateau += gain[j];
+          ++np;
+        }
+        plateau /= std::max(1, np);
+        if (debug_) {
+          std::fprintf(stderr, "limb %d g_mid %.1f plateau %.1f:", k, g_mid, plateau);
+          for (int j = 0; j < ns; j += 2) std::fprintf(stderr, " %.0f", gain[j]);
+          std::fprintf(stderr, "\n");
+        }
+        if (!(plateau > 0.4 * g_mid)) continue;
+        for (int j = ns / 3; j < ns; ++j) {
+          if (gain[j] >= 0.5 * plateau) continue;
+          bool low = true;
+          for (int jj = j; jj < std::min(ns, j + 4); ++jj) low = low && gain[jj] < 0.5 * plateau;
+          if (!low) continue;
+          const double f = (gain[j - 1] - 0.5 * plateau) / (gain[j - 1] - gain[j]);
+          limb[k] = th0 + out_sign * (j - 1 + f - nstep) * step;
+          break;
+        }
+      }
+      const bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
+      if (hl && hr) {
+        const double dl = 0.5 * (limb[1] - limb[0]);
+        if (dl > 1e-3) d_w_luma = r / std::sin(dl);
+        // Both limbs agree with the distance: the axis is their middle.
+        if (std::abs(dl - dd) * cam.fx < 1.0 + 0.03 * width_px) gam = 0.5 * (limb[0] + limb[1]);
+      }
+      if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
+    }
+  }
+  if (gam != gamma) {
+    // The distance again with the refined axis.
+    nd = 0;
+    for (int c = 0; c < ncol; ++c) {
+      const Column& col = cols[c];
+      if (!col.valid || col.rho <= 0 || std::abs(col.psi) > 0.7) continue;
+      const double phi = col.theta - gam;
+      const double disc = r * r - col.rho * col.rho * std::sin(phi) * std::sin(phi);
+      if (disc >= 0) dsum[nd++] = col.rho * std::cos(phi) + std::sqrt(disc);
+    }
+    if (nd >= 3) {
+      std::sort(dsum, dsum + nd);
+      dacc = 0;
+      dn = 0;
+      for (int i = nd / 4; i < nd - nd / 4; ++i) {
+        dacc += dsum[i];
+        ++dn;
+      }
+      d = dacc / dn;
+    }
+  }
+  const double mismatch = std::abs((d_w_luma > 0 && gam != gamma ? d_w_luma : d_width) / d - 1.0);
+  if (debug_) std::fprintf(stderr, "cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d limbs=%d,%d forced=%d\n", uc, d_width, d, gamma, nd,
+                          zn[0][0] + zn[1][0], zn[0][1] + zn[1][1], forced != nullptr);
+  if (!forced && gam == gamma && (mismatch > cfg.max_width_mismatch || missing_side >= 0)) {
+    // The silhouette disagrees with the height (or one limb is missing): one colour zone
+    // merged with a background of its colour on one side, or the mark is cut or
+    // occluded. The distance from the rings is sound; trust one limb at a time, with the
+    // width that distance implies, and keep a pass only when every column decodes (the
+    // outer ones sample the background if the trusted limb was the wrong one).
+    if (!(d > 1.02 * r)) return reject(14);
+    const double dd = std::asin(r / d);
+    Detection best;
+    bool ok = false;
+    for (int k = 0; k < 2; ++k) {
+      if (k == missing_side) continue;
+      const double g_k = k == 0 ? th_l + dd : th_r - dd;
+      const double limbs[2] = {g_k - dd, g_k + dd};
+      Detection dk;
+      if (measure(T, B, dk, limbs) && (!ok || dk.quality > best.quality)) {
+        best = dk;
+        ok = true;
+      }
+    }
+    if (!ok) return reject(14);
+    det = best;
+    return true;
+  }
 
   // --- Azimuth (section 7): edge fractions in both zones, robust 1-D fit over alpha. ---
-  const double Ax2 = d * std::cos(gamma), Ay2 = d * std::sin(gamma);
+  const double Ax2 = d * std::cos(gam), Ay2 = d * std::sin(gam);
   const double c0 = s.coarse_top(), c1 = c0 + s.coarse_zone, f0 = s.fine_top(), f1 = f0 + s.fine_zone;
   int nfit = 0;
   for (int c = 0; c < ncol; ++c) {
@@ -705,8 +891,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
       }
       const double rho = proj - std::sqrt(disc);
       const double qx = rho * ux - Ax2, qy = rho * uy - Ay2;  // axis -> surface point
-      const double vx = -std::cos(gamma), vy = -std::sin(gamma);  // axis -> camera
-      const double rx = -std::sin(gamma), ry = std::cos(gamma);   // viewer's right
+      const double vx = -std::cos(gam), vy = -std::sin(gam);  // axis -> camera
+      const double rx = -std::sin(gam), ry = std::cos(gam);   // viewer's right
       col.psi = std::atan2(qx * rx + qy * ry, qx * vx + qy * vy);
     }
     auto idx = [&](double Y) { return (col.a + col.b * Y - col.y0) / col.dy; };
@@ -796,7 +982,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det) {
   if (debug_) std::fprintf(stderr, "final id=%d margin=%.3f rms=%.3f d=%.2f\n", id, margin, rms, d);
   det.id = id;
   det.distance = d;
-  det.bearing = wrappi(-gamma);
+  det.bearing = wrappi(-gam);
   det.azimuth = wrap2pi(best_a);
   const int bx0 = std::min(T.x0, B.x0), bx1 = std::max(T.x1, B.x1);
   det.box = cv::Rect(bx0, T.y0, bx1 - bx0, B.y1 - T.y0) & cv::Rect(0, 0, img->cols, img->rows);

@@ -112,13 +112,20 @@ _TAGS: dict = {}
 _RAYS: dict = {}
 
 
+_MAX_TEXTURES = 24  # a float32 texture is 24 MB: 256 IDs would hold 6 GB
+
+
 def _texture(spec, rid):
     key = (spec.texture_width_px, spec.texture_height_px, spec.azimuth_design, spec.fine_periods, rid)
-    if key not in _TEXTURES:
+    tex = _TEXTURES.pop(key, None)
+    if tex is None:
         import formation_cpp as fc
 
-        _TEXTURES[key] = fc.mark_texture(spec, rid).astype(np.float32)
-    return _TEXTURES[key]
+        tex = fc.mark_texture(spec, rid).astype(np.float32)
+        while len(_TEXTURES) >= _MAX_TEXTURES:
+            _TEXTURES.pop(next(iter(_TEXTURES)))  # least recently used first
+    _TEXTURES[key] = tex
+    return tex
 
 
 def tag_image(tag_id):

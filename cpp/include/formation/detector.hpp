@@ -39,7 +39,7 @@ struct DetectorConfig {
   //! Higher rejects more far marks, lower risks a wrong ID.
   double min_id_margin = 0.12;
   //! Largest RMS misfit of the best codeword, relative to the ring contrast [-].
-  double max_id_rms = 0.12;
+  double max_id_rms = 0.20;
   //! Smallest ring pitch [px] decoded at all (0.04 x 0.2 m is 1.1 px at 4.0 m, f = 525 px):
   //! below it the blur merges rings and a misread becomes likely.
   double min_ring_px = 1.1;
