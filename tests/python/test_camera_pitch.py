@@ -193,11 +193,11 @@ def _fails(errs):
 
 # Measured (renderer defaults: blur 0.6 px, noise 3, JPEG 90; camera 0.15 m / 0.30 m above
 # the mark's top; 15 marks at 1-3 m, bearings -0.3, 0, 0.25 rad):
-#   pitch 10 deg, decoded with the pitch: 15/15 found, |distance error| <= 0.49 %,
+#   pitch 10 deg, decoded with the pitch: 15/15 found, |distance error| <= 0.5 %,
 #                 |bearing error| <= 0.09 deg;
 #                 decoded as level:       13/15 found, distance +5.7..+5.9 % at 1 m,
 #                 +2.8..+3.2 % at 1.5 m, bearing up to 0.36 deg.
-#   pitch 20 deg, decoded with the pitch: 15/15, <= 0.49 %, <= 0.11 deg;
+#   pitch 20 deg, decoded with the pitch: 15/15, <= 0.51 %, <= 0.11 deg;
 #                 decoded as level:       1/15 found (the columns miss the rings).
 @pytest.mark.parametrize("pitch_deg, above", [(10.0, 0.15), (20.0, 0.30)])
 def test_pitched_camera_measures_distance_and_bearing(pitch_deg, above):
