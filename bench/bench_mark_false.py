@@ -24,7 +24,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--frames", type=int, default=10000)
     ap.add_argument("--seed", type=int, default=2024)
-    ap.add_argument("--design", default="zigzag")
+    ap.add_argument("--design", default="coded")
     ap.add_argument("--looks", type=int, default=4, help="frames per cast scene")
     args = ap.parse_args()
     spec = fc.MarkSpec(azimuth_design=args.design)

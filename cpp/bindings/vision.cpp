@@ -38,7 +38,7 @@ cv::Mat view_bgr(const py::array& a) {
                  const_cast<void*>(a.data()));
 }
 
-std::string design_name(AzimuthDesign d) { return d == AzimuthDesign::Triangle ? "triangle" : "zigzag"; }
+std::string design_name(AzimuthDesign d) { return azimuth_design_name(d); }
 
 }  // namespace
 
@@ -106,14 +106,19 @@ void bind_vision(py::module_& m) {
 
   py::enum_<AzimuthDesign>(m, "AzimuthDesign")
       .value("TRIANGLE", AzimuthDesign::Triangle)
-      .value("ZIGZAG", AzimuthDesign::Zigzag);
+      .value("ZIGZAG", AzimuthDesign::Zigzag)
+      .value("CODED", AzimuthDesign::Coded);
 
   py::class_<MarkSpec>(m, "MarkSpec", "Geometry and layout of the identity mark (every ID shares it).")
       .def(py::init([](py::kwargs kw) {
         MarkSpec s;
+        // The design first: it picks the default layout (MarkSpec::for_design).
+        if (kw.contains("azimuth_design"))
+          s = MarkSpec::for_design(parse_azimuth_design(kw["azimuth_design"].cast<std::string>()));
         for (auto item : kw) {
           const std::string k = py::str(item.first);
           py::handle v = item.second;
+          if (k == "azimuth_design") continue;
           if (k == "radius_m") s.radius_m = v.cast<double>();
           else if (k == "height_m") s.height_m = v.cast<double>();
           else if (k == "base_height_m") s.base_height_m = v.cast<double>();
@@ -121,12 +126,22 @@ void bind_vision(py::module_& m) {
           else if (k == "texture_height_px") s.texture_height_px = v.cast<int>();
           else if (k == "fine_periods") s.fine_periods = v.cast<int>();
           else if (k == "edge_margin") s.edge_margin = v.cast<double>();
-          else if (k == "azimuth_design") {
-            const std::string d = v.cast<std::string>();
-            if (d == "triangle") s.azimuth_design = AzimuthDesign::Triangle;
-            else if (d == "zigzag") s.azimuth_design = AzimuthDesign::Zigzag;
-            else throw Error("azimuth_design: expected 'triangle' or 'zigzag', got '" + d + "'");
-          } else throw py::type_error("MarkSpec: unknown argument '" + k + "'");
+          else if (k == "zones") {
+            // Zone heights as fractions of height_m (the sidecar's "zones"; "rings" ignored).
+            for (auto z : v.cast<py::dict>()) {
+              const std::string zk = py::str(z.first);
+              const double zv = z.second.cast<double>();
+              if (zk == "top_colour") s.top_colour = zv;
+              else if (zk == "coarse_zone") s.coarse_zone = zv;
+              else if (zk == "guard_top") s.guard_top = zv;
+              else if (zk == "ring") s.ring = zv;
+              else if (zk == "guard_bottom") s.guard_bottom = zv;
+              else if (zk == "fine_zone") s.fine_zone = zv;
+              else if (zk == "bottom_colour") s.bottom_colour = zv;
+              else if (zk != "rings") throw py::type_error("MarkSpec: zones: unknown zone '" + zk + "'");
+            }
+          }
+          else throw py::type_error("MarkSpec: unknown argument '" + k + "'");
         }
         s.validate();
         return s;
@@ -141,11 +156,7 @@ void bind_vision(py::module_& m) {
       .def_readwrite("edge_margin", &MarkSpec::edge_margin)
       .def_property(
           "azimuth_design", [](const MarkSpec& s) { return design_name(s.azimuth_design); },
-          [](MarkSpec& s, const std::string& d) {
-            if (d == "triangle") s.azimuth_design = AzimuthDesign::Triangle;
-            else if (d == "zigzag") s.azimuth_design = AzimuthDesign::Zigzag;
-            else throw Error("azimuth_design: expected 'triangle' or 'zigzag'");
-          })
+          [](MarkSpec& s, const std::string& d) { s.azimuth_design = parse_azimuth_design(d); })
       .def_property_readonly("zones", [](const MarkSpec& s) {
         py::dict z;
         z["top_colour"] = s.top_colour;

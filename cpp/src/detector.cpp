@@ -263,7 +263,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const int red_pad = static_cast<int>(0.06 * h_seed) + 1;
   for (int i = std::max(0, T.y0 - red_pad - v_from); i <= std::min(nv - 1, T.y1 + red_pad - v_from); ++i)
     if (rs[i] > pr) { pr = rs[i]; ir = i; }
-  if (ir < 0 || pr < 12) return reject(19);
+  // A colour plateau: at least the dominance share of the minimum chroma.
+  const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
+  if (ir < 0 || pr < min_plateau) return reject(19);
   double v_rb = -1, v_rt = -1;
   for (int i = ir + 1; i < nv; ++i)
     if (rs[i] < 0.5f * pr) { v_rb = i - 1 + (rs[i - 1] - 0.5 * pr) / (rs[i - 1] - rs[i]); break; }
@@ -280,7 +282,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   float pb = 0;
   for (int i = std::max(0, ib0); i <= ib1; ++i)
     if (bs[i] > pb) { pb = bs[i]; ib = i; }
-  if (ib < 0 || pb < 12) return reject(21);
+  if (ib < 0 || pb < min_plateau) return reject(21);
   double v_bt = -1;
   for (int i = ib - 1; i > static_cast<int>(v_rb); --i)
     if (bs[i] < 0.5f * pb) { v_bt = i + (0.5 * pb - bs[i]) / (bs[i + 1] - bs[i]); break; }
@@ -327,6 +329,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         const double yl = yn * zc0 / (tl0 * std::cos(th));
         double u_s, v_s;
         cam.project_normalized(std::tan(th), yl, &u_s, &v_s);
+        if (!std::isfinite(u_s) || !std::isfinite(v_s)) continue;
         const int vr = static_cast<int>(std::lround(v_s));
         if (vr < 0 || vr >= Hh) continue;
         const double win = 0.3 * w_exp + 2;
@@ -335,6 +338,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         if (std::isnan(e)) continue;
         double xa, ya;
         cam.undistort_pixel(e, vr, &xa, &ya);
+        if (!std::isfinite(xa)) continue;
         zs[zone][k][zn[zone][k]++] = std::atan(xa);
       }
     }
@@ -383,7 +387,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     double u_l, u_r, vv;
     cam.project_normalized(std::tan(th_l), yn_rb, &u_l, &vv);
     cam.project_normalized(std::tan(th_r), yn_rb, &u_r, &vv);
-    if (u_l < 2.5 || u_r > W - 3.5 || v_top_px < 1.5 || v_bot_px > Hh - 2.5) return reject(3);
+    if (!(u_l >= 2.5 && u_r <= W - 3.5 && v_top_px >= 1.5 && v_bot_px <= Hh - 2.5)) return reject(3);  // NaN too
   }
 
   // --- Columns (section 3): vertical lines of the cylinder at surface angles psi. ---
@@ -408,8 +412,11 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     col.theta = std::atan2(py, px);
     col.x_n = py / px;
     col.n = nsamp;
-    col.y0 = y_lo;
-    col.dy = (y_hi - y_lo) / (nsamp - 1);
+    // y_n scales with 1 / depth along the cylinder: off-centre lines are farther, and
+    // when the camera is above or below a near mark its zones image as arcs.
+    const double zr = (Ax - r * std::cos(gamma)) / px;
+    col.y0 = y_lo * zr;
+    col.dy = (y_hi - y_lo) * zr / (nsamp - 1);
     bool ok = true;
     for (int i = 0; i < nsamp && ok; ++i) {
       double u, v;
@@ -419,7 +426,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (!ok) continue;
     // Colour edges (ID-independent): red -> dark at Y = top_colour, dark -> blue at
     // Y = 1 - bottom_colour. Half-plateau crossings.
-    auto idx = [&](double yn) { return (yn - col.y0) / col.dy; };
+    auto idx = [&](double yn) { return (yn * zr - col.y0) / col.dy; };
     const double span = yn_bot - yn_top;
     const int ir0 = std::max(0, static_cast<int>(idx(yn_top + 0.015 * span)));
     const int ir1 = std::min(nsamp - 1, static_cast<int>(idx(yn_top + (Yr - 0.015) * span)));
@@ -429,7 +436,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     float pr = 0, pb = 0;
     for (int i = ir0; i <= ir1; ++i) pr = std::max(pr, col.red[i]);
     for (int i = ib0; i <= ib1; ++i) pb = std::max(pb, col.blue[i]);
-    if (pr < 12 || pb < 12) continue;
+    if (pr < min_plateau || pb < min_plateau) continue;
     // Red: scan down from the red plateau's maximum to the first sample below half.
     int imax = ir0;
     for (int i = ir0; i <= ir1; ++i) if (col.red[i] > col.red[imax]) imax = i;
@@ -788,30 +795,38 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           gain[j] = (MarkSpec::kRings * svp - mdl.sp * sv) * mdl.inv_den;
         }
         if (!ok) continue;
-        // Plateau: the inner third of the scan (on the mark); then the first fall below
-        // half of it going outwards, which must stay low beyond (background).
-        double plateau = 0;
-        int np = 0;
-        for (int j = 0; j < ns / 3; ++j) {
-          plateau += gain[j];
-          ++np;
-        }
-        plateau /= std::max(1, np);
         if (debug_) {
-          std::fprintf(stderr, "limb %d g_mid %.1f plateau %.1f:", k, g_mid, plateau);
+          std::fprintf(stderr, "limb %d g_mid %.1f:", k, g_mid);
           for (int j = 0; j < ns; j += 2) std::fprintf(stderr, " %.0f", gain[j]);
           std::fprintf(stderr, "\n");
         }
-        if (!(plateau > 0.4 * g_mid)) continue;
-        for (int j = ns / 3; j < ns; ++j) {
-          if (gain[j] >= 0.5 * plateau) continue;
-          bool low = true;
-          for (int jj = j; jj < std::min(ns, j + 4); ++jj) low = low && gain[jj] < 0.5 * plateau;
-          if (!low) continue;
-          const double f = (gain[j - 1] - 0.5 * plateau) / (gain[j - 1] - gain[j]);
-          limb[k] = th0 + out_sign * (j - 1 + f - nstep) * step;
-          break;
+        // The limb is the sharp drop (about a pixel wide: blur and pixel coverage) from the
+        // pattern to the background; shading towards the limb only makes a slow slope.
+        // The steepest 1-px drop with the pattern before it and next to nothing after.
+        double best_drop = 0;
+        int bj = -1;
+        for (int j = 8; j + 10 < ns; ++j) {
+          const double drop = gain[j - 2] - gain[j + 2];
+          if (drop <= best_drop) continue;
+          double before = 0, after = 0;
+          for (int i = j - 7; i <= j - 3; ++i) before += gain[i] / 5;
+          for (int i = j + 3; i <= j + 10; ++i) after = std::max(after, std::abs(gain[i]));
+          if (before > 0.3 * g_mid && after < 0.35 * before && drop > 0.3 * before) {
+            best_drop = drop;
+            bj = j;
+          }
         }
+        if (bj < 0) continue;
+        // Then the half crossing of the local level before the drop (unbiased for a
+        // blurred step, as the steepest point is not under JPEG and noise).
+        double level = 0;
+        for (int i = bj - 7; i <= bj - 3; ++i) level += gain[i] / 5;
+        for (int j = bj - 3; j <= bj + 6; ++j)
+          if (gain[j] < 0.5 * level) {
+            const double f = (gain[j - 1] - 0.5 * level) / (gain[j - 1] - gain[j]);
+            limb[k] = th0 + out_sign * (j - 1 + f - nstep) * step;
+            break;
+          }
       }
       const bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
       if (hl && hr) {
@@ -897,7 +912,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
     auto idx = [&](double Y) { return (col.a + col.b * Y - col.y0) / col.dy; };
     // Coarse: dark hangs from the top colour; first dark -> light crossing going down.
-    {
+    if (s.coarse_zone > 0) {
       const int i0 = std::max(1, static_cast<int>(idx(c0 + 0.3 * s.edge_margin * s.coarse_zone)));
       const int i1 = std::min(col.n - 1, static_cast<int>(idx(c1 + 0.6 * s.guard_top)));
       for (int i = i0; i <= i1; ++i) {

@@ -1,6 +1,7 @@
 // The identity mark: ring code, azimuth zones, texture and the JSON sidecar.
 #include "formation/mark.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -29,6 +30,16 @@ uint32_t crc3(uint32_t data8) noexcept {
 
 }  // namespace
 
+MarkSpec MarkSpec::for_design(AzimuthDesign design) {
+  MarkSpec s;
+  s.azimuth_design = design;
+  if (design != AzimuthDesign::Coded) {
+    s.coarse_zone = 0.09;
+    s.ring = 0.04;
+  }
+  return s;
+}
+
 void MarkSpec::validate() const {
   auto positive = [](double v, const char* name) {
     if (!(std::isfinite(v) && v > 0)) fail(std::string("MarkSpec.") + name, "must be > 0");
@@ -41,7 +52,13 @@ void MarkSpec::validate() const {
   if (texture_height_px < 2 * kRings) fail("MarkSpec.texture_height_px", "too small");
   if (fine_periods < 1 || fine_periods > 64) fail("MarkSpec.fine_periods", "must be 1..64");
   positive(top_colour, "top_colour");
-  positive(coarse_zone, "coarse_zone");
+  if (azimuth_design == AzimuthDesign::Coded) {
+    if (!(std::isfinite(coarse_zone) && coarse_zone >= 0)) fail("MarkSpec.coarse_zone", "must be >= 0");
+  } else {
+    if (!(std::isfinite(coarse_zone) && coarse_zone > 0))
+      fail("MarkSpec.coarse_zone", std::string("must be > 0 for the ") + azimuth_design_name(azimuth_design) +
+                                       " design (it reads the coarse zone)");
+  }
   positive(guard_top, "guard_top");
   positive(ring, "ring");
   positive(guard_bottom, "guard_bottom");
@@ -70,6 +87,16 @@ MarkSpec MarkSpec::from_json(const std::string& path) {
     fail(path, std::string("not a JSON file: ") + e.err);
   }
   MarkSpec s;
+  // The design first: it sets the default layout, which "zones" may then override.
+  cv::FileNode design = fs["azimuth_design"];
+  if (!design.empty()) {
+    if (!design.isString()) fail(path, "azimuth_design: expected a string");
+    try {
+      s = MarkSpec::for_design(parse_azimuth_design(static_cast<std::string>(design)));
+    } catch (const Error& e) {
+      fail(path, e.what());
+    }
+  }
   auto num = [&](const char* key, double& dst, bool required) {
     cv::FileNode n = fs[key];
     if (n.empty()) {
@@ -96,13 +123,6 @@ MarkSpec MarkSpec::from_json(const std::string& path) {
   num("base_height_m", s.base_height_m, true);
   integer("texture_width_px", s.texture_width_px, true);
   integer("texture_height_px", s.texture_height_px, true);
-  cv::FileNode design = fs["azimuth_design"];
-  if (!design.empty()) {
-    const std::string d = static_cast<std::string>(design);
-    if (d == "triangle") s.azimuth_design = AzimuthDesign::Triangle;
-    else if (d == "zigzag") s.azimuth_design = AzimuthDesign::Zigzag;
-    else fail(path, "azimuth_design: expected \"triangle\" or \"zigzag\", got \"" + d + "\"");
-  }
   integer("fine_periods", s.fine_periods, false);
   cv::FileNode zones = fs["zones"];
   if (!zones.empty()) {
@@ -159,8 +179,49 @@ double coarse_fraction(const MarkSpec& s, double a) noexcept {
   return s.edge_margin + (1.0 - 2.0 * s.edge_margin) * t;
 }
 
+namespace {
+// The coded zigzag: slopes (deg) alternately rising and falling from azimuth 0 (low).
+// Chosen by search among orders of 15 / 22.5 / 30 deg slopes (mean 22.5 deg, as steep on
+// average as 8 teeth) to maximise, over every azimuth and every wrong shift of 7 deg or
+// more, the smallest spread (std over a +-45 deg window of columns) of the difference
+// between the true and the shifted pattern: 0.090 of the zone; 0 for the uniform zigzag
+// at 45 deg shifts. The spread ignores a constant vertical offset of the edge, so a
+// biased edge cannot turn one tooth into another.
+constexpr double kCodedSlopes[16] = {15, 30, 30, 15, 22.5, 15, 30, 30, 30, 30, 15, 22.5, 15, 15, 22.5, 22.5};
+}  // namespace
+
+const char* azimuth_design_name(AzimuthDesign d) noexcept {
+  switch (d) {
+    case AzimuthDesign::Triangle: return "triangle";
+    case AzimuthDesign::Zigzag: return "zigzag";
+    case AzimuthDesign::Coded: return "coded";
+  }
+  return "?";
+}
+
+AzimuthDesign parse_azimuth_design(const std::string& name) {
+  if (name == "triangle") return AzimuthDesign::Triangle;
+  if (name == "zigzag") return AzimuthDesign::Zigzag;
+  if (name == "coded") return AzimuthDesign::Coded;
+  throw Error("azimuth_design: expected \"coded\", \"zigzag\" or \"triangle\", got \"" + name + "\"");
+}
+
 double fine_fraction(const MarkSpec& s, double a) noexcept {
   if (s.azimuth_design == AzimuthDesign::Triangle) return coarse_fraction(s, a);
+  if (s.azimuth_design == AzimuthDesign::Coded) {
+    double deg = a * (360.0 / kTau);
+    deg -= 360.0 * std::floor(deg / 360.0);
+    double start = 0;
+    for (int i = 0; i < 16; ++i) {
+      const double len = kCodedSlopes[i];
+      if (deg < start + len || i == 15) {
+        const double t = std::clamp((deg - start) / len, 0.0, 1.0);
+        const double tri = i % 2 == 0 ? t : 1.0 - t;
+        return s.edge_margin + (1.0 - 2.0 * s.edge_margin) * tri;
+      }
+      start += len;
+    }
+  }
   double t = s.fine_periods * a / kTau;
   t -= std::floor(t);
   const double tri = 1.0 - std::abs(2.0 * t - 1.0);  // 0 at the tooth's ends, 1 mid-tooth

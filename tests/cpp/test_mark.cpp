@@ -63,7 +63,7 @@ TEST(MarkZones, AzimuthWrapsAtZeroAndTwoPi) {
 }
 
 TEST(MarkTexture, LayoutFollowsTheConventions) {
-  MarkSpec s;
+  MarkSpec s = MarkSpec::for_design(AzimuthDesign::Zigzag);  // the layout with a coarse zone
   s.texture_width_px = 720;
   s.texture_height_px = 400;
   const cv::Mat t = render_mark_texture(s, 37);
@@ -91,4 +91,39 @@ TEST(MarkTexture, LayoutFollowsTheConventions) {
   };
   EXPECT_LT(dark_rows(10), dark_rows(360));
   EXPECT_LT(dark_rows(360), dark_rows(710));
+}
+
+TEST(MarkSpec, CodedDesignIsTheDefaultAndNeedsNoCoarseZone) {
+  const MarkSpec s;
+  EXPECT_EQ(s.azimuth_design, AzimuthDesign::Coded);
+  EXPECT_EQ(s.coarse_zone, 0.0);
+  EXPECT_NO_THROW(s.validate());
+  // Its rings took the coarse zone's and guard's height.
+  EXPECT_NEAR(s.ring, MarkSpec::for_design(AzimuthDesign::Zigzag).ring * 0.61 / 0.52, 1e-12);
+  MarkSpec z = MarkSpec::for_design(AzimuthDesign::Zigzag);
+  z.coarse_zone = 0.0;
+  z.ring = s.ring;
+  try {
+    z.validate();
+    FAIL() << "a zigzag mark without a coarse zone must not validate";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("MarkSpec.coarse_zone"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(parse_azimuth_design("coded"), AzimuthDesign::Coded);
+  EXPECT_STREQ(azimuth_design_name(AzimuthDesign::Triangle), "triangle");
+  EXPECT_THROW(parse_azimuth_design("sawtooth"), Error);
+}
+
+TEST(MarkSpec, CodedFineZoneIsContinuousAndSpansTheMargins) {
+  const MarkSpec s;
+  double lo = 1, hi = 0, prev = fine_fraction(s, 0.0);
+  for (int i = 1; i <= 36000; ++i) {
+    const double f = fine_fraction(s, 2 * M_PI * i / 36000.0);
+    EXPECT_LT(std::abs(f - prev), 0.76 / 15 / 100 + 1e-9) << i;  // steepest slope: 15 deg
+    lo = std::min(lo, f);
+    hi = std::max(hi, f);
+    prev = f;
+  }
+  EXPECT_NEAR(lo, s.edge_margin, 1e-3);
+  EXPECT_NEAR(hi, 1 - s.edge_margin, 1e-3);
 }

@@ -69,18 +69,22 @@ def test_zero_copy_and_detection_fields(det):
     assert d.bearing == pytest.approx(0.1, abs=math.radians(0.15))
 
 
-@pytest.mark.parametrize("design", ["zigzag", "triangle"])
+@pytest.mark.parametrize("design", ["coded", "zigzag", "triangle"])
 def test_rendered_scenes_accuracy(design):
     """Random rooms within 3 m (clutter, light, distortion, noise 3, blur, JPEG): no wrong
-    ID, no false detection; distance within 1 %, azimuth within 6 deg for 90 %."""
+    ID, no false detection; distance within 1 %, azimuth p90 within 3 deg (the paper's
+    triangle: 9), bearing p95 within 0.1 deg; the coded design never flips a tooth."""
     spec = fc.MarkSpec(azimuth_design=design)
-    st = E.run_random(spec, 25, seed=11 if design == "zigzag" else 12, n_robots=2, d_range=(0.6, 3.0))
+    seed = {"coded": 10, "zigzag": 11, "triangle": 12}[design]
+    st = E.run_random(spec, 30, seed=seed, n_robots=2, d_range=(0.6, 3.0))
     s = st.summary()
     assert s["wrong_id"] == 0 and s["false"] == 0
-    assert s["rate"] >= 0.75
+    assert s["rate"] >= 0.85
     assert s["dist_p95"] <= 0.01
-    assert s["az_p90"] <= (3.0 if design == "zigzag" else 9.0)  # the paper design is coarser
-    assert s["bear_p95"] <= 0.2
+    assert s["az_p90"] <= (9.0 if design == "triangle" else 3.0)  # the paper design is coarser
+    if design == "coded":
+        assert s["az_max"] <= 6.0
+    assert s["bear_p95"] <= 0.1
 
 
 def test_several_marks_and_occlusion(det):

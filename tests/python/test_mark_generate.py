@@ -42,16 +42,45 @@ def test_generate_writes_png_pdf_sidecar(tmp_path):
     assert side["rings"] == fc.mark_rings(42)
 
 
-def test_texture_columns_follow_azimuth(tmp_path):
-    spec = fc.MarkSpec()
+@pytest.mark.parametrize("design", ["coded", "zigzag", "triangle"])
+def test_texture_columns_follow_azimuth(design):
+    """Column u faces azimuth 2 pi (u + 0.5) / W: the dark height in the coarse zone (hangs
+    from the top colour) and in the fine zone (stands on the bottom colour) at that column
+    are the layout's fractions of that azimuth."""
+    spec = fc.MarkSpec(azimuth_design=design)
     tex = fc.mark_texture(spec, 3)
     H, W = tex.shape[:2]
     z = spec.zones
-    v0, v1 = int(z["top_colour"] * H) + 1, int((z["top_colour"] + z["coarse_zone"]) * H) - 1
-    for u in (0, W // 4, W // 2, W - 1):
+    f0 = z["top_colour"] + z["coarse_zone"] + z["guard_top"] + 13 * z["ring"] + z["guard_bottom"]
+    assert f0 + z["fine_zone"] + z["bottom_colour"] == pytest.approx(1.0)
+    for u in list(range(0, W, W // 37)) + [W - 1]:
         a = 2 * math.pi * (u + 0.5) / W
-        dark = np.mean(tex[v0:v1, u, 1] < 128) * (v1 - v0) / (z["coarse_zone"] * H)
-        assert dark == pytest.approx(spec.coarse_fraction(a), abs=0.04)
+        if z["coarse_zone"] > 0:
+            v0, v1 = round(z["top_colour"] * H), round((z["top_colour"] + z["coarse_zone"]) * H)
+            dark = np.sum(tex[v0:v1, u, 1] < 128) / (v1 - v0)
+            assert dark == pytest.approx(spec.coarse_fraction(a), abs=2.0 / (v1 - v0))
+        v0, v1 = round(f0 * H), round((f0 + z["fine_zone"]) * H)
+        dark = np.sum(tex[v0:v1, u, 1] < 128) / (v1 - v0)
+        assert dark == pytest.approx(spec.fine_fraction(a), abs=2.0 / (v1 - v0)), (design, u)
+    if design == "coded":
+        assert z["coarse_zone"] == 0 and z["ring"] > 0.045  # its coarse zone's height went to the rings
+
+
+def test_coded_zigzag_has_no_repeated_window():
+    """The coded fine zone: continuous, and no shift of 7 deg or more reproduces the
+    pattern over a +-45 deg window up to a vertical offset (the uniform zigzag does, at
+    45 deg); that is what makes whole-tooth flips impossible."""
+    a = np.radians(np.arange(0, 360, 1.0))
+    psi = np.radians(np.linspace(-45, 45, 19))
+    for design, expect in (("coded", 0.08), ("zigzag", None)):
+        spec = fc.MarkSpec(azimuth_design=design)
+        F = np.array([[spec.fine_fraction(x + p) for p in psi] for x in a])
+        assert np.abs(np.diff(F[:, 0], append=F[0, 0])).max() < 0.06  # 1 deg steps: no seam jump
+        worst = min(np.std(F - np.roll(F, -sh, axis=0), axis=1).min() for sh in range(7, 354))
+        if expect:
+            assert worst > expect
+        else:
+            assert worst < 1e-9
 
 
 @pytest.mark.parametrize("paper,size_pt", [("a4", (595.3, 841.9)), ("letter", (612.0, 792.0))])

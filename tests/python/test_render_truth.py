@@ -38,7 +38,17 @@ def test_camera_facing_the_seam_sees_column_zero():
     img, _ = R.render(sc, spec)
     tex = fc.mark_texture(spec, 3)
     z = spec.zones
-    # Coarse zone dark fraction at the image centre column ~ coarse_fraction(10 deg).
-    col = img[:, 320, 1].astype(float)
-    rows = np.flatnonzero(img[:, 320, 2] > 120)
-    assert len(rows) > 10 and tex.shape[1] == spec.texture_width_px
+    assert tex.shape[1] == spec.texture_width_px
+    # The image's centre column sees the surface point facing the camera (azimuth 10 deg,
+    # 0.9 m away): its fine zone is dark up to fine_fraction(10 deg) from the bottom.
+    f0 = 1.0 - z["bottom_colour"] - z["fine_zone"]
+    def row(Y):  # image row of the height fraction Y (0 top) on that surface point
+        return sc.camera.cy + sc.camera.fy * (sc.cam_z - (spec.base_height_m + spec.height_m * (1 - Y))) / 0.9
+    v0, v1 = row(f0), row(f0 + z["fine_zone"])
+    g = img[:, 320, 1].astype(float)
+    white = g[int(v0) - 4:int(v0)].max()  # the guard above the zone
+    a, b = int(np.ceil(v0 - 0.5)), int(np.floor(v1 + 0.5))  # rows whose pixels touch the zone
+    dark = np.clip(1 - g[a:b] / white, 0, 1).sum()
+    dark -= (b - 0.5 - v1) * np.clip(1 - g[b - 1] / white, 0, 1)  # the part of the last row below the zone
+    frac = dark / (v1 - v0)
+    assert frac == pytest.approx(spec.fine_fraction(math.radians(10.0)), abs=0.75 / (v1 - v0))

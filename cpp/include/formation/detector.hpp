@@ -30,7 +30,7 @@ struct Detection {
 struct DetectorConfig {
   //! Minimum saturation (max - min channel) of a colour-zone pixel [grey levels 0-255].
   //! Lower finds marks in dim light but lets more clutter through to the (cheap) checks.
-  int min_chroma = 28;
+  int min_chroma = 18;
   //! Minimum dominance of the zone's channel over the others, as a fraction of chroma.
   double min_dominance = 0.45;
   //! Smallest mark accepted, apparent height [px]. ~19 px is 5.5 m at f = 525 px.

@@ -26,7 +26,16 @@ namespace formation {
 enum class AzimuthDesign {
   Triangle = 0,  //!< the paper's design: one triangle over 360 deg (in both zones)
   Zigzag = 1,    //!< improved: coarse triangle + fine zigzag with `fine_periods` teeth
+  //! improved, default: coarse triangle + a zigzag of 16 slopes of 15, 22.5 or 30 deg in
+  //! an order in which every 90 deg window is unique (mark.cpp, kCodedSlopes), so the
+  //! fine zone alone tells its own teeth apart: no whole-tooth flips.
+  Coded = 2,
 };
+
+//! "triangle", "zigzag" or "coded".
+const char* azimuth_design_name(AzimuthDesign d) noexcept;
+//! The inverse; throws formation::Error "azimuth_design: expected ..., got ...".
+AzimuthDesign parse_azimuth_design(const std::string& name);
 
 //! Geometry and layout of the mark: not one robot, every ID shares it.
 struct MarkSpec {
@@ -36,14 +45,16 @@ struct MarkSpec {
   int texture_width_px = 2513;  //!< [px] W, spans the circumference
   int texture_height_px = 800;  //!< [px] H, spans height_m
 
-  AzimuthDesign azimuth_design = AzimuthDesign::Zigzag;
+  AzimuthDesign azimuth_design = AzimuthDesign::Coded;
   int fine_periods = 8;  //!< [-] zigzag periods over 360 deg (Zigzag design only)
 
-  // Zone heights as fractions of height_m, top to bottom (they sum to 1).
+  // Zone heights as fractions of height_m, top to bottom (they sum to 1). The defaults are
+  // the coded design's layout: its fine zone needs no coarse zone, whose height goes to
+  // the rings (0.047 instead of 0.04: 17 % more range). for_design() gives the others'.
   double top_colour = 0.10;     //!< [-] top colour zone
-  double coarse_zone = 0.09;    //!< [-] coarse azimuth zone (dark hangs from the top colour)
+  double coarse_zone = 0.0;     //!< [-] coarse azimuth zone (dark hangs from the top colour); 0: none
   double guard_top = 0.03;      //!< [-] white guard above the rings
-  double ring = 0.04;           //!< [-] one ring (13 of them)
+  double ring = 0.61 / 13;      //!< [-] one ring (13 of them)
   double guard_bottom = 0.03;   //!< [-] white guard below the rings
   double fine_zone = 0.13;      //!< [-] fine azimuth zone (dark stands on the bottom colour)
   double bottom_colour = 0.10;  //!< [-] bottom colour zone
@@ -57,6 +68,9 @@ struct MarkSpec {
   static constexpr int kRings = 13;     //!< start + 11 code + stop
   static constexpr int kMaxId = (1 << kDataBits) - 1;
 
+  //! The default mark of a design: the layout above for Coded; for Zigzag and Triangle
+  //! the layout with a coarse zone of 0.09 and rings of 0.04.
+  static MarkSpec for_design(AzimuthDesign design);
   //! Throws formation::Error naming the first invalid field.
   void validate() const;
   //! Reads the JSON sidecar written by `formation mark generate` (keys as the fields

@@ -145,9 +145,10 @@ def register(subparsers):
     g.add_argument("--radius-m", type=float, default=0.10, help="cylinder radius [m] (default 0.10)")
     g.add_argument("--height-m", type=float, default=0.20, help="mark height [m] (default 0.20)")
     g.add_argument("--base-height-m", type=float, default=0.30, help="floor to the mark's bottom edge [m]")
-    g.add_argument("--design", choices=["zigzag", "triangle"], default="zigzag",
-                   help="azimuth zones: improved zigzag (default) or the paper's triangle")
-    g.add_argument("--fine-periods", type=int, default=8, help="zigzag periods over 360 deg")
+    g.add_argument("--design", choices=["coded", "zigzag", "triangle"], default="coded",
+                   help="azimuth zones: coded zigzag (default: every 90 deg window unique), "
+                        "uniform zigzag, or the paper's triangle")
+    g.add_argument("--fine-periods", type=int, default=8, help="teeth over 360 deg (--design zigzag only)")
     g.add_argument("--px-per-mm", type=float, default=4.0, help="texture resolution on the print")
     g.add_argument("--paper", choices=["a4", "letter"], default="a4")
     g.set_defaults(func=cmd_generate)
@@ -166,7 +167,8 @@ def register(subparsers):
     e.add_argument("--sweep", type=int, default=20, help="frames per sweep point")
     e.add_argument("--seed", type=int, default=100)
     e.add_argument("--no-apriltag", action="store_true", help="skip the AprilTag comparison")
-    e.add_argument("--designs", default="zigzag,triangle")
+    e.add_argument("--designs", default="coded,zigzag,triangle",
+                   help="comma list of mark designs to compare (coded, zigzag, triangle)")
     e.add_argument("--no-timing", action="store_true", help="skip the same-frames timing (see bench/bench_mark.py)")
     e.set_defaults(func=cmd_evaluate)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])

@@ -310,7 +310,7 @@ def _plots(out, dists, dist_rows, azs, az_rows):
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    colours = {"zigzag": "tab:blue", "triangle": "tab:orange", "apriltag": "tab:green"}
+    colours = {"coded": "tab:purple", "zigzag": "tab:blue", "triangle": "tab:orange", "apriltag": "tab:green"}
     fig, axs = plt.subplots(1, 2, figsize=(10, 3.8))
     for name, per in dist_rows.items():
         p95, med, rate = [], [], []

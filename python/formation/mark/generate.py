@@ -19,7 +19,7 @@ MARGIN_MM = 12.0  # keeps clear of printers' unprintable border
 OVERLAP_MM = 12.0  # glue flap
 
 
-def make_spec(radius_m=0.10, height_m=0.20, base_height_m=0.30, design="zigzag", fine_periods=8,
+def make_spec(radius_m=0.10, height_m=0.20, base_height_m=0.30, design="coded", fine_periods=8,
               px_per_mm=4.0):
     """A MarkSpec with the texture size that gives `px_per_mm` on the print."""
     import formation_cpp as fc
