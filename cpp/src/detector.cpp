@@ -600,7 +600,45 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   };
   read_rings(best_shift, v, 0, ncol);
   double margin = 0, rms = 0;
-  const int id = decode(v, &margin, &rms);
+  int id = decode(v, &margin, &rms);
+  if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) && height_px * s.ring < 2.5) {
+    // Far marks (rings under 2.5 px): the colour edges register the rings to a few per
+    // cent only, and the largest contrast can pick a wrong registration. Decode at every
+    // registration of the grid and keep the best fit; its margin is to the best other
+    // codeword at any registration, so the search cannot buy a read with a weaker margin.
+    struct Reg { int id; double r1, r2, sh, sc; };
+    Reg regs[7 * 11];
+    int nr = 0;
+    for (int gi = -3; gi <= 3; ++gi) {
+      scale_ = 1.0 + 0.012 * gi;
+      for (int si = -5; si <= 5; ++si) {
+        double vv[MarkSpec::kRings], m, rr;
+        if (read_rings(0.08 * si, vv, 0, ncol) == 0) continue;
+        const int i = decode(vv, &m, &rr);
+        regs[nr++] = {i, rr, rr + m, 0.08 * si, scale_};
+      }
+    }
+    scale_ = 1.0;
+    int bi = -1;
+    for (int i = 0; i < nr; ++i)
+      if (regs[i].id >= 0 && (bi < 0 || regs[i].r1 < regs[bi].r1)) bi = i;
+    if (bi >= 0) {
+      double second = 1e9;
+      for (int i = 0; i < nr; ++i) second = std::min(second, regs[i].id != regs[bi].id ? regs[i].r1 : regs[i].r2);
+      const double g_margin = second - regs[bi].r1;
+      if (g_margin >= cfg.min_id_margin && regs[bi].r1 <= cfg.max_id_rms) {
+        for (int c = 0; c < ncol; ++c) {
+          Column& col = cols[c];
+          col.a += col.b * (Yc * (1.0 - regs[bi].sc) + regs[bi].sh * rh);
+          col.b *= regs[bi].sc;
+        }
+        read_rings(0.0, v, 0, ncol);
+        id = decode(v, &margin, &rms);
+        if (id != regs[bi].id) return reject(10);
+        margin = std::min(margin, g_margin);
+      }
+    }
+  }
   if (debug_) {
     std::fprintf(stderr, "decode id=%d margin=%.3f rms=%.3f shift=%.2f scale=%.3f v:", id, margin, rms, best_shift, best_scale);
     for (double x : v) std::fprintf(stderr, " %.2f", x);
@@ -940,7 +978,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (col.f_coarse >= 0 || col.f_fine >= 0) ++nfit;
   }
   if (nfit < std::max(5, static_cast<int>(cfg.min_azimuth_inliers * ncol))) return reject(15);
-  const double trunc2 = 1.0;  // [px^2] residual cap of the robust fit
+  // Residuals in units of a cap: 1 px, or 5 % of the zone on near marks (where the
+  // edges are many pixels long and a pixel is a small error); truncated at 1.
+  const double trunc2 = 1.0;
+  auto scaled = [](double frac_err, double zone_h_px) { return frac_err * zone_h_px / std::max(1.0, 0.05 * zone_h_px); };
   auto cost = [&](double alpha, int* inl) {
     double acc = 0;
     int in = 0;
@@ -949,13 +990,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (!col.valid) continue;
       const double a = alpha + col.psi;
       if (col.f_coarse >= 0) {
-        const double e = (col.f_coarse - coarse_fraction(s, a)) * s.coarse_zone * col.zone_px;
+        const double e = scaled(col.f_coarse - coarse_fraction(s, a), s.coarse_zone * col.zone_px);
         const double e2 = std::min(e * e, trunc2);
         acc += e2;
         in += e2 < trunc2 ? 1 : 0;
       }
       if (col.f_fine >= 0) {
-        const double e = (col.f_fine - fine_fraction(s, a)) * s.fine_zone * col.zone_px;
+        const double e = scaled(col.f_fine - fine_fraction(s, a), s.fine_zone * col.zone_px);
         const double e2 = std::min(e * e, trunc2);
         acc += e2;
         in += e2 < trunc2 ? 1 : 0;
