@@ -645,6 +645,22 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     std::fprintf(stderr, "\n");
   }
   if (id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) return reject(10);
+  // The code's white rings must read white, as white as the guards the samples were
+  // normalised with (+1): a striped poster fits a codeword's shape with all its rings
+  // dark (white rings near 0, black near -0.8); a mark's whites read 0.5-1 even at 4 m.
+  {
+    const auto c = mark_rings(id);
+    double w = 0, k = 0;
+    int nw = 0, nk = 0;
+    for (int i = 0; i < MarkSpec::kRings; ++i) {
+      if (c[i]) { k += v[i]; ++nk; }
+      else { w += v[i]; ++nw; }
+    }
+    w /= std::max(1, nw);
+    k /= std::max(1, nk);
+    if (debug_) std::fprintf(stderr, "levels white %.2f black %.2f\n", w, k);
+    if (w < 0.3 || w - k < 0.9) return reject(25);
+  }
   // Both halves of the face must agree on their own.
   {
     double vh[MarkSpec::kRings], mh, rh2;
