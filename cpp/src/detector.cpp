@@ -820,7 +820,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       const double qa = median(q, nq), g_mid = median(contrast, nc);
       const double width_px = 2.0 * std::tan(dd) * cam.fx;
       const double step = 0.25 / cam.fx;  // [rad] about a quarter pixel
-      const int nstep = std::clamp(static_cast<int>((3.0 + 0.12 * width_px) / 0.25), 8, 120);
+      const int nstep = std::clamp(static_cast<int>((3.0 + 0.25 * width_px) / 0.25), 8, 120);
       double limb[2] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
       for (int k = 0; k < 2; ++k) {
         const double out_sign = k == 0 ? -1.0 : 1.0;
@@ -888,6 +888,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         if (dl > 1e-3) d_w_luma = r / std::sin(dl);
         // Both limbs agree with the distance: the axis is their middle.
         if (std::abs(dl - dd) * cam.fx < 1.0 + 0.03 * width_px) gam = 0.5 * (limb[0] + limb[1]);
+      } else if (hl != hr && missing_side < 0 && std::abs(d_width / d - 1.0) <= cfg.max_width_mismatch) {
+        // One luma limb (the other side's background carries a pattern, or a dark
+        // background hides a dark limb) on a sound colour silhouette: it and the width
+        // d implies beat both colour limbs, if it agrees with its colour limb to a few
+        // pixels. (An unsound silhouette goes to the verified second pass below.)
+        const int k = hl ? 0 : 1;
+        const double g_k = k == 0 ? limb[0] + dd : limb[1] - dd;
+        if (std::abs(limb[k] - th_side[k]) * cam.fx < 3.0 + 0.05 * width_px) gam = g_k;
       }
       if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
     }
@@ -916,12 +924,15 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const double mismatch = std::abs((d_w_luma > 0 && gam != gamma ? d_w_luma : d_width) / d - 1.0);
   if (debug_) std::fprintf(stderr, "cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d limbs=%d,%d forced=%d\n", uc, d_width, d, gamma, nd,
                           zn[0][0] + zn[1][0], zn[0][1] + zn[1][1], forced != nullptr);
-  if (!forced && gam == gamma && (mismatch > cfg.max_width_mismatch || missing_side >= 0)) {
+  if (!forced && gam == gamma && (mismatch > 0.5 * cfg.max_width_mismatch || missing_side >= 0)) {
     // The silhouette disagrees with the height (or one limb is missing): one colour zone
     // merged with a background of its colour on one side, or the mark is cut or
     // occluded. The distance from the rings is sound; trust one limb at a time, with the
     // width that distance implies, and keep a pass only when every column decodes (the
-    // outer ones sample the background if the trusted limb was the wrong one).
+    // outer ones sample the background if the trusted limb was the wrong one). Between
+    // half the tolerance and the tolerance, the first measurement stands if neither
+    // second pass does.
+    const bool unsound = mismatch > cfg.max_width_mismatch || missing_side >= 0;
     if (!(d > 1.02 * r)) return reject(14);
     const double dd = std::asin(r / d);
     Detection best;
@@ -936,9 +947,11 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         ok = true;
       }
     }
-    if (!ok) return reject(14);
-    det = best;
-    return true;
+    if (ok) {
+      det = best;
+      return true;
+    }
+    if (unsound) return reject(14);
   }
 
   // --- Azimuth (section 7): edge fractions in both zones, robust 1-D fit over alpha. ---
