@@ -17,15 +17,16 @@ from formation.mark.cli import annotate  # noqa: E402
 
 out = sys.argv[1] if len(sys.argv) > 1 else "docs/img"
 
-# 1. Layout: both designs, zones labelled.
-fig, axs = plt.subplots(2, 1, figsize=(10, 5.2))
-for ax, design in zip(axs, ["zigzag", "triangle"]):
+# 1. Layout: the three designs, zones labelled.
+TITLES = {"coded": "coded zigzag (improved, default)", "zigzag": "uniform zigzag (improved)", "triangle": "triangle (paper)"}
+fig, axs = plt.subplots(3, 1, figsize=(10, 7.6))
+for ax, design in zip(axs, ["coded", "zigzag", "triangle"]):
     spec = fc.MarkSpec(azimuth_design=design)
     tex = fc.mark_texture(spec, 37)
     ax.imshow(tex[:, :, ::-1], extent=(0, 360, 200, 0), aspect="auto", interpolation="nearest")
     z = spec.zones
     y = 0.0
-    names = [("top colour", z["top_colour"]), ("coarse azimuth", z["coarse_zone"]), ("guard", z["guard_top"]),
+    names = [("top colour", z["top_colour"])] + ([("coarse azimuth", z["coarse_zone"])] if z["coarse_zone"] > 0 else []) + [("guard", z["guard_top"]),
              ("13 rings: start | 8 ID bits + CRC-3 | stop", 13 * z["ring"]), ("guard", z["guard_bottom"]),
              ("fine azimuth", z["fine_zone"]), ("bottom colour", z["bottom_colour"])]
     for name, h in names:
@@ -34,7 +35,7 @@ for ax, design in zip(axs, ["zigzag", "triangle"]):
         y += h
     ax.set_xlabel("azimuth [deg] (texture column)")
     ax.set_ylabel("height [mm]")
-    ax.set_title(f"mark 37, {design} design" + (" (improved)" if design == "zigzag" else " (paper)"), fontsize=9)
+    ax.set_title(f"mark 37, {TITLES[design]}", fontsize=9)
 fig.tight_layout()
 fig.savefig(f"{out}/mark_layout.png", dpi=110)
 plt.close(fig)
@@ -72,7 +73,30 @@ fig.tight_layout()
 fig.savefig(f"{out}/mark_geometry.png", dpi=110)
 plt.close(fig)
 
-# 3. A rendered scene with detections.
+# 3. Why the coded zigzag cannot flip: for every shift of the pattern, the smallest spread
+# (std over a +-45 deg window of columns, any azimuth) of true minus shifted pattern. A
+# constant vertical offset of the edge does not change the spread, so only shifts with a
+# spread near 0 can be confused; the uniform zigzag has them at every 45 deg.
+a = np.radians(np.arange(0, 360, 1.0))
+psi = np.radians(np.linspace(-45, 45, 19))
+fig, ax = plt.subplots(figsize=(7, 2.8))
+for design, colour in (("coded", "tab:purple"), ("zigzag", "tab:blue")):
+    sp = fc.MarkSpec(azimuth_design=design)
+    F = np.array([[sp.fine_fraction(x + p) for p in psi] for x in a])
+    shifts = np.arange(1, 360)
+    spread = [np.std(F - np.roll(F, -k, axis=0), axis=1).min() for k in shifts]
+    ax.plot(shifts, spread, color=colour, lw=1, label=TITLES[design])
+ax.axvspan(0, 7, color="0.9")
+ax.axvspan(353, 360, color="0.9")
+ax.set_xlabel("shift of the pattern [deg]")
+ax.set_ylabel("worst spread [zone]")
+ax.set_xlim(0, 360)
+ax.legend(fontsize=7, loc="upper center")
+fig.tight_layout()
+fig.savefig(f"{out}/mark_coded_shift.png", dpi=110)
+plt.close(fig)
+
+# 4. A rendered scene with detections.
 spec = fc.MarkSpec()
 rng = np.random.default_rng(21)
 sc = R.random_scene(rng, spec, n_robots=0)
