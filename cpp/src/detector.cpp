@@ -952,6 +952,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       return true;
     }
     if (unsound) return reject(14);
+    // A suspect silhouette whose second passes failed keeps its first measurement only
+    // on a clear read: a 3.6 m mark behind an occluder, squeezed by a registration at the
+    // edge of the search, passed as another ID at 4.3 m with margin 0.122.
+    if (margin < 1.5 * cfg.min_id_margin) return reject(14);
   }
 
   // --- Azimuth (section 7): edge fractions in both zones, robust 1-D fit over alpha. ---
