@@ -882,13 +882,23 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             break;
           }
       }
-      const bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
+      bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
       if (hl && hr) {
         const double dl = 0.5 * (limb[1] - limb[0]);
         if (dl > 1e-3) d_w_luma = r / std::sin(dl);
         // Both limbs agree with the distance: the axis is their middle.
-        if (std::abs(dl - dd) * cam.fx < 1.0 + 0.03 * width_px) gam = 0.5 * (limb[0] + limb[1]);
-      } else if (hl != hr && missing_side < 0 && std::abs(d_width / d - 1.0) <= cfg.max_width_mismatch) {
+        if (std::abs(dl - dd) * cam.fx < 0.75 + 0.02 * width_px) {
+          gam = 0.5 * (limb[0] + limb[1]);
+        } else {
+          // They disagree (a background edge next to one limb): keep the one closer to
+          // its colour limb, as if it were the only one.
+          d_w_luma = -1;
+          const bool left = std::abs(limb[0] - th_side[0]) < std::abs(limb[1] - th_side[1]);
+          hl = left;
+          hr = !left;
+        }
+      }
+      if (hl != hr && missing_side < 0 && std::abs(d_width / d - 1.0) <= cfg.max_width_mismatch) {
         // One luma limb (the other side's background carries a pattern, or a dark
         // background hides a dark limb) on a sound colour silhouette: it and the width
         // d implies beat both colour limbs, if it agrees with its colour limb to a few
