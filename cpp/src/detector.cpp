@@ -886,6 +886,11 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (hl && hr) {
         const double dl = 0.5 * (limb[1] - limb[0]);
         if (dl > 1e-3) d_w_luma = r / std::sin(dl);
+        // Both ends of the ring pattern found, and its width says another distance: the
+        // rings were registered with the wrong scale (then the ID is suspect too: a 3.6 m
+        // mark read as another ID at 4.3 m had luma limbs 3.56 m apart), or the mark is
+        // cut or occluded. Not sound either way.
+        if (!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) return reject(27);
         // Both limbs agree with the distance: the axis is their middle.
         if (std::abs(dl - dd) * cam.fx < 0.75 + 0.02 * width_px) {
           gam = 0.5 * (limb[0] + limb[1]);
