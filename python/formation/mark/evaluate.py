@@ -129,8 +129,16 @@ def apriltag_detector():
     if _APRIL is None:
         from pupil_apriltags import Detector
 
-        _APRIL = Detector(families="tag36h11", nthreads=1, quad_decimate=2.0, quad_sigma=0.0,
-                          refine_edges=1, decode_sharpening=0.25)
+        class _ProcessDetector(Detector):
+            # pupil-apriltags' __del__ frees the tag family before the detector, whose
+            # destroy then reads it: a segfault at interpreter exit (seen in
+            # bench/bench_mark.py, exit code 139). This one lives as long as the process,
+            # so the OS frees it.
+            def __del__(self):
+                pass
+
+        _APRIL = _ProcessDetector(families="tag36h11", nthreads=1, quad_decimate=2.0, quad_sigma=0.0,
+                                  refine_edges=1, decode_sharpening=0.25)
     return _APRIL
 
 
