@@ -33,28 +33,23 @@ def main():
     det = fc.MarkDetector(cam.to_fc(), spec)
     april = E.apriltag_detector()
 
-    def time_mark(imgs):
+    def best_times(run, inputs):
+        """[ms] per input, the best of args.repeat calls of run(input)."""
         ts = []
-        for img in imgs:
+        for x in inputs:
             best = 1e9
             for _ in range(args.repeat):
                 t0 = time.perf_counter()
-                det.detect(img)
+                run(x)
                 best = min(best, time.perf_counter() - t0)
             ts.append(best)
         return np.array(ts) * 1e3
 
-    def time_tag(imgs):
-        ts = []
-        for img in imgs:
-            g = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-            best = 1e9
-            for _ in range(args.repeat):
-                t0 = time.perf_counter()
-                april.detect(g)
-                best = min(best, time.perf_counter() - t0)
-            ts.append(best)
-        return np.array(ts) * 1e3
+    def time_mark(imgs):
+        return best_times(det.detect, imgs)
+
+    def time_tag(imgs):  # AprilTag takes grey images; the conversion is not timed
+        return best_times(april.detect, [cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) for img in imgs])
 
     m, a = time_mark(frames), time_tag(frames)
     mt, at = time_mark(tags), time_tag(tags)

@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <sstream>
 
 #include "formation/camera.hpp"
@@ -130,15 +131,11 @@ void bind_vision(py::module_& m) {
             // Zone heights as fractions of height_m (the sidecar's "zones"; "rings" ignored).
             for (auto z : v.cast<py::dict>()) {
               const std::string zk = py::str(z.first);
-              const double zv = z.second.cast<double>();
-              if (zk == "top_colour") s.top_colour = zv;
-              else if (zk == "coarse_zone") s.coarse_zone = zv;
-              else if (zk == "guard_top") s.guard_top = zv;
-              else if (zk == "ring") s.ring = zv;
-              else if (zk == "guard_bottom") s.guard_bottom = zv;
-              else if (zk == "fine_zone") s.fine_zone = zv;
-              else if (zk == "bottom_colour") s.bottom_colour = zv;
-              else if (zk != "rings") throw py::type_error("MarkSpec: zones: unknown zone '" + zk + "'");
+              if (zk == "rings") continue;
+              const auto& fields = MarkSpec::zone_fields();
+              const auto f = std::find_if(fields.begin(), fields.end(), [&](const auto& x) { return zk == x.name; });
+              if (f == fields.end()) throw py::type_error("MarkSpec: zones: unknown zone '" + zk + "'");
+              s.*(f->field) = z.second.cast<double>();
             }
           }
           else throw py::type_error("MarkSpec: unknown argument '" + k + "'");
@@ -159,14 +156,10 @@ void bind_vision(py::module_& m) {
           [](MarkSpec& s, const std::string& d) { s.azimuth_design = parse_azimuth_design(d); })
       .def_property_readonly("zones", [](const MarkSpec& s) {
         py::dict z;
-        z["top_colour"] = s.top_colour;
-        z["coarse_zone"] = s.coarse_zone;
-        z["guard_top"] = s.guard_top;
-        z["ring"] = s.ring;
-        z["rings"] = MarkSpec::kRings;
-        z["guard_bottom"] = s.guard_bottom;
-        z["fine_zone"] = s.fine_zone;
-        z["bottom_colour"] = s.bottom_colour;
+        for (const auto& f : MarkSpec::zone_fields()) {
+          z[f.name] = s.*(f.field);
+          if (std::string(f.name) == "ring") z["rings"] = MarkSpec::kRings;
+        }
         return z;
       })
       .def_property_readonly("top_bgr", [](const MarkSpec& s) { return s.top_bgr; })

@@ -497,8 +497,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // Mean normalised ring samples over the central columns, with a small shift search
   // (the colour edges are good to about half a pixel only).
   const double Yc = 0.5 * (r0 + r1);
-  double scale_ = 1.0;
-  auto read_rings = [&](double shift, double* v, int c_from, int c_to) {
+  // Ring samples at a registration: shift [rings] and scale about the ring zone's centre,
+  // relative to the columns' current mappings.
+  auto read_rings = [&](double shift, double scale, double* v, int c_from, int c_to) {
     for (int k = 0; k < MarkSpec::kRings; ++k) v[k] = 0;
     int n = 0;
     for (int c = c_from; c < c_to; ++c) {
@@ -509,7 +510,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       double tmpv[MarkSpec::kRings];
       for (int k = 0; k < MarkSpec::kRings && ok; ++k) {
         const double Y = r0 + (k + 0.5) * rh;
-        const double L = lum_at(col, Yc + (Y - Yc) * scale_ + shift * rh);
+        const double L = lum_at(col, Yc + (Y - Yc) * scale + shift * rh);
         ok = !std::isnan(L);
         tmpv[k] = (L - col.thr) / half;
       }
@@ -524,30 +525,32 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // Registration: the colour edges fix the rings to about half a pixel and their span to a
   // few per cent (JPEG halves the chroma resolution); search shift and scale for the
   // largest ring contrast, then fold them into every column's mapping.
+  // The grid: shift +-0.4 ring in 0.08, scale +-3.6 % in 1.2 %.
+  auto for_each_registration = [](auto&& f) {
+    for (int gi = -3; gi <= 3; ++gi)
+      for (int si = -5; si <= 5; ++si) f(0.08 * si, 1.0 + 0.012 * gi);
+  };
+  auto fold_registration = [&](double shift, double scale) {
+    for (int c = 0; c < ncol; ++c) {
+      Column& col = cols[c];
+      col.a += col.b * (Yc * (1.0 - scale) + shift * rh);
+      col.b *= scale;
+    }
+  };
   double best_shift = 0, best_energy = -1, best_scale = 1.0;
   double v[MarkSpec::kRings];
-  for (int gi = -3; gi <= 3; ++gi) {
-    scale_ = 1.0 + 0.012 * gi;
-    for (int si = -5; si <= 5; ++si) {
-      const double sh = 0.08 * si;
-      if (read_rings(sh, v, 0, ncol) == 0) continue;
-      double e = 0;
-      for (double x : v) e += std::abs(x);
-      if (e > best_energy) {
-        best_energy = e;
-        best_shift = sh;
-        best_scale = scale_;
-      }
+  for_each_registration([&](double sh, double sc) {
+    if (read_rings(sh, sc, v, 0, ncol) == 0) return;
+    double e = 0;
+    for (double x : v) e += std::abs(x);
+    if (e > best_energy) {
+      best_energy = e;
+      best_shift = sh;
+      best_scale = sc;
     }
-  }
+  });
   if (best_energy < 0) return reject(9);
-  for (int c = 0; c < ncol; ++c) {
-    Column& col = cols[c];
-    col.a += col.b * (Yc * (1.0 - best_scale) + best_shift * rh);
-    col.b *= best_scale;
-  }
-  scale_ = 1.0;
-  best_shift = 0.0;
+  fold_registration(best_shift, best_scale);  // from here on the mappings are registered
   // Maximum-likelihood decoding over the 256 codewords (section 5): a ring's sample
   // leaks a fraction alpha into its neighbours (blur at ~1 px per ring), gain and offset
   // are free. The margin between the best and the second-best codeword, relative to the
@@ -598,7 +601,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     *margin = std::sqrt(second / n) - std::sqrt(best / n);
     return best_id;
   };
-  read_rings(best_shift, v, 0, ncol);
+  read_rings(0.0, 1.0, v, 0, ncol);
   double margin = 0, rms = 0;
   int id = decode(v, &margin, &rms);
   if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) && height_px * s.ring < 2.5) {
@@ -609,16 +612,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     struct Reg { int id; double r1, r2, sh, sc; };
     Reg regs[7 * 11];
     int nr = 0;
-    for (int gi = -3; gi <= 3; ++gi) {
-      scale_ = 1.0 + 0.012 * gi;
-      for (int si = -5; si <= 5; ++si) {
-        double vv[MarkSpec::kRings], m, rr;
-        if (read_rings(0.08 * si, vv, 0, ncol) == 0) continue;
-        const int i = decode(vv, &m, &rr);
-        regs[nr++] = {i, rr, rr + m, 0.08 * si, scale_};
-      }
-    }
-    scale_ = 1.0;
+    for_each_registration([&](double sh, double sc) {
+      double vv[MarkSpec::kRings], m, rr;
+      if (read_rings(sh, sc, vv, 0, ncol) == 0) return;
+      const int i = decode(vv, &m, &rr);
+      regs[nr++] = {i, rr, rr + m, sh, sc};
+    });
     int bi = -1;
     for (int i = 0; i < nr; ++i)
       if (regs[i].id >= 0 && (bi < 0 || regs[i].r1 < regs[bi].r1)) bi = i;
@@ -627,12 +626,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       for (int i = 0; i < nr; ++i) second = std::min(second, regs[i].id != regs[bi].id ? regs[i].r1 : regs[i].r2);
       const double g_margin = second - regs[bi].r1;
       if (g_margin >= cfg.min_id_margin && regs[bi].r1 <= cfg.max_id_rms) {
-        for (int c = 0; c < ncol; ++c) {
-          Column& col = cols[c];
-          col.a += col.b * (Yc * (1.0 - regs[bi].sc) + regs[bi].sh * rh);
-          col.b *= regs[bi].sc;
-        }
-        read_rings(0.0, v, 0, ncol);
+        fold_registration(regs[bi].sh, regs[bi].sc);
+        read_rings(0.0, 1.0, v, 0, ncol);
         id = decode(v, &margin, &rms);
         if (id != regs[bi].id) return reject(10);
         margin = std::min(margin, g_margin);
@@ -664,8 +659,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // Both halves of the face must agree on their own.
   {
     double vh[MarkSpec::kRings], mh, rh2;
-    if (read_rings(best_shift, vh, 0, ncol / 2) > 0 && decode(vh, &mh, &rh2) != id) return reject(11);
-    if (read_rings(best_shift, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(12);
+    if (read_rings(0.0, 1.0, vh, 0, ncol / 2) > 0 && decode(vh, &mh, &rh2) != id) return reject(11);
+    if (read_rings(0.0, 1.0, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(12);
   }
   const auto rings = mark_rings(id);
   // Per-column levels from the decoded codeword's model: the threshold halfway between
@@ -679,7 +674,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       double vv[MarkSpec::kRings], sv = 0, svp = 0;
       bool ok = true;
       for (int k = 0; k < MarkSpec::kRings && ok; ++k) {
-        const double L = lum_at(col, r0 + (k + 0.5 + best_shift) * rh);
+        const double L = lum_at(col, r0 + (k + 0.5) * rh);
         ok = !std::isnan(L);
         vv[k] = (L - col.thr) / half;
         sv += vv[k];
@@ -730,15 +725,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
   edgesY[ne] = r1;
   edgesSign[ne++] = -1;
-  double dsum[kMaxColumns];
-  int nd = 0;
   for (int c = 0; c < ncol; ++c) {
     Column& col = cols[c];
     if (!col.valid) continue;
     double sY = 0, sy = 0, sYY = 0, sYy = 0;
     int n = 0;
     for (int e = 0; e < ne; ++e) {
-      const double pred = (col.a + col.b * (edgesY[e] + best_shift * rh) - col.y0) / col.dy;
+      const double pred = (col.a + col.b * edgesY[e] - col.y0) / col.dy;
       const double w = 0.5 * rh * col.b / col.dy;
       const int i0 = std::max(1, static_cast<int>(pred - w)), i1 = std::min(col.n - 1, static_cast<int>(pred + w) + 1);
       double best = 1e9, pos = -1;
@@ -776,25 +769,30 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       continue;
     }
     col.zone_px = col.b * cam.fy;
-    // Depth of this line, range to its surface point, then distance to the axis.
-    const double Z = Hm / col.b;
-    const double rho = Z * std::sqrt(1.0 + col.x_n * col.x_n);
-    col.rho = rho;
-    const double phi = col.theta - gamma;
-    const double disc = r * r - rho * rho * std::sin(phi) * std::sin(phi);
-    if (disc < 0 || std::abs(col.psi) > 0.7) continue;
-    dsum[nd++] = rho * std::cos(phi) + std::sqrt(disc);
+    // Depth of this line, then the horizontal range to its surface point.
+    col.rho = Hm / col.b * std::sqrt(1.0 + col.x_n * col.x_n);
   }
+  // The distance to the axis for axis direction g: per column within 40 deg of the facing
+  // point, the triangle camera-P-A; the trimmed mean (middle half). 0: under 3 columns.
+  int nd = 0;
+  auto axis_distance = [&](double g) {
+    double dsum[kMaxColumns];
+    nd = 0;
+    for (int c = 0; c < ncol; ++c) {
+      const Column& col = cols[c];
+      if (!col.valid || std::abs(col.psi) > 0.7) continue;
+      const double phi = col.theta - g;
+      const double disc = r * r - col.rho * col.rho * std::sin(phi) * std::sin(phi);
+      if (disc >= 0) dsum[nd++] = col.rho * std::cos(phi) + std::sqrt(disc);
+    }
+    if (nd < 3) return 0.0;
+    std::sort(dsum, dsum + nd);
+    double acc = 0;
+    for (int i = nd / 4; i < nd - nd / 4; ++i) acc += dsum[i];
+    return acc / (nd - 2 * (nd / 4));
+  };
+  d = axis_distance(gamma);
   if (nd < 3) return reject(13);
-  std::sort(dsum, dsum + nd);
-  // Trimmed mean of the middle half.
-  double dacc = 0;
-  int dn = 0;
-  for (int i = nd / 4; i < nd - nd / 4; ++i) {
-    dacc += dsum[i];
-    ++dn;
-  }
-  d = dacc / dn;
 
   // --- Limbs in luma (section 6): the silhouette above came from the colour zones, whose
   // edges JPEG's half-resolution chroma shifts and a background of the same colour hides.
@@ -917,24 +915,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   }
   if (gam != gamma) {
     // The distance again with the refined axis.
-    nd = 0;
-    for (int c = 0; c < ncol; ++c) {
-      const Column& col = cols[c];
-      if (!col.valid || col.rho <= 0 || std::abs(col.psi) > 0.7) continue;
-      const double phi = col.theta - gam;
-      const double disc = r * r - col.rho * col.rho * std::sin(phi) * std::sin(phi);
-      if (disc >= 0) dsum[nd++] = col.rho * std::cos(phi) + std::sqrt(disc);
-    }
-    if (nd >= 3) {
-      std::sort(dsum, dsum + nd);
-      dacc = 0;
-      dn = 0;
-      for (int i = nd / 4; i < nd - nd / 4; ++i) {
-        dacc += dsum[i];
-        ++dn;
-      }
-      d = dacc / dn;
-    }
+    const double d2 = axis_distance(gam);
+    if (d2 > 0) d = d2;
   }
   const double mismatch = std::abs((d_w_luma > 0 && gam != gamma ? d_w_luma : d_width) / d - 1.0);
   if (debug_) std::fprintf(stderr, "cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d limbs=%d,%d forced=%d\n", uc, d_width, d, gamma, nd,

@@ -30,6 +30,17 @@ uint32_t crc3(uint32_t data8) noexcept {
 
 }  // namespace
 
+const std::array<MarkSpec::ZoneField, 7>& MarkSpec::zone_fields() noexcept {
+  static const std::array<ZoneField, 7> fields{{{"top_colour", &MarkSpec::top_colour},
+                                                {"coarse_zone", &MarkSpec::coarse_zone},
+                                                {"guard_top", &MarkSpec::guard_top},
+                                                {"ring", &MarkSpec::ring},
+                                                {"guard_bottom", &MarkSpec::guard_bottom},
+                                                {"fine_zone", &MarkSpec::fine_zone},
+                                                {"bottom_colour", &MarkSpec::bottom_colour}}};
+  return fields;
+}
+
 MarkSpec MarkSpec::for_design(AzimuthDesign design) {
   MarkSpec s;
   s.azimuth_design = design;
@@ -126,18 +137,11 @@ MarkSpec MarkSpec::from_json(const std::string& path) {
   integer("fine_periods", s.fine_periods, false);
   cv::FileNode zones = fs["zones"];
   if (!zones.empty()) {
-    auto z = [&](const char* key, double& dst) {
-      cv::FileNode n = zones[key];
-      if (n.empty()) fail(path, std::string("zones.") + key + ": missing");
-      dst = static_cast<double>(n);
-    };
-    z("top_colour", s.top_colour);
-    z("coarse_zone", s.coarse_zone);
-    z("guard_top", s.guard_top);
-    z("ring", s.ring);
-    z("guard_bottom", s.guard_bottom);
-    z("fine_zone", s.fine_zone);
-    z("bottom_colour", s.bottom_colour);
+    for (const auto& z : MarkSpec::zone_fields()) {
+      cv::FileNode n = zones[z.name];
+      if (n.empty()) fail(path, std::string("zones.") + z.name + ": missing");
+      s.*z.field = static_cast<double>(n);
+    }
   }
   num("edge_margin", s.edge_margin, false);
   bgr("top_bgr", s.top_bgr);

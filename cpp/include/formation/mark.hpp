@@ -68,6 +68,13 @@ struct MarkSpec {
   static constexpr int kRings = 13;     //!< start + 11 code + stop
   static constexpr int kMaxId = (1 << kDataBits) - 1;
 
+  //! The zone heights by their sidecar names (the "zones" object), top to bottom.
+  struct ZoneField {
+    const char* name;
+    double MarkSpec::*field;
+  };
+  static const std::array<ZoneField, 7>& zone_fields() noexcept;
+
   //! The default mark of a design: the layout above for Coded; for Zigzag and Triangle
   //! the layout with a coarse zone of 0.09 and rings of 0.04.
   static MarkSpec for_design(AzimuthDesign design);
