@@ -22,6 +22,7 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kTau = 2.0 * kPi;
 constexpr int kMaxColumns = 48;
 constexpr int kMaxSamples = 320;
+constexpr size_t kMaxBlobs = 64;  // colour blobs per zone and frame
 
 double wrap2pi(double a) {
   a = std::fmod(a, kTau);
@@ -138,7 +139,7 @@ struct MarkDetector::Impl {
   void find_blobs(const cv::Mat& mask, std::vector<Blob>& out) {
     out.clear();
     const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
-    for (int i = 1; i < n && out.size() < 64; ++i) {
+    for (int i = 1; i < n; ++i) {
       const int* s = stats.ptr<int>(i);
       if (s[cv::CC_STAT_AREA] < 3) continue;
       Blob b;
@@ -150,6 +151,13 @@ struct MarkDetector::Impl {
       b.cx = 2 * centroids.at<double>(i, 0) + 0.5;
       b.cy = centroids.at<double>(i, 1);
       out.push_back(b);
+    }
+    // A cluttered frame can hold hundreds of specks: keep the largest 64 (raster order
+    // would drop the marks low in the image, whatever their size).
+    if (out.size() > kMaxBlobs) {
+      std::nth_element(out.begin(), out.begin() + kMaxBlobs, out.end(),
+                       [](const Blob& a, const Blob& b) { return a.area > b.area; });
+      out.resize(kMaxBlobs);
     }
   }
 
@@ -235,7 +243,13 @@ struct MarkDetector::Impl {
 bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, const double* forced) {
   const MarkSpec& s = spec;
   const double r = s.radius_m, Hm = s.height_m;
-  auto reject = [&](int why) { ++rejects[std::min(why, 31)]; return false; };
+  auto reject = [&](int why) {
+    ++rejects[std::min(why, 31)];
+    if (debug_)
+      std::fprintf(stderr, "reject %d: top [%d,%d]x[%d,%d] bottom [%d,%d]x[%d,%d]%s\n", why, T.x0, T.x1, T.y0, T.y1, B.x0,
+                   B.x1, B.y0, B.y1, forced ? " (second pass)" : "");
+    return false;
+  };
   // --- Vertical extent (section 4) along the seed's central pixel column: the inner
   // edges of both colour zones (red -> black, black -> blue) do not depend on the ID. ---
   const int W = img->cols, Hh = img->rows;
@@ -257,32 +271,50 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     rs[i] = ra / 3;
     bs[i] = ba / 3;
   }
-  // Red plateau: the maximum within the seed's red rows.
-  int ir = -1;
-  float pr = 0;
-  const int red_pad = static_cast<int>(0.06 * h_seed) + 1;
-  for (int i = std::max(0, T.y0 - red_pad - v_from); i <= std::min(nv - 1, T.y1 + red_pad - v_from); ++i)
-    if (rs[i] > pr) { pr = rs[i]; ir = i; }
   // A colour plateau: at least the dominance share of the minimum chroma.
   const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
-  if (ir < 0 || pr < min_plateau) return reject(19);
-  double v_rb = -1, v_rt = -1;
+  // The maximum of one run of plateau samples in [i0, i1]: the last run (lowest) or the
+  // first. The mark's red zone is the lowest red above its rings, and its blue the
+  // highest below them: a zone that merged with a background of its colour (or of
+  // orange, which is red too) brings other runs into the seed's rows.
+  // A run counts when its peak is at least half the window's: JPEG's chroma leaves weak
+  // blips of colour in the black print.
+  auto plateau_run = [&](const float* x, int i0, int i1, bool last, float* peak) {
+    float top = 0;
+    for (int i = i0; i <= i1; ++i) top = std::max(top, x[i]);
+    const float lim = std::max(min_plateau, 0.5f * top);
+    int best = -1, cur = -1;
+    float pk = 0;
+    for (int i = i0; i <= i1 + 1; ++i) {
+      if (i <= i1 && x[i] >= lim) {
+        if (cur < 0 || x[i] > x[cur]) cur = i;
+        continue;
+      }
+      if (cur < 0) continue;  // end of a run
+      best = cur;
+      pk = x[cur];
+      cur = -1;
+      if (!last) break;
+    }
+    *peak = pk;
+    return best;
+  };
+  float pr = 0;
+  const int red_pad = static_cast<int>(0.06 * h_seed) + 1;
+  const int ir = plateau_run(rs, std::max(0, T.y0 - red_pad - v_from), std::min(nv - 1, T.y1 + red_pad - v_from), true, &pr);
+  if (ir < 0) return reject(19);
+  double v_rb = -1;
   for (int i = ir + 1; i < nv; ++i)
     if (rs[i] < 0.5f * pr) { v_rb = i - 1 + (rs[i - 1] - 0.5 * pr) / (rs[i - 1] - rs[i]); break; }
-  for (int i = ir - 1; i >= 0; --i)
-    if (rs[i] < 0.5f * pr) { v_rt = i + 1 - (rs[i + 1] - 0.5 * pr) / (rs[i + 1] - rs[i]); break; }
-  // The red zone's top edge is missing when a red background continues above the mark:
-  // only its bottom edge (red -> black) is a reference, so the top is optional.
+  // The red zone's top edge is not a reference: a red background continues above the
+  // mark often. Only its bottom edge (red -> white guard) is.
   if (v_rb < 0) return reject(20);
   // Blue: the first strong blue run below the red, where the layout puts it.
   const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
-  const double red_h = v_rt >= 0 ? v_rb - v_rt : 0.0;
   const int ib0 = static_cast<int>(v_rb + 0.45 * h_seed), ib1 = std::min(nv - 1, static_cast<int>(v_rb + 1.2 * h_seed) + 1);
-  int ib = -1;
   float pb = 0;
-  for (int i = std::max(0, ib0); i <= ib1; ++i)
-    if (bs[i] > pb) { pb = bs[i]; ib = i; }
-  if (ib < 0 || pb < min_plateau) return reject(21);
+  const int ib = plateau_run(bs, std::max(0, ib0), ib1, false, &pb);
+  if (ib < 0) return reject(21);
   double v_bt = -1;
   for (int i = ib - 1; i > static_cast<int>(v_rb); --i)
     if (bs[i] < 0.5f * pb) { v_bt = i + (0.5 * pb - bs[i]) / (bs[i + 1] - bs[i]); break; }
@@ -296,8 +328,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const double yscale = (yn_bt - yn_rb) / (Yb - Yr);
   const double yn_top = yn_rb - Yr * yscale, yn_bot = yn_rb + (1.0 - Yr) * yscale;
   const double height_px = (yn_bot - yn_top) * cam.fy;
+  if (debug_) std::fprintf(stderr, "extent uc %d red bottom %.2f blue top %.2f height %.2f px\n", uc, v_rb, v_bt, height_px);
   if (height_px < cfg.min_height_px || height_px * s.ring < cfg.min_ring_px) return reject(5);
-  if (red_h > 3.0 * Yr * height_px + 3) return reject(5);
   const double v_top_px = v_rb - Yr * (v_bt - v_rb) / (Yb - Yr);
   const double v_bot_px = v_bt + s.bottom_colour * (v_bt - v_rb) / (Yb - Yr);
 
@@ -1084,6 +1116,10 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   classify(bgr);
   find_blobs(mask_top, tops);
   find_blobs(mask_bottom, bottoms);
+  if (debug_) {
+    for (const Blob& b : tops) std::fprintf(stderr, "top blob [%d,%d]x[%d,%d] area %d\n", b.x0, b.x1, b.y0, b.y1, b.area);
+    for (const Blob& b : bottoms) std::fprintf(stderr, "bottom blob [%d,%d]x[%d,%d] area %d\n", b.x0, b.x1, b.y0, b.y1, b.area);
+  }
   cand.clear();
   const MarkSpec& s = spec;
   const double centre_gap = 1.0 - 0.5 * s.top_colour - 0.5 * s.bottom_colour;
@@ -1111,10 +1147,14 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       const double w_exp = h_est * 2.0 * s.radius_m / s.height_m;
       const double w = 0.5 * (tw + bw);
       if (w < 0.45 * w_exp - 3 || w > 1.6 * w_exp + 4) continue;
-      paired = true;
-      used_bottom[j] = 1;
+      // A pairing that fails leaves both zones free for the lone-zone seeds below: a zone
+      // whose partner merged with the background often pairs with clutter first.
       Detection det;
-      if (measure(T, B, det)) cand.push_back(det);
+      if (measure(T, B, det)) {
+        cand.push_back(det);
+        paired = true;
+        used_bottom[j] = 1;
+      }
     }
     // A lone top zone (its bottom zone merged with a background of the same colour):
     // a bottom zone where the width says it should be.
