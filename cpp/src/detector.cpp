@@ -387,10 +387,19 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // (its edge moves out or vanishes): take the inner one.
   double th_side[2];
   int missing_side = -1;  // a side without any limb edge (merged with its background)
+  // No limb edge on either side: both zones merged with backgrounds of their colours, or
+  // their chroma is too weak at the limbs (dim light, far marks). The silhouette is then
+  // the seed's centre and the width its height implies, and the candidate stands only if
+  // the luma limbs find both ends of its ring pattern where the rings' distance puts
+  // them, and its outer columns carry the codeword (section 6).
+  bool no_limbs = false;
   for (int k = 0; k < 2 && !forced; ++k) {
     const bool h0 = zn[0][k] > 0, h1 = zn[1][k] > 0;
     if (!h0 && !h1) {
-      if (missing_side >= 0) return reject(23);
+      if (missing_side >= 0) {
+        no_limbs = true;
+        break;
+      }
       missing_side = k;
       continue;
     }
@@ -405,6 +414,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   if (forced) {
     th_side[0] = forced[0];
     th_side[1] = forced[1];
+  } else if (no_limbs) {
+    missing_side = -1;
+    th_side[0] = g0 - dl0;
+    th_side[1] = g0 + dl0;
   } else if (missing_side >= 0) {
     // Provisional: the other limb and the rough width; the second pass fixes it.
     th_side[missing_side] = th_side[1 - missing_side] + (missing_side ? 2.0 : -2.0) * dl0;
@@ -728,7 +741,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
 
   // A second pass with trusted limbs: the outer columns on both sides must show this
   // codeword too, or the limb (and the bearing) is not sound.
-  if (forced) {
+  if (forced || no_limbs) {
     for (int side = 0; side < 2; ++side) {
       int n = 0, good = 0;
       for (int c = 0; c < ncol; ++c) {
@@ -871,7 +884,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           for (int kk = 0; kk < MarkSpec::kRings && ok; ++kk) {
             double u, v;
             cam.project_normalized(xn, al + bl * (r0 + (kk + 0.5) * rh), &u, &v);
-            float L, rr_, bb_;
+            float L = 0, rr_, bb_;
             ok = sample(u, v, &L, &rr_, &bb_);
             sv += L;
             svp += L * mdl.pred[kk];
@@ -945,6 +958,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
     }
   }
+  if (no_limbs && d_w_luma < 0) return reject(23);  // the seed's centre is no axis
   if (gam != gamma) {
     // The distance again with the refined axis.
     const double d2 = axis_distance(gam);
