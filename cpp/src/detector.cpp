@@ -72,6 +72,7 @@ struct MarkDetector::Impl {
   cv::Mat mask_top, mask_bottom, labels, stats, centroids;
   std::vector<Blob> tops, bottoms;
   std::vector<char> used_bottom;
+  bool merged_seed_ = false;  // measure() of a seed from overlapping merged zones
   std::vector<Column> cols;
   std::vector<Detection> cand;
   const cv::Mat* img = nullptr;
@@ -847,6 +848,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // half crossing is the limb, in full-resolution luma and whatever the background. ---
   double gam = gamma;
   double d_w_luma = -1;  // the width distance from the luma limbs, when both were found
+  double luma_limb[2] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
   if (d > 1.02 * r) {
     const double dd = std::asin(r / d);
     const Model& mdl = models_[id * kAlphas + best_alpha_];
@@ -908,7 +910,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           double before = 0, after = 0;
           for (int i = j - 7; i <= j - 3; ++i) before += gain[i] / 5;
           for (int i = j + 3; i <= j + 10; ++i) after = std::max(after, std::abs(gain[i]));
-          if (before > 0.3 * g_mid && after < 0.35 * before && drop > 0.3 * before) {
+          if (before > 0.3 * g_mid && after < 0.4 * before && drop > 0.3 * before) {
             best_drop = drop;
             bj = j;
           }
@@ -925,6 +927,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             break;
           }
       }
+      luma_limb[0] = limb[0];
+      luma_limb[1] = limb[1];
       bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
       if (hl && hr) {
         const double dl = 0.5 * (limb[1] - limb[0]);
@@ -933,7 +937,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         // rings were registered with the wrong scale (then the ID is suspect too: a 3.6 m
         // mark read as another ID at 4.3 m had luma limbs 3.56 m apart), or the mark is
         // cut or occluded. Not sound either way.
-        if (!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) return reject(27);
+        if (!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) {
+          if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f\n", limb[0], limb[1], th_l, th_r, d_w_luma, d);
+          return reject(27);
+        }
         // Both limbs agree with the distance: the axis is their middle.
         if (std::abs(dl - dd) * cam.fx < 0.75 + 0.02 * width_px) {
           gam = 0.5 * (limb[0] + limb[1]);
@@ -958,7 +965,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
     }
   }
-  if (no_limbs && d_w_luma < 0) return reject(23);  // the seed's centre is no axis
+  // The seed's centre is no axis; a merged seed's zones are no silhouette.
+  if ((no_limbs || merged_seed_) && d_w_luma < 0) return reject(23);
   if (gam != gamma) {
     // The distance again with the refined axis.
     const double d2 = axis_distance(gam);
@@ -981,8 +989,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     Detection best;
     bool ok = false;
     for (int k = 0; k < 2; ++k) {
-      if (k == missing_side) continue;
-      const double g_k = k == 0 ? th_l + dd : th_r - dd;
+      // The side's luma limb when it was found (the end of the ring pattern, whatever
+      // the background), else its colour limb.
+      const bool luma = !std::isnan(luma_limb[k]);
+      if (k == missing_side && !luma) continue;
+      const double lk = luma ? luma_limb[k] : th_side[k];
+      const double g_k = k == 0 ? lk + dd : lk - dd;
       const double limbs[2] = {g_k - dd, g_k + dd};
       Detection dk;
       if (measure(T, B, dk, limbs) && (!ok || dk.quality > best.quality)) {
@@ -1116,8 +1128,31 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   det.distance = d;
   det.bearing = wrappi(-gam);
   det.azimuth = wrap2pi(best_a);
-  const int bx0 = std::min(T.x0, B.x0), bx1 = std::max(T.x1, B.x1);
-  det.box = cv::Rect(bx0, T.y0, bx1 - bx0, B.y1 - T.y0) & cv::Rect(0, 0, img->cols, img->rows);
+  // The image box of the cylinder as measured (axis, distance, extent), not of the seed's
+  // blobs: a zone merged with clutter or with the next robot's zone would widen it, and
+  // the box decides which overlapping candidates are one mark.
+  {
+    const double zf = (d - r) * std::cos(gam);  // depth of the front line, where yn_* were read
+    const double Yt = yn_top * zf, Yb2 = yn_bot * zf;
+    const double ax = d * std::sin(gam), az = d * std::cos(gam);
+    const double pv = std::acos(std::min(1.0, r / d));
+    double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9;
+    for (int i = 0; i <= 8; ++i) {
+      const double p = gam + kPi + pv * (i / 4.0 - 1.0);  // surface angle seen from the axis
+      const double px = ax + r * std::sin(p), pz = az + r * std::cos(p);
+      if (!(pz > 1e-6)) continue;
+      for (const double Y : {Yt, Yb2}) {
+        double u, v;
+        cam.project_normalized(px / pz, Y / pz, &u, &v);
+        if (!std::isfinite(u) || !std::isfinite(v)) continue;
+        u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+      }
+    }
+    if (!(u1 > u0 && v1 > v0)) return reject(26);
+    const int bx0 = static_cast<int>(std::floor(u0)), by0 = static_cast<int>(std::floor(v0));
+    det.box = cv::Rect(bx0, by0, static_cast<int>(std::ceil(u1)) - bx0, static_cast<int>(std::ceil(v1)) - by0) &
+              cv::Rect(0, 0, img->cols, img->rows);
+  }
   det.quality = std::clamp(margin / 0.6, 0.0, 1.0) * inlier_frac *
                 std::clamp(1.0 - mismatch / cfg.max_width_mismatch, 0.0, 1.0);
   return true;
@@ -1194,6 +1229,66 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     if (T.y0 < 0) continue;
     Detection det;
     if (measure(T, B, det)) cand.push_back(det);
+  }
+  // Zones merged on both sides (the red zone with a red box behind, the blue one with a
+  // blue floor; or with the zones of the next robot in the image): the blobs' shapes
+  // pass no test above, but the mark is where a top and a bottom blob overlap in x. Each
+  // stretch of such an overlap that no detection covers yet is a seed, its height the
+  // one its width implies, at each of the lowest red-run ends in its central column.
+  {
+    int budget = 12;  // measure() calls for merged seeds per frame
+    merged_seed_ = true;
+    const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
+    for (const Blob& T : tops) {
+      for (const Blob& B : bottoms) {
+        if (budget <= 0) break;
+        int x0 = std::max(T.x0, B.x0), x1 = std::min(T.x1, B.x1);
+        if (x1 - x0 < 8 || B.y1 <= T.y1) continue;
+        // Trim the stretch to what existing detections leave free (on either side).
+        for (const Detection& d : cand) {
+          const int d0 = d.box.x, d1 = d.box.x + d.box.width;
+          if (d1 <= x0 || d0 >= x1) continue;
+          if (d0 - x0 >= x1 - d1) x1 = std::min(x1, d0);
+          else x0 = std::max(x0, d1);
+        }
+        const int w = x1 - x0;
+        if (w < 8) continue;
+        const int uc = (x0 + x1) / 2;
+        const double h = w * h_per_w;
+        if (h < cfg.min_height_px || uc < 2 || uc > img->cols - 3) continue;
+        // Red-run ends (red -> not red going down) in the column, lowest first.
+        int ends[3], ne = 0;
+        const int ya = std::max(1, T.y0), yb = std::min(img->rows - 2, T.y1 + 1);
+        bool in_run = false;
+        for (int v = yb; v >= ya && ne < 3; --v) {
+          const uint8_t* px = img->ptr<uint8_t>(v) + 3 * uc;
+          const bool red = px[2] - std::max(px[0], px[1]) >= min_plateau;
+          if (red && !in_run) ends[ne++] = v + 1;
+          in_run = red;
+        }
+        for (int e = 0; e < ne && budget > 0; ++e) {
+          Blob Tm = T, Bm = B;
+          Tm.x0 = Bm.x0 = x0;
+          Tm.x1 = Bm.x1 = x1;
+          Tm.cx = Bm.cx = 0.5 * (x0 + x1);
+          Tm.y1 = ends[e];
+          Tm.y0 = static_cast<int>(ends[e] - s.top_colour * h);
+          Bm.y1 = static_cast<int>(Tm.y0 + h);
+          Bm.y0 = static_cast<int>(Bm.y1 - s.bottom_colour * h);
+          if (Tm.y0 < 0 || Bm.y1 > img->rows) continue;
+          Tm.cy = 0.5 * (Tm.y0 + Tm.y1);
+          Bm.cy = 0.5 * (Bm.y0 + Bm.y1);
+          if (covered(Tm.cx, 0.5 * (Tm.cy + Bm.cy))) break;
+          --budget;
+          Detection det;
+          if (measure(Tm, Bm, det)) {
+            cand.push_back(det);
+            break;
+          }
+        }
+      }
+    }
+    merged_seed_ = false;
   }
   // One detection per mark: keep the best of overlapping ones.
   std::sort(cand.begin(), cand.end(), [](const Detection& a, const Detection& b) { return a.quality > b.quality; });

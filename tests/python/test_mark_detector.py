@@ -103,6 +103,44 @@ def test_several_marks_and_occlusion(det):
             assert d.distance == pytest.approx(hidden["distance"], rel=0.02)
 
 
+def _box_close(box, truth_box, tol):
+    x, y, w, h = box
+    x0, y0, x1, y1 = truth_box
+    return max(abs(x - x0), abs(y - y0), abs(x + w - x1), abs(y + h - y1)) <= tol
+
+
+@pytest.mark.parametrize("bearing,azimuth", [(0.05, 0.5), (-0.2, 2.5), (0.3, 4.5)])
+def test_both_zones_merged_with_their_colours(det, bearing, azimuth):
+    """A red box behind the red zone and a blue one behind the blue zone, each wider than
+    the mark on another side: neither zone's blob has the mark's shape, and the mark is
+    still read, with a box of the cylinder (not of the merged blobs)."""
+    spec = fc.MarkSpec()
+    sc = R.Scene()
+    rb = R.place_robot(sc, 123, 2.0, bearing, azimuth)
+    sc.robots = [rb]
+    bx, by = rb.x + 0.45 * math.cos(bearing), rb.y + 0.45 * math.sin(bearing)  # behind it
+    sc.boxes = [R.Box(lo=(bx - 0.15, by - 0.15, 0.45), hi=(bx + 0.15, by + 0.35, 0.9), colour=tuple(spec.top_bgr)),
+                R.Box(lo=(bx - 0.15, by - 0.35, 0.0), hi=(bx + 0.15, by + 0.15, 0.33), colour=tuple(spec.bottom_bgr))]
+    img, truth = R.render(sc, spec)
+    ds = det.detect(img)
+    assert [d.id for d in ds] == [123]
+    d, t = ds[0], truth[0]
+    assert d.distance == pytest.approx(t["distance"], rel=0.01)
+    assert abs(E.wrap_pi(d.bearing - t["bearing"])) < math.radians(0.1)
+    assert _box_close(d.box, t["box"], 3), (d.box, t["box"])
+
+
+def test_detection_box_is_the_cylinder(det):
+    spec = fc.MarkSpec()
+    sc = R.Scene()
+    sc.robots = [R.place_robot(sc, 5, 1.0, 0.3, 1.0), R.place_robot(sc, 6, 2.5, -0.1, 4.0)]
+    img, truth = R.render(sc, spec)
+    ds = {d.id: d for d in det.detect(img)}
+    assert sorted(ds) == [5, 6]
+    for t in truth:
+        assert _box_close(ds[t["id"]].box, t["box"], 3), (ds[t["id"]].box, t["box"])
+
+
 def test_camera_from_yaml_both_formats(tmp_path):
     ros = tmp_path / "ros.yaml"
     ros.write_text("image_width: 640\nimage_height: 480\ncamera_name: t\n"
