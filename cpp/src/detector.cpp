@@ -936,13 +936,17 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         // Both ends of the ring pattern found, and its width says another distance: the
         // rings were registered with the wrong scale (then the ID is suspect too: a 3.6 m
         // mark read as another ID at 4.3 m had luma limbs 3.56 m apart), or the mark is
-        // cut or occluded. Not sound either way.
-        if (!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) {
+        // cut or occluded. Not sound either way, unless the colour silhouette confirms the
+        // rings' distance closely: then one luma limb is on a background edge (10 px out
+        // at 2.2 m beside a correct one) and is dropped below.
+        const bool colour_sound = !forced && !no_limbs && !merged_seed_ && missing_side < 0 &&
+                                  std::abs(d_width / d - 1.0) < 0.25 * cfg.max_width_mismatch;
+        if ((!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) && !colour_sound) {
           if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f\n", limb[0], limb[1], th_l, th_r, d_w_luma, d);
           return reject(27);
         }
         // Both limbs agree with the distance: the axis is their middle.
-        if (std::abs(dl - dd) * cam.fx < 0.75 + 0.02 * width_px) {
+        if (d_w_luma > 0 && std::abs(dl - dd) * cam.fx < 0.75 + 0.02 * width_px) {
           gam = 0.5 * (limb[0] + limb[1]);
         } else {
           // They disagree (a background edge next to one limb): keep the one closer to
@@ -958,9 +962,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         // background hides a dark limb) on a sound colour silhouette: it and the width
         // d implies beat both colour limbs, if it agrees with its colour limb to a few
         // pixels. (An unsound silhouette goes to the verified second pass below.)
+        // JPEG's half-resolution chroma widens the colour zones, so a good luma limb lies
+        // on or inside its colour limb; one well outside it is a background edge (4 px out
+        // at 1.9 and 2.3 m moved the axis by 0.4-0.8 deg, the azimuth by 8-19 deg).
         const int k = hl ? 0 : 1;
         const double g_k = k == 0 ? limb[0] + dd : limb[1] - dd;
-        if (std::abs(limb[k] - th_side[k]) * cam.fx < 3.0 + 0.05 * width_px) gam = g_k;
+        const double out_px = (k == 0 ? th_side[0] - limb[0] : limb[1] - th_side[1]) * cam.fx;
+        if (out_px < 2.0 + 0.02 * width_px && -out_px < 3.0 + 0.05 * width_px) gam = g_k;
       }
       if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
     }
