@@ -1251,7 +1251,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       for (const Blob& B : bottoms) {
         if (budget <= 0) break;
         int x0 = std::max(T.x0, B.x0), x1 = std::min(T.x1, B.x1);
-        if (x1 - x0 < 8 || B.y1 <= T.y1) continue;
+        if (x1 - x0 < 8 || B.y1 <= T.y0 + 8) continue;
         // Trim the stretch to what existing detections leave free (on either side).
         for (const Detection& d : cand) {
           const int d0 = d.box.x, d1 = d.box.x + d.box.width;
