@@ -947,8 +947,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f\n", limb[0], limb[1], th_l, th_r, d_w_luma, d);
           return reject(27);
         }
-        // Both limbs agree with the distance: the axis is their middle.
-        if (d_w_luma > 0 && std::abs(dl - dd) * cam.fx < 0.75 + 0.02 * width_px) {
+        // Both limbs agree with the distance (0.5 px + 1 % of the width; the limbs are good
+        // to 0.1-0.2 px, d to 0.5 %): the axis is their middle. (0.75 px + 2 % let a
+        // shaded limb 2.5 px out through as agreeing: 0.14 deg of bearing, 4 deg of azimuth.)
+        if (d_w_luma > 0 && std::abs(dl - dd) * cam.fx < 0.5 + 0.01 * width_px) {
           gam = 0.5 * (limb[0] + limb[1]);
         } else {
           // They disagree (a background edge next to one limb): keep the one closer to
@@ -957,6 +959,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           const bool left = std::abs(limb[0] - th_side[0]) < std::abs(limb[1] - th_side[1]);
           hl = left;
           hr = !left;
+          // In a second pass the trusted side and the width set both limbs: a luma pair
+          // that contradicts them leaves no way to tell the occluded side (an occluder's
+          // edge makes the colour and the luma limb agree there). Not sound.
+          if (forced) return reject(28);
         }
       }
       if (hl != hr && missing_side < 0 && std::abs(d_width / d - 1.0) <= cfg.max_width_mismatch) {
