@@ -72,6 +72,7 @@ struct MarkDetector::Impl {
   cv::Mat mask_top, mask_bottom, labels, stats, centroids;
   std::vector<Blob> tops, bottoms;
   std::vector<char> used_bottom;
+  std::vector<char> pair_measured;  // [top * bottoms + bottom]: measured as a regular pair
   bool merged_seed_ = false;  // measure() of a seed from overlapping merged zones
   std::vector<Column> cols;
   std::vector<Detection> cand;
@@ -1195,7 +1196,9 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   };
   used_bottom.assign(bottoms.size(), 0);
   const double h_per_w = s.height_m / (2.0 * s.radius_m) * 1.06;  // limbs read a bit narrow
-  for (const Blob& T : tops) {
+  pair_measured.assign(tops.size() * bottoms.size(), 0);
+  for (size_t ti = 0; ti < tops.size(); ++ti) {
+    const Blob& T = tops[ti];
     const int tw = T.x1 - T.x0;
     bool paired = false;
     for (size_t j = 0; j < bottoms.size(); ++j) {
@@ -1215,6 +1218,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       // A pairing that fails leaves both zones free for the lone-zone seeds below: a zone
       // whose partner merged with the background often pairs with clutter first.
       Detection det;
+      pair_measured[ti * bottoms.size() + j] = 1;
       if (measure(T, B, det)) {
         cand.push_back(det);
         paired = true;
@@ -1254,10 +1258,16 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   {
     int budget = 12;  // measure() calls for merged seeds per frame
     merged_seed_ = true;
+    // Seeds already tried: the same top blob over several bottom blobs (a striped box
+    // is one blue blob per stripe) gives the same overlap and red-run end again.
+    int tried[12][3], ntried = 0;
     const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
-    for (const Blob& T : tops) {
-      for (const Blob& B : bottoms) {
+    for (size_t ti = 0; ti < tops.size(); ++ti) {
+      const Blob& T = tops[ti];
+      for (size_t j = 0; j < bottoms.size(); ++j) {
+        const Blob& B = bottoms[j];
         if (budget <= 0) break;
+        if (pair_measured[ti * bottoms.size() + j]) continue;  // a regular pair, measured above
         int x0 = std::max(T.x0, B.x0), x1 = std::min(T.x1, B.x1);
         if (x1 - x0 < 8 || B.y1 <= T.y0 + 8) continue;
         // Trim the stretch to what existing detections leave free (on either side).
@@ -1295,6 +1305,12 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
           Tm.cy = 0.5 * (Tm.y0 + Tm.y1);
           Bm.cy = 0.5 * (Bm.y0 + Bm.y1);
           if (covered(Tm.cx, 0.5 * (Tm.cy + Bm.cy))) break;
+          bool seen = false;
+          for (int q = 0; q < ntried && !seen; ++q)
+            seen = std::abs(tried[q][0] - x0) <= 2 && std::abs(tried[q][1] - x1) <= 2 && std::abs(tried[q][2] - ends[e]) <= 2;
+          if (seen) continue;
+          tried[ntried][0] = x0, tried[ntried][1] = x1, tried[ntried][2] = ends[e];
+          ++ntried;
           --budget;
           Detection det;
           if (measure(Tm, Bm, det)) {
