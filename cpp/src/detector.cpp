@@ -1256,11 +1256,11 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   // stretch of such an overlap that no detection covers yet is a seed, its height the
   // one its width implies, at each of the lowest red-run ends in its central column.
   {
-    int budget = 12;  // measure() calls for merged seeds per frame
+    int budget = 6;  // measure() calls for merged seeds per frame (12 read no more)
     merged_seed_ = true;
     // Seeds already tried: the same top blob over several bottom blobs (a striped box
     // is one blue blob per stripe) gives the same overlap and red-run end again.
-    int tried[12][3], ntried = 0;
+    int tried[6][3], ntried = 0;
     const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
     for (size_t ti = 0; ti < tops.size(); ++ti) {
       const Blob& T = tops[ti];
