@@ -704,6 +704,36 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     k /= std::max(1, nk);
     if (debug_) std::fprintf(stderr, "levels white %.2f black %.2f\n", w, k);
     if (w < 0.3 || w - k < 0.8) return reject(25);
+    // And neutral: the print's white rings are grey under any light, while a striped box
+    // or poster has coloured 'white' stripes (a blue box with black stripes read as ID
+    // 153, whose rings are a period of four). Per white ring, the column mean of the
+    // chroma (max - min of B, G, R) over the luma; the median of those is 0.08 on marks
+    // (max 0.22 in 2,000 reads with +-10 % white balance, far ones with JPEG's chroma
+    // bleeding in) and 0.64-0.90 on the blue-striped posters read as 153 in the 10,000
+    // frames. Over 0.45: not the print (it assumes a white-balanced camera).
+    double q[MarkSpec::kRings];
+    int nq = 0;
+    for (int i = 0; i < MarkSpec::kRings; ++i) {
+      if (c[i]) continue;
+      double sc = 0, sl = 0;
+      for (int cc = 0; cc < ncol; ++cc) {
+        const Column& col = cols[cc];
+        if (!col.valid) continue;
+        double u, vv;
+        cam.project_normalized(col.x_n, col.a + col.b * (r0 + (i + 0.5) * rh), &u, &vv);
+        const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(vv));
+        if (!(iu >= 0 && iv >= 0 && iu < W && iv < Hh)) continue;
+        const uint8_t* px = img->ptr<uint8_t>(iv) + 3 * iu;
+        sc += std::max({px[0], px[1], px[2]}) - std::min({px[0], px[1], px[2]});
+        sl += 0.114 * px[0] + 0.587 * px[1] + 0.299 * px[2];
+      }
+      if (sl > 0) q[nq++] = sc / sl;
+    }
+    if (nq > 0) {
+      std::nth_element(q, q + nq / 2, q + nq);
+      if (debug_) std::fprintf(stderr, "white chroma %.3f\n", q[nq / 2]);
+      if (q[nq / 2] > 0.45) return reject(29);
+    }
   }
   // Both halves of the face must agree on their own.
   {

@@ -130,6 +130,29 @@ def test_both_zones_merged_with_their_colours(det, bearing, azimuth):
     assert _box_close(d.box, t["box"], 3), (d.box, t["box"])
 
 
+def test_coloured_white_rings_are_no_mark(det, monkeypatch):
+    """A cylinder printed like mark 153 (rings of period four) but with light yellow for
+    white in the ring zone, as a box with black stripes looks: the code fits, the rings
+    are not the print's neutral white, and nothing is reported. The same mark in white
+    is. (Blue-and-black striped posters were read as 153 in the 10,000 frames.)"""
+    spec = fc.MarkSpec()
+    sc = R.Scene()
+    sc.robots = [R.place_robot(sc, 153, 2.0, 0.1, 1.0)]
+    img, _ = R.render(sc, spec)
+    assert [d.id for d in det.detect(img)] == [153]
+    tex = fc.mark_texture(spec, 153).astype(np.float32)
+    H = tex.shape[0]
+    z = spec.zones
+    r0 = z["top_colour"] + z["coarse_zone"] + z["guard_top"]  # the rings, not the guards
+    rows = slice(int(r0 * H) + 1, int((r0 + z["rings"] * z["ring"]) * H) - 1)
+    band = tex[rows]
+    white = band.min(axis=2) > 128
+    band[white] = (60, 230, 240)  # BGR: bright, not red or blue enough to be a zone
+    monkeypatch.setattr(R, "_texture", lambda spec_, rid: tex)
+    img, _ = R.render(sc, spec)
+    assert det.detect(img) == []
+
+
 def test_detection_box_is_the_cylinder(det):
     spec = fc.MarkSpec()
     sc = R.Scene()
