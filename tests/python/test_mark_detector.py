@@ -210,3 +210,21 @@ def test_cli_detect_json_and_annotate(tmp_path):
     assert (tmp_path / "a.png").exists()
     r = run("mark", "detect", str(tmp_path / "f.png"), "--camera", str(tmp_path / "none.yaml"))
     assert r.returncode == 2 and "none.yaml" in r.stderr
+
+
+def test_sweep_point_reports_accuracy_beyond_3_m():
+    """`formation mark evaluate` writes, per Fig. 7 sweep point, the distance error p95
+    that the plot shows at any distance (the summary's accuracy stops at 3 m)."""
+    from types import SimpleNamespace
+
+    st = E.Stats()
+    for k, err in enumerate([0.01, -0.02, 0.005]):
+        t = dict(id=k, distance=3.5, bearing=0.1 * k, azimuth=1.0, in_image=True, visible=1.0)
+        d = SimpleNamespace(id=k, distance=3.5 * (1 + err), bearing=0.1 * k, azimuth=1.0)
+        st.add([d], [t], 0.001)
+    st.add([], [dict(id=9, distance=3.6, bearing=0.5, azimuth=0.0, in_image=True, visible=1.0)], 0.001)
+    p = E.sweep_point(st)
+    assert p["point_eligible"] == 4 and p["point_detected"] == 3
+    assert p["point_dist_p95_pct"] == pytest.approx(np.percentile([1.0, 2.0, 0.5], 95))
+    assert p["point_dist_median_pct"] == pytest.approx(1.0)
+    assert "dist_p95" not in p  # nothing within 3 m

@@ -303,11 +303,23 @@ def main_evaluate(args):
     import json
 
     with open(os.path.join(args.out, "results.json"), "w") as f:
-        json.dump({"random": results, "distance_sweep": {k: [s.summary() for s in v] for k, v in dist_rows.items()},
+        json.dump({"random": results, "distance_sweep": {k: [sweep_point(s) for s in v] for k, v in dist_rows.items()},
                    "azimuth_sweep": {k: [s.summary() for s in v] for k, v in az_rows.items()},
                    "dists": dists.tolist(), "azimuths_deg": azs.tolist()}, f, indent=1, default=float)
     print(table)
     return 0
+
+
+def sweep_point(st):
+    """The summary of one sweep point, with what Fig. 7 (a) plots at any distance (the
+    summary's accuracy stops at 3 m): distance error p95 and median [%] and the number of
+    unoccluded marks in frame detected, over all of the point's marks."""
+    out = st.summary()
+    e = [abs(r["e_dist"]) * 100 for r in st.rows if r["found"]]
+    out.update(point_eligible=len(st.rows), point_detected=sum(r["found"] for r in st.rows),
+               point_dist_p95_pct=float(np.percentile(e, 95)) if e else float("nan"),
+               point_dist_median_pct=float(np.median(e)) if e else float("nan"))
+    return out
 
 
 def _plots(out, dists, dist_rows, azs, az_rows):
