@@ -690,8 +690,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // The code's white rings must read white, as white as the guards the samples were
   // normalised with (+1): a striped poster fits a codeword's shape with all its rings
   // dark (white rings near 0, black near -0.8); a mark's whites read 0.5-1 even at 4 m.
-  // White minus black >= 0.8 (was 0.9: single rings of ID 254 at 3 m read +-0.45 under
-  // blur; 3,000 cached rooms gained 12 reads within 4 m, no false or wrong one).
+  // White minus black >= 0.9: 0.8 gained 12 reads in 3,000 cached rooms (single rings
+  // of ID 254 at 3 m read +-0.45 under blur) but let a wrong ID through in the 10,000
+  // frames: a 4.0 m mark 177 registered a ring off read as 157 (margin 0.16, rms 0.196,
+  // white 0.41, black -0.42, its black start ring at +0.80).
   {
     const auto c = mark_rings(id);
     double w = 0, k = 0;
@@ -703,7 +705,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     w /= std::max(1, nw);
     k /= std::max(1, nk);
     if (debug_) std::fprintf(stderr, "levels white %.2f black %.2f\n", w, k);
-    if (w < 0.3 || w - k < 0.8) return reject(25);
+    if (w < 0.3 || w - k < 0.9) return reject(25);
     // And neutral: the print's white rings are grey under any light, while a striped box
     // or poster has coloured 'white' stripes (a blue box with black stripes read as ID
     // 153, whose rings are a period of four). Per white ring, the column mean of the
