@@ -883,6 +883,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // half crossing is the limb, in full-resolution luma and whatever the background. ---
   double gam = gamma;
   double d_w_luma = -1;  // the width distance from the luma limbs, when both were found
+  // The luma limbs (NaN where not found); the second pass below trusts them too.
   double luma_limb[2] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
   if (d > 1.02 * r) {
     const double dd = std::asin(r / d);
@@ -901,7 +902,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       const double width_px = 2.0 * std::tan(dd) * cam.fx;
       const double step = 0.25 / cam.fx;  // [rad] about a quarter pixel
       const int nstep = std::clamp(static_cast<int>((3.0 + 0.25 * width_px) / 0.25), 8, 120);
-      double limb[2] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
+      double* limb = luma_limb;
       for (int k = 0; k < 2; ++k) {
         const double out_sign = k == 0 ? -1.0 : 1.0;
         const double th0 = gamma + out_sign * dd;
@@ -962,8 +963,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             break;
           }
       }
-      luma_limb[0] = limb[0];
-      luma_limb[1] = limb[1];
       bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
       if (hl && hr) {
         const double dl = 0.5 * (limb[1] - limb[0]);
@@ -1288,17 +1287,17 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   // stretch of such an overlap that no detection covers yet is a seed, its height the
   // one its width implies, at each of the lowest red-run ends in its central column.
   {
-    int budget = 6;  // measure() calls for merged seeds per frame (12 read no more)
+    constexpr int kMergedSeeds = 6;  // measure() calls for merged seeds per frame (12 read no more)
     merged_seed_ = true;
     // Seeds already tried: the same top blob over several bottom blobs (a striped box
     // is one blue blob per stripe) gives the same overlap and red-run end again.
-    int tried[6][3], ntried = 0;
+    int tried[kMergedSeeds][3], ntried = 0;
     const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
     for (size_t ti = 0; ti < tops.size(); ++ti) {
       const Blob& T = tops[ti];
       for (size_t j = 0; j < bottoms.size(); ++j) {
         const Blob& B = bottoms[j];
-        if (budget <= 0) break;
+        if (ntried >= kMergedSeeds) break;
         if (pair_measured[ti * bottoms.size() + j]) continue;  // a regular pair, measured above
         int x0 = std::max(T.x0, B.x0), x1 = std::min(T.x1, B.x1);
         if (x1 - x0 < 8 || B.y1 <= T.y0 + 8) continue;
@@ -1324,7 +1323,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
           if (red && !in_run) ends[ne++] = v + 1;
           in_run = red;
         }
-        for (int e = 0; e < ne && budget > 0; ++e) {
+        for (int e = 0; e < ne && ntried < kMergedSeeds; ++e) {
           Blob Tm = T, Bm = B;
           Tm.x0 = Bm.x0 = x0;
           Tm.x1 = Bm.x1 = x1;
@@ -1343,7 +1342,6 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
           if (seen) continue;
           tried[ntried][0] = x0, tried[ntried][1] = x1, tried[ntried][2] = ends[e];
           ++ntried;
-          --budget;
           Detection det;
           if (measure(Tm, Bm, det)) {
             cand.push_back(det);
