@@ -213,18 +213,27 @@ AzimuthDesign parse_azimuth_design(const std::string& name) {
 double fine_fraction(const MarkSpec& s, double a) noexcept {
   if (s.azimuth_design == AzimuthDesign::Triangle) return coarse_fraction(s, a);
   if (s.azimuth_design == AzimuthDesign::Coded) {
+    // Every slope starts at a multiple of 7.5 deg: the slope of a 7.5 deg cell is a table
+    // lookup (the detector's azimuth fit calls this ~10^4 times per mark).
+    struct Cells {
+      int slope[48];
+      double start[16];
+      Cells() {
+        double st = 0;
+        for (int i = 0, c = 0; i < 16; ++i) {
+          start[i] = st;
+          for (int k = 0; k < static_cast<int>(kCodedSlopes[i] / 7.5); ++k) slope[c++] = i;
+          st += kCodedSlopes[i];
+        }
+      }
+    };
+    static const Cells cells;
     double deg = a * (360.0 / kTau);
     deg -= 360.0 * std::floor(deg / 360.0);
-    double start = 0;
-    for (int i = 0; i < 16; ++i) {
-      const double len = kCodedSlopes[i];
-      if (deg < start + len || i == 15) {
-        const double t = std::clamp((deg - start) / len, 0.0, 1.0);
-        const double tri = i % 2 == 0 ? t : 1.0 - t;
-        return s.edge_margin + (1.0 - 2.0 * s.edge_margin) * tri;
-      }
-      start += len;
-    }
+    const int i = cells.slope[std::clamp(static_cast<int>(deg / 7.5), 0, 47)];
+    const double t = std::clamp((deg - cells.start[i]) / kCodedSlopes[i], 0.0, 1.0);
+    const double tri = i % 2 == 0 ? t : 1.0 - t;
+    return s.edge_margin + (1.0 - 2.0 * s.edge_margin) * tri;
   }
   double t = s.fine_periods * a / kTau;
   t -= std::floor(t);
