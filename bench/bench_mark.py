@@ -3,12 +3,14 @@
 Renders N random rooms (0-4 marks, clutter, noise 3, blur 0.6, JPEG), then times
 formation_cpp.MarkDetector and pupil-apriltags (tag36h11, decimate 2, nthreads 1) on
 exactly those frames, and a four-camera tick (four frames in a row). Prints the figures
-and the ratio; asserts nothing. Usage:
+and the ratio; asserts nothing. The process is pinned to one CPU (both detectors are
+single-threaded, and OpenCV or a BLAS cannot borrow the other core). Usage:
 
     PYTHONPATH=build/mark/cpp/bindings:python .venv/bin/python bench/bench_mark.py --frames 200
 """
 
 import argparse
+import os
 import time
 
 import cv2
@@ -24,7 +26,14 @@ def main():
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--cpu", type=int, default=None, help="CPU to pin to (default: the first allowed)")
     args = ap.parse_args()
+    allowed = sorted(os.sched_getaffinity(0))
+    cpu = allowed[0] if args.cpu is None else args.cpu
+    if cpu not in allowed:
+        raise SystemExit(f"bench_mark: --cpu {cpu}: not one of this process's CPUs {allowed}")
+    os.sched_setaffinity(0, {cpu})
+    print(f"pinned to CPU {cpu} (of {len(allowed)})")
     spec = fc.MarkSpec()
     rng = np.random.default_rng(args.seed)
     cam = R.CameraModel()

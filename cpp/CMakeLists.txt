@@ -1,5 +1,5 @@
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)  # imgproc: the tests
 
 # The core knows nothing of Python, serial ports or DDS (see STYLE.md).
 add_library(formation_core STATIC
@@ -7,7 +7,7 @@ add_library(formation_core STATIC
   src/geometry.cpp
   src/controller.cpp
   src/controller_kernel_generic.cpp
-  src/camera.cpp src/mark.cpp src/detector.cpp
+  src/camera.cpp src/mark.cpp src/detector.cpp src/colour_blobs.cpp
 )
 add_library(formation::core ALIAS formation_core)
 # The controller's candidate loop is built for three instruction sets on x86-64 and chosen
@@ -26,6 +26,6 @@ set_source_files_properties(src/controller_kernel_generic.cpp PROPERTIES COMPILE
 target_include_directories(formation_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 # Link only the OpenCV modules in use (FIELD_NOTES: not ${OpenCV_LIBS}).
-target_link_libraries(formation_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc)
+target_link_libraries(formation_core PUBLIC Eigen3::Eigen opencv_core)
 target_compile_options(formation_core PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -O3 -fno-math-errno -fno-trapping-math>)

@@ -9,10 +9,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 
-#include <opencv2/imgproc.hpp>
-
+#include "colour_blobs.hpp"
 #include "formation/types.hpp"
 
 namespace formation {
@@ -69,7 +69,10 @@ struct MarkDetector::Impl {
   MarkSpec spec;
   DetectorConfig cfg;
   double last_time = 0;
-  cv::Mat mask_top, mask_bottom, labels, stats, centroids;
+  cv::Mat mask_top, mask_bottom;
+  detail::BlobLabeller labeller_;
+  std::vector<detail::BlobStats> blob_stats_;
+  cv::Mat planes_[3];  // classify(): the image's B, G and R planes
   std::vector<Blob> tops, bottoms;
   std::vector<char> used_bottom;
   std::vector<char> pair_measured;  // [top * bottoms + bottom]: measured as a regular pair
@@ -82,20 +85,28 @@ struct MarkDetector::Impl {
 
   std::vector<std::array<uint8_t, MarkSpec::kRings>> codebook_;
   static constexpr int kAlphas = 4;  // blur leak 0, 0.1, 0.2, 0.3 into each neighbour ring
+  static constexpr double kAlphaStep = 0.1;
   struct Model {
     double pred[MarkSpec::kRings];
     double sp, spp, inv_den;
   };
   std::vector<Model> models_;
+  static constexpr int kLoRings = 7;  // decode tables: rings 0-6 and 7-12
+  std::vector<uint16_t> code_mask_;  // bit k: ring k of the codeword is black
   int best_alpha_ = 0;
 
   Impl(const Camera& c, const MarkSpec& s, const DetectorConfig& k) : cam(c), spec(s), cfg(k) {
-    for (int id = 0; id <= MarkSpec::kMaxId; ++id) codebook_.push_back(mark_rings(id));
+    for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
+      codebook_.push_back(mark_rings(id));
+      uint16_t mask = 0;
+      for (int k = 0; k < MarkSpec::kRings; ++k) mask |= static_cast<uint16_t>(codebook_.back()[k] ? 1u << k : 0u);
+      code_mask_.push_back(mask);
+    }
     // Predicted normalised ring samples of every codeword for a few blur leak levels.
     models_.resize(codebook_.size() * kAlphas);
     for (size_t id = 0; id < codebook_.size(); ++id)
       for (int ai = 0; ai < kAlphas; ++ai) {
-        const double alpha = 0.1 * ai;
+        const double alpha = kAlphaStep * ai;
         const auto& c = codebook_[id];
         Model& m = models_[id * kAlphas + ai];
         double sp = 0, spp = 0;
@@ -140,18 +151,17 @@ struct MarkDetector::Impl {
 
   void find_blobs(const cv::Mat& mask, std::vector<Blob>& out) {
     out.clear();
-    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
-    for (int i = 1; i < n; ++i) {
-      const int* s = stats.ptr<int>(i);
-      if (s[cv::CC_STAT_AREA] < 3) continue;
+    labeller_.label(mask, blob_stats_);
+    for (const detail::BlobStats& st : blob_stats_) {
+      if (st.area < 3) continue;
       Blob b;
-      b.x0 = 2 * s[cv::CC_STAT_LEFT];
-      b.x1 = 2 * (s[cv::CC_STAT_LEFT] + s[cv::CC_STAT_WIDTH]);
-      b.y0 = s[cv::CC_STAT_TOP];
-      b.y1 = s[cv::CC_STAT_TOP] + s[cv::CC_STAT_HEIGHT];
-      b.area = s[cv::CC_STAT_AREA];
-      b.cx = 2 * centroids.at<double>(i, 0) + 0.5;
-      b.cy = centroids.at<double>(i, 1);
+      b.x0 = 2 * st.x0;  // the masks hold every other column
+      b.x1 = 2 * st.x1;
+      b.y0 = st.y0;
+      b.y1 = st.y1;
+      b.area = st.area;
+      b.cx = 2 * st.cx + 0.5;
+      b.cy = st.cy;
       out.push_back(b);
     }
     // A cluttered frame can hold hundreds of specks: keep the largest 64 (raster order
@@ -171,22 +181,36 @@ struct MarkDetector::Impl {
     mask_bottom.create(H, W2, CV_8U);
     const int min_chroma = cfg.min_chroma;
     const int dom = static_cast<int>(cfg.min_dominance * 256);
-    for (int y = 0; y < H; ++y) {
-      const uint8_t* p = bgr.ptr<uint8_t>(y);
-      uint8_t* mt = mask_top.ptr<uint8_t>(y);
-      uint8_t* mb = mask_bottom.ptr<uint8_t>(y);
-      for (int x = 0; x < W2; ++x, p += 6) {
-        const int b = p[0], g = p[1], r = p[2];
-        const int mx = std::max(b, std::max(g, r)), mn = std::min(b, std::min(g, r));
-        const int chroma = mx - mn;
-        uint8_t t = 0, u = 0;
-        if (chroma >= min_chroma && chroma * 2 >= mx) {  // saturated: chroma >= 50 % of max
-          if (r == mx) t = ((r - std::max(g, b)) * 256 >= dom * chroma) ? 255 : 0;
-          else if (b == mx) u = ((b - std::max(g, r)) * 256 >= dom * chroma) ? 255 : 0;
+    // A pixel is a colour zone's when saturated (chroma >= min_chroma and >= 50 % of its
+    // max) and its channel dominates: (r - max(g, b)) * 256 >= dom * chroma for the top
+    // zone (red is the max), the same with blue for the bottom one.
+    if (min_chroma < 0 || min_chroma > 256 || dom < 0 || dom > 256) {  // outside uint16 range
+      for (int y = 0; y < H; ++y) {
+        const uint8_t* p = bgr.ptr<uint8_t>(y);
+        uint8_t* mt = mask_top.ptr<uint8_t>(y);
+        uint8_t* mb = mask_bottom.ptr<uint8_t>(y);
+        for (int x = 0; x < W2; ++x, p += 6) {
+          const int b = p[0], g = p[1], r = p[2];
+          const int mx = std::max(b, std::max(g, r)), mn = std::min(b, std::min(g, r));
+          const int chroma = mx - mn;
+          uint8_t t = 0, u = 0;
+          if (chroma >= min_chroma && chroma * 2 >= mx) {
+            if (r == mx) t = ((r - std::max(g, b)) * 256 >= dom * chroma) ? 255 : 0;
+            else if (b == mx) u = ((b - std::max(g, r)) * 256 >= dom * chroma) ? 255 : 0;
+          }
+          mt[x] = t;
+          mb[x] = u;
         }
-        mt[x] = t;
-        mb[x] = u;
       }
+      return;
+    }
+    // The same test branch-free on the channel planes (cv::split is SIMD), in 16-bit lanes
+    // the compiler vectorises: every product fits 16 bits.
+    cv::split(bgr, planes_);
+    const uint16_t minc = static_cast<uint16_t>(min_chroma), dm = static_cast<uint16_t>(dom);
+    for (int y = 0; y < H; ++y) {
+      detail::classify_row(planes_[0].ptr<uint8_t>(y), planes_[1].ptr<uint8_t>(y), planes_[2].ptr<uint8_t>(y),
+                   mask_top.ptr<uint8_t>(y), mask_bottom.ptr<uint8_t>(y), W2, minc, dm);
     }
   }
 
@@ -609,15 +633,36 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       sv += vv[k];
       svv += vv[k] * vv[k];
     }
+    // sum_k v_k pred_k = sv - 2 (1 - 2 alpha) B - 2 alpha N, where B sums the samples over
+    // the codeword's black rings and N sums each black ring's neighbours' samples: both
+    // from tables over the code's upper and lower ring halves (4 lookups per codeword
+    // instead of 13 products per codeword and leak level).
+    double tb_lo[1 << kLoRings], tb_hi[1 << (n - kLoRings)], tn_lo[1 << kLoRings], tn_hi[1 << (n - kLoRings)];
+    double w[n];
+    for (int k = 0; k < n; ++k) w[k] = (k > 0 ? vv[k - 1] : 0.0) + (k + 1 < n ? vv[k + 1] : 0.0);
+    tb_lo[0] = tn_lo[0] = tb_hi[0] = tn_hi[0] = 0;
+    for (int m = 1; m < (1 << kLoRings); ++m) {
+      const int k = __builtin_ctz(m);
+      tb_lo[m] = tb_lo[m & (m - 1)] + vv[k];
+      tn_lo[m] = tn_lo[m & (m - 1)] + w[k];
+    }
+    for (int m = 1; m < (1 << (n - kLoRings)); ++m) {
+      const int k = kLoRings + __builtin_ctz(m);
+      tb_hi[m] = tb_hi[m & (m - 1)] + vv[k];
+      tn_hi[m] = tn_hi[m & (m - 1)] + w[k];
+    }
     double best = 1e18, second = 1e18;
     int best_id = -1;
     for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
       double id_best = 1e18;
       int id_alpha = 0;
+      const uint16_t mask = code_mask_[id];
+      const int lo = mask & ((1 << kLoRings) - 1), hi = mask >> kLoRings;
+      const double sb = tb_lo[lo] + tb_hi[hi], sn = tn_lo[lo] + tn_hi[hi];
       for (int ai = 0; ai < kAlphas; ++ai) {
         const Model& mdl = models_[id * kAlphas + ai];
-        double svp = 0;
-        for (int k = 0; k < n; ++k) svp += vv[k] * mdl.pred[k];
+        const double alpha = kAlphaStep * ai;
+        const double svp = sv - 2.0 * (1.0 - 2.0 * alpha) * sb - 2.0 * alpha * sn;
         // Least squares v ~ g * pred + o, with the gain and offset held near the levels
         // the samples were normalised with (white +1, black -1): a free fit lets a
         // codeword with a few matching rings explain a clean read almost as well as

@@ -6,7 +6,9 @@ file(GLOB formation_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/t
 foreach(src ${formation_test_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE formation::core GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE formation::core opencv_imgproc GTest::gtest GTest::gtest_main)
+  # The detector's internal kernels (cpp/src/colour_blobs.hpp) are tested directly.
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
   target_compile_definitions(${name} PRIVATE
     FORMATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
