@@ -10,7 +10,6 @@ single-threaded, and OpenCV or a BLAS cannot borrow the other core). Usage:
 """
 
 import argparse
-import os
 import time
 
 import cv2
@@ -28,12 +27,11 @@ def main():
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--cpu", type=int, default=None, help="CPU to pin to (default: the first allowed)")
     args = ap.parse_args()
-    allowed = sorted(os.sched_getaffinity(0))
-    cpu = allowed[0] if args.cpu is None else args.cpu
-    if cpu not in allowed:
-        raise SystemExit(f"bench_mark: --cpu {cpu}: not one of this process's CPUs {allowed}")
-    os.sched_setaffinity(0, {cpu})
-    print(f"pinned to CPU {cpu} (of {len(allowed)})")
+    try:
+        cpu = E.pin_one_cpu(args.cpu)
+    except ValueError as e:
+        raise SystemExit(f"bench_mark: --cpu: {e}")
+    print(f"pinned to CPU {cpu}")
     spec = fc.MarkSpec()
     rng = np.random.default_rng(args.seed)
     cam = R.CameraModel()

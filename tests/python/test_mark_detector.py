@@ -228,3 +228,33 @@ def test_sweep_point_reports_accuracy_beyond_3_m():
     assert p["point_dist_p95_pct"] == pytest.approx(np.percentile([1.0, 2.0, 0.5], 95))
     assert p["point_dist_median_pct"] == pytest.approx(1.0)
     assert "dist_p95" not in p  # nothing within 3 m
+
+
+ONE_THREAD_PROBE = r"""
+import os, sys, numpy as np
+import formation_cpp as fc
+from formation import render as R
+from formation.mark import evaluate as E
+spec = fc.MarkSpec()
+rng = np.random.default_rng(4)
+imgs = [R.render(R.random_scene(rng, spec, n_robots=3), spec)[0] for _ in range(3)]
+det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
+before = len(os.listdir("/proc/self/task"))
+for img in imgs:
+    det.detect(img)
+print(before, len(os.listdir("/proc/self/task")), E.pin_one_cpu(), sorted(os.sched_getaffinity(0)))
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_detector_starts_no_threads_and_timing_pins_one_cpu():
+    """The detector is one core's work: it starts no threads (OpenCV's parallel labelling
+    did, and its times borrowed the second core); evaluate pins itself to one CPU."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    r = subprocess.run([sys.executable, "-c", ONE_THREAD_PROBE], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    before, after, cpu, affinity = r.stdout.split(maxsplit=3)
+    assert int(after) == int(before)
+    assert affinity.strip() == f"[{cpu}]"
+    with pytest.raises(ValueError, match="cpu 100000"):
+        E.pin_one_cpu(100000)

@@ -221,6 +221,20 @@ def run_set(scenes, spec, which, cam_fc=None, tag_size=0.15):
     return st
 
 
+def pin_one_cpu(cpu=None):
+    """Pin this process (and the threads it starts from now on) to one CPU, the first it
+    may use unless `cpu` is given, and return it: the detectors' times are one core's, and
+    no library (OpenCV, a BLAS) can borrow another. Raises ValueError for a CPU it may not use."""
+    import os
+
+    allowed = sorted(os.sched_getaffinity(0))
+    cpu = allowed[0] if cpu is None else cpu
+    if cpu not in allowed:
+        raise ValueError(f"cpu {cpu}: not one of this process's CPUs {allowed}")
+    os.sched_setaffinity(0, {cpu})
+    return cpu
+
+
 def main_evaluate(args):
     """`formation mark evaluate`: Fig. 7 sweeps for both designs and AprilTag, random
     scenes, timing side by side; plots and a markdown table in args.out."""
@@ -229,6 +243,7 @@ def main_evaluate(args):
     import formation_cpp as fc
 
     os.makedirs(args.out, exist_ok=True)
+    print(f"timing on one CPU: pinned to CPU {pin_one_cpu()}", flush=True)
     designs = [d for d in args.designs.split(",") if d]
     specs = {d: fc.MarkSpec(azimuth_design=d) for d in designs}
     use_tag = not args.no_apriltag
@@ -390,5 +405,5 @@ def _table(results, dist_rows, dists):
     if "same_frames_ms" in results:
         t = results["same_frames_ms"]
         lines.append("")
-        lines.append(f"Same frames: mark {t['mark']:.2f} ms, AprilTag {t['apriltag']:.2f} ms, ratio {t['ratio']:.2f}.")
+        lines.append(f"Same frames, one CPU: mark {t['mark']:.2f} ms, AprilTag {t['apriltag']:.2f} ms, ratio {t['ratio']:.2f}.")
     return "\n".join(lines) + "\n"
