@@ -94,6 +94,22 @@ struct MarkDetector::Impl {
   static constexpr int kLoRings = 7;  // decode tables: rings 0-6 and 7-12
   std::vector<uint16_t> code_mask_;  // bit k: ring k of the codeword is black
   int best_alpha_ = 0;
+  // The far-mark ring model (section 5): a pixel row's response to the print above an
+  // image row y is edge_cdf(row - y), the integral of a 1 px box (the pixel) blurred by
+  // a Gaussian; tabulated for a few blur levels over +-kEdgeHalf px in 1/kEdgeSteps px.
+  static constexpr int kSigmas = 4;
+  static constexpr double kSigmaPx[kSigmas] = {0.4, 0.55, 0.7, 0.85};
+  static constexpr double kEdgeHalf = 4.5;
+  static constexpr int kEdgeSteps = 64;
+  std::vector<double> edge_cdf_[kSigmas];
+  double edge_cdf(int si, double x) const {
+    if (x <= -kEdgeHalf) return 0.0;
+    if (x >= kEdgeHalf) return 1.0;
+    const double t = (x + kEdgeHalf) * kEdgeSteps;
+    const int i = static_cast<int>(t);
+    const double* e = edge_cdf_[si].data();
+    return e[i] + (t - i) * (e[i + 1] - e[i]);
+  }
 
   Impl(const Camera& c, const MarkSpec& s, const DetectorConfig& k) : cam(c), spec(s), cfg(k) {
     for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
@@ -121,6 +137,17 @@ struct MarkDetector::Impl {
         const double den = MarkSpec::kRings * spp - sp * sp;
         m.inv_den = den > 1e-9 ? 1.0 / den : 0.0;
       }
+    // Box (-1/2, 1/2) * N(0, sigma): its CDF at x is sigma (psi((x + 1/2) / sigma) -
+    // psi((x - 1/2) / sigma)), psi(z) = z Phi(z) + phi(z).
+    for (int si = 0; si < kSigmas; ++si) {
+      const double sg = kSigmaPx[si];
+      auto psi = [](double z) { return z * 0.5 * std::erfc(-z / std::sqrt(2.0)) + std::exp(-0.5 * z * z) / std::sqrt(2.0 * kPi); };
+      edge_cdf_[si].resize(2 * static_cast<int>(kEdgeHalf * kEdgeSteps) + 2);
+      for (size_t i = 0; i < edge_cdf_[si].size(); ++i) {
+        const double x = -kEdgeHalf + static_cast<double>(i) / kEdgeSteps;
+        edge_cdf_[si][i] = sg * (psi((x + 0.5) / sg) - psi((x - 0.5) / sg));
+      }
+    }
     cols.resize(kMaxColumns);
     tops.reserve(64);
     bottoms.reserve(64);
@@ -693,6 +720,138 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     *margin = std::sqrt(second / n) - std::sqrt(best / n);
     return best_id;
   };
+  // The far-mark model (see its use below): at the current registration and shifted by
+  // +-0.08 ring, each codeword's best fit over the blur levels; the best codeword over
+  // all, and its margin to the best other one at any of the three.
+  auto decode_far = [&](int* out_id, double* out_margin, double* out_rms) {
+    constexpr int n = MarkSpec::kRings;
+    constexpr int kHi = n - kLoRings;
+    // The region above the guard is the dark top colour when there is no coarse zone
+    // (luma about 0.8 of the way from white to black); else the coarse zone's always-white
+    // margin, like the fine zone's below the rings.
+    const double d_above = s.coarse_zone > 0 ? 0.0 : 0.8;
+    struct Reg { int id; double r1, r2; };
+    Reg regs[3];
+    int nr = 0;
+    double id_best[MarkSpec::kMaxId + 1];
+    for (int si = -1; si <= 1; ++si) {
+      const double sh = 0.08 * si;
+      double vv[n];
+      if (read_rings(sh, 1.0, vv, 0, ncol) == 0) continue;
+      auto mapY = [&](double Y) { return Y + sh * rh; };
+      // W[b][k][j]: coverage of read k by ring j (j = n: the region above the guard),
+      // averaged over four of the columns the reads come from, spread over the face.
+      double W[kSigmas][n][n + 1] = {};
+      int nw = 0;
+      const int stride = std::max(1, ncol / 4);
+      for (int c = 0; c < ncol; c += stride) {
+        const Column& col = cols[c];
+        if (!col.valid || std::abs(col.psi) > 0.8) continue;
+        bool inside = true;
+        for (int k = 0; k < n && inside; ++k) inside = !std::isnan(lum_at(col, mapY(r0 + (k + 0.5) * rh)));
+        if (!inside) continue;
+        // Image rows along this line: linear over the ring zone (a far mark is ~25 px).
+        const double Ya = mapY(r0 - s.guard_top), Yb = mapY(r1);
+        double ua, va, ub, vb;
+        cam.project_normalized(col.x_n, col.a + col.b * Ya, &ua, &va);
+        cam.project_normalized(col.x_n, col.a + col.b * Yb, &ub, &vb);
+        const double dv = (vb - va) / (Yb - Ya);
+        double edge[n + 1];
+        for (int j = 0; j <= n; ++j) edge[j] = va + (mapY(r0 + j * rh) - Ya) * dv;
+        for (int k = 0; k < n; ++k) {
+          const double vk = va + (mapY(r0 + (k + 0.5) * rh) - Ya) * dv;
+          const int row0 = static_cast<int>(std::floor(vk));
+          const double f = vk - row0;
+          const int j0 = std::max(0, k - 3), j1 = std::min(n - 1, k + 3);  // kEdgeHalf reaches ~3 rings
+          for (int b = 0; b < kSigmas; ++b)
+            for (int rr = 0; rr < 2; ++rr) {
+              const double w = rr ? f : 1.0 - f, row = row0 + rr;
+              for (int j = j0; j <= j1; ++j) W[b][k][j] += w * (edge_cdf(b, row - edge[j]) - edge_cdf(b, row - edge[j + 1]));
+              W[b][k][n] += w * (1.0 - edge_cdf(b, row - va));
+            }
+        }
+        ++nw;
+      }
+      if (nw == 0) continue;
+      double sv = 0, svv = 0;
+      for (int k = 0; k < n; ++k) {
+        sv += vv[k];
+        svv += vv[k] * vv[k];
+      }
+      for (double& x : id_best) x = 1e18;
+      for (int b = 0; b < kSigmas; ++b) {
+        // Read k predicts pred_k = base_k - L_k(lo) - H_k(hi): base from the region
+        // above, L and H twice the coverage by the black rings of the code's upper
+        // (0-6) and lower (7-12) halves. The sums the fit needs come from per-half tables;
+        // only L_k H_k couples the halves, and only where both reach (k = 4..9).
+        constexpr int kLo = 1 << kLoRings, kHiN = 1 << kHi;
+        constexpr int kc0 = kLoRings - 3, kc1 = kLoRings + 2;  // rings 3 away: W's reach
+        double L[kLo][n], H[kHiN][n], base[n];
+        double sL[kLo], vL[kLo], aL[kLo], sH[kHiN], vH[kHiN], aH[kHiN];
+        double sb = 0, vb = 0, bb = 0;
+        for (int k = 0; k < n; ++k) {
+          for (int j = 0; j <= n; ++j) W[b][k][j] /= nw;
+          base[k] = 1.0 - 2.0 * d_above * W[b][k][n];
+          sb += base[k];
+          vb += vv[k] * base[k];
+          bb += base[k] * base[k];
+          L[0][k] = H[0][k] = 0;
+        }
+        for (int m = 1; m < kLo; ++m)
+          for (int k = 0; k < n; ++k) L[m][k] = L[m & (m - 1)][k] + 2.0 * W[b][k][__builtin_ctz(m)];
+        for (int m = 1; m < kHiN; ++m)
+          for (int k = 0; k < n; ++k) H[m][k] = H[m & (m - 1)][k] + 2.0 * W[b][k][kLoRings + __builtin_ctz(m)];
+        auto sums = [&](const double* X, double* sx, double* vx, double* ax) {
+          *sx = *vx = *ax = 0;
+          for (int k = 0; k < n; ++k) {
+            *sx += X[k];
+            *vx += vv[k] * X[k];
+            *ax += X[k] * X[k] - 2.0 * base[k] * X[k];
+          }
+        };
+        for (int m = 0; m < kLo; ++m) sums(L[m], &sL[m], &vL[m], &aL[m]);
+        for (int m = 0; m < kHiN; ++m) sums(H[m], &sH[m], &vH[m], &aH[m]);
+        for (int cid = 0; cid <= MarkSpec::kMaxId; ++cid) {
+          const int lo = code_mask_[cid] & (kLo - 1), hi = code_mask_[cid] >> kLoRings;
+          double cross = 0;
+          for (int k = kc0; k <= kc1; ++k) cross += L[lo][k] * H[hi][k];
+          const double sp = sb - sL[lo] - sH[hi];
+          const double svp = vb - vL[lo] - vH[hi];
+          const double spp = bb + aL[lo] + aH[hi] + 2.0 * cross;
+          const double den = n * spp - sp * sp;
+          if (den < 1e-9) continue;
+          // The same bounded gain and offset fit as decode().
+          double g = (n * svp - sp * sv) / den;
+          if (g <= 0.05) continue;
+          g = std::clamp(g, 0.5, 1.5);
+          const double o = std::clamp((sv - g * sp) / n, -0.4, 0.4);
+          const double res = (svv - 2 * g * svp - 2 * o * sv + g * g * spp + 2 * g * o * sp + n * o * o) / (g * g);
+          id_best[cid] = std::min(id_best[cid], std::max(0.0, res));
+        }
+      }
+      Reg rg{-1, 1e9, 1e9};
+      for (int cid = 0; cid <= MarkSpec::kMaxId; ++cid) {
+        const double r = std::sqrt(id_best[cid] / n);
+        if (r < rg.r1) {
+          rg.r2 = rg.r1;
+          rg.r1 = r;
+          rg.id = cid;
+        } else if (r < rg.r2) {
+          rg.r2 = r;
+        }
+      }
+      if (rg.id >= 0) regs[nr++] = rg;
+    }
+    int bi = -1;
+    for (int i = 0; i < nr; ++i)
+      if (bi < 0 || regs[i].r1 < regs[bi].r1) bi = i;
+    if (bi < 0) return;
+    double second = 1e9;
+    for (int i = 0; i < nr; ++i) second = std::min(second, regs[i].id != regs[bi].id ? regs[i].r1 : regs[i].r2);
+    *out_id = regs[bi].id;
+    *out_margin = second - regs[bi].r1;
+    *out_rms = regs[bi].r1;
+  };
   read_rings(0.0, 1.0, v, 0, ncol);
   double margin = 0, rms = 0;
   int id = decode(v, &margin, &rms);
@@ -731,7 +890,30 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     for (double x : v) std::fprintf(stderr, " %.2f", x);
     std::fprintf(stderr, "\n");
   }
-  if (id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) return reject(10);
+  if (height_px * s.ring < 2.5) {
+    // Far marks: a second model must agree. Under 2.5 px a ring's read depends on where
+    // it falls on the pixel rows (centred on a row it keeps its contrast, across two it
+    // loses half), which the uniform leak above cannot follow: it leaves rms ~0.1 and
+    // margins of 0.08-0.12 on right reads. This model predicts each read from the rings'
+    // coverage of the two rows it is interpolated from, under 1 px pixels and a Gaussian
+    // blur (kSigmaPx), at the registration and +-0.08 ring: rms 0.04 and twice the margin
+    // (0.44 against 0.22 on a 2.65 m mark). It fits clutter better too (alone, it passed
+    // 57 non-mark candidates at min_id_margin where the leak model passed 33), so neither
+    // decides alone: a far read needs both on the same codeword, this one's margin >=
+    // min_id_margin and the leak model's >= half of it (with 15 registrations: 12 such
+    // candidates; on 3,000 cached rooms 3,228 marks read instead of 3,215).
+    if (id < 0 || margin < 0.5 * cfg.min_id_margin || rms > cfg.max_id_rms) return reject(10);
+    int far_id = -1;
+    double far_margin = 0, far_rms = 0;
+    decode_far(&far_id, &far_margin, &far_rms);
+    if (debug_) std::fprintf(stderr, "far model id=%d margin=%.3f rms=%.3f\n", far_id, far_margin, far_rms);
+    if (far_id != id || far_margin < cfg.min_id_margin || far_rms > cfg.max_id_rms) return reject(10);
+    // The registration, and the margin the later checks use, stay the leak model's: the
+    // far model's best registration is loosely held by long runs of one colour (a 2.7 m
+    // mark 213 folded to it read 3.7 % near and 130 deg off in azimuth).
+  } else if (id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) {
+    return reject(10);
+  }
   // The code's white rings must read white, as white as the guards the samples were
   // normalised with (+1): a striped poster fits a codeword's shape with all its rings
   // dark (white rings near 0, black near -0.8); a mark's whites read 0.5-1 even at 4 m.
