@@ -258,3 +258,26 @@ def test_detector_starts_no_threads_and_timing_pins_one_cpu():
     assert affinity.strip() == f"[{cpu}]"
     with pytest.raises(ValueError, match="cpu 100000"):
         E.pin_one_cpu(100000)
+
+
+def test_far_marks_read_with_both_ring_models():
+    """Marks at 3.3-3.9 m (a ring is 1.3-1.5 px): most are read, none with a wrong ID.
+    Far reads need the leak and the phase-aware ring model to agree (docs/mark.md,
+    section 5); a model that stopped agreeing would lose all of them (42 marks in view:
+    34-40 read on three seeds)."""
+    spec = fc.MarkSpec()
+    rng = np.random.default_rng(31)
+    det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
+    read = seen = 0
+    for _ in range(16):
+        sc = E.sweep_scene(rng, spec, float(rng.uniform(3.3, 3.9)), float(rng.uniform(0, 2 * math.pi)))
+        for img, truth in R.render_looks(sc, spec, rng, 3):
+            pairs, unmatched = E.match(det.detect(img), truth)
+            assert not unmatched
+            assert all(d.id == t["id"] for d, t in pairs)
+            for t in truth:
+                if t["in_image"] and t["visible"] >= 0.999:
+                    seen += 1
+                    read += any(tt is t for _, tt in pairs)
+    assert seen >= 30
+    assert read >= 0.7 * seen
