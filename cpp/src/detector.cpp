@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <string>
 
 #include "colour_blobs.hpp"
 #include "formation/types.hpp"
@@ -209,35 +210,14 @@ struct MarkDetector::Impl {
     const int min_chroma = cfg.min_chroma;
     const int dom = static_cast<int>(cfg.min_dominance * 256);
     // A pixel is a colour zone's when saturated (chroma >= min_chroma and >= 50 % of its
-    // max) and its channel dominates: (r - max(g, b)) * 256 >= dom * chroma for the top
-    // zone (red is the max), the same with blue for the bottom one.
-    if (min_chroma < 0 || min_chroma > 256 || dom < 0 || dom > 256) {  // outside uint16 range
-      for (int y = 0; y < H; ++y) {
-        const uint8_t* p = bgr.ptr<uint8_t>(y);
-        uint8_t* mt = mask_top.ptr<uint8_t>(y);
-        uint8_t* mb = mask_bottom.ptr<uint8_t>(y);
-        for (int x = 0; x < W2; ++x, p += 6) {
-          const int b = p[0], g = p[1], r = p[2];
-          const int mx = std::max(b, std::max(g, r)), mn = std::min(b, std::min(g, r));
-          const int chroma = mx - mn;
-          uint8_t t = 0, u = 0;
-          if (chroma >= min_chroma && chroma * 2 >= mx) {
-            if (r == mx) t = ((r - std::max(g, b)) * 256 >= dom * chroma) ? 255 : 0;
-            else if (b == mx) u = ((b - std::max(g, r)) * 256 >= dom * chroma) ? 255 : 0;
-          }
-          mt[x] = t;
-          mb[x] = u;
-        }
-      }
-      return;
-    }
-    // The same test branch-free on the channel planes (cv::split is SIMD), in 16-bit lanes
-    // the compiler vectorises: every product fits 16 bits.
+    // max) and its channel dominates: detail::classify_row, branch-free on the channel
+    // planes (cv::split is SIMD) so that it vectorises; validate() keeps both thresholds
+    // in its 16-bit range.
     cv::split(bgr, planes_);
     const uint16_t minc = static_cast<uint16_t>(min_chroma), dm = static_cast<uint16_t>(dom);
     for (int y = 0; y < H; ++y) {
       detail::classify_row(planes_[0].ptr<uint8_t>(y), planes_[1].ptr<uint8_t>(y), planes_[2].ptr<uint8_t>(y),
-                   mask_top.ptr<uint8_t>(y), mask_bottom.ptr<uint8_t>(y), W2, minc, dm);
+                           mask_top.ptr<uint8_t>(y), mask_bottom.ptr<uint8_t>(y), W2, minc, dm);
     }
   }
 
@@ -1592,9 +1572,32 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   img = nullptr;
 }
 
+void DetectorConfig::validate() const {
+  auto bad = [](const char* field, const std::string& what) {
+    throw Error(std::string("DetectorConfig: ") + field + ": " + what);
+  };
+  if (min_chroma < 0 || min_chroma > 255) bad("min_chroma", "expected 0-255 grey levels, got " + std::to_string(min_chroma));
+  auto in = [&](const char* field, double v, double lo, double hi, bool lo_open) {
+    if (!std::isfinite(v) || v < lo || (lo_open && v == lo) || v > hi) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "expected %s%g, %g], got %g", lo_open ? "(" : "[", lo, hi, v);
+      bad(field, buf);
+    }
+  };
+  constexpr double kInf = std::numeric_limits<double>::max();
+  in("min_dominance", min_dominance, 0.0, 1.0, false);
+  in("min_height_px", min_height_px, 0.0, kInf, true);
+  in("min_id_margin", min_id_margin, 0.0, kInf, false);
+  in("max_id_rms", max_id_rms, 0.0, kInf, true);
+  in("min_ring_px", min_ring_px, 0.0, kInf, true);
+  in("max_width_mismatch", max_width_mismatch, 0.0, kInf, true);
+  in("min_azimuth_inliers", min_azimuth_inliers, 0.0, 1.0, false);
+}
+
 MarkDetector::MarkDetector(const Camera& camera, const MarkSpec& spec, const DetectorConfig& config) {
   camera.validate();
   spec.validate();
+  config.validate();
   impl_ = std::make_unique<Impl>(camera, spec, config);
 }
 MarkDetector::~MarkDetector() = default;

@@ -38,6 +38,11 @@ def test_bad_inputs_raise_clear_errors(det):
         fc.Camera(fx=-1, fy=525, cx=1, cy=1, width=640, height=480, dist=[0] * 5)
     with pytest.raises(ValueError, match="dist"):
         fc.Camera(fx=5, fy=525, cx=1, cy=1, width=640, height=480, dist=[0] * 3)
+    for field, value in (("min_chroma", 300), ("min_dominance", 1.5), ("max_id_rms", 0.0), ("min_id_margin", float("nan"))):
+        cfg = fc.DetectorConfig()
+        setattr(cfg, field, value)
+        with pytest.raises(ValueError, match=f"DetectorConfig: {field}: expected"):
+            fc.MarkDetector(fc.Camera(**CAM), fc.MarkSpec(), cfg)
 
 
 def test_empty_tiny_uniform_random_give_nothing(det):

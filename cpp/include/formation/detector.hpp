@@ -48,11 +48,16 @@ struct DetectorConfig {
   double max_width_mismatch = 0.12;
   //! Minimum fraction of usable columns in the azimuth fit [-].
   double min_azimuth_inliers = 0.5;
+
+  //! Throws formation::Error naming the first field out of range: min_chroma in
+  //! [0, 255], min_dominance and min_azimuth_inliers in [0, 1], min_id_margin >= 0, the
+  //! other fields > 0 (all finite).
+  void validate() const;
 };
 
 class MarkDetector {
  public:
-  //! Validates both (formation::Error) and sizes all buffers for camera.width x height.
+  //! Validates all three (formation::Error) and sizes all buffers for camera.width x height.
   MarkDetector(const Camera& camera, const MarkSpec& spec, const DetectorConfig& config = {});
   ~MarkDetector();
   MarkDetector(MarkDetector&&) noexcept;
