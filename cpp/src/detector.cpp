@@ -706,10 +706,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   auto decode_far = [&](int* out_id, double* out_margin, double* out_rms) {
     constexpr int n = MarkSpec::kRings;
     constexpr int kHi = n - kLoRings;
-    // The region above the guard is the dark top colour when there is no coarse zone
-    // (luma about 0.8 of the way from white to black); else the coarse zone's always-white
-    // margin, like the fine zone's below the rings.
-    const double d_above = s.coarse_zone > 0 ? 0.0 : 0.8;
+    // The region above the guard is the dark top colour (luma about 0.8 of the way from
+    // white to black); below the rings, the fine zone's always-white margin.
+    constexpr double d_above = 0.8;
     struct Reg { int id; double r1, r2; };
     Reg regs[3];
     int nr = 0;
@@ -870,7 +869,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     for (double x : v) std::fprintf(stderr, " %.2f", x);
     std::fprintf(stderr, "\n");
   }
-  if (height_px * s.ring < 2.5) {
+  if (height_px * s.ring < 2.5 && s.coarse_zone == 0) {
     // Far marks: a second model must agree. Under 2.5 px a ring's read depends on where
     // it falls on the pixel rows (centred on a row it keeps its contrast, across two it
     // loses half), which the uniform leak above cannot follow: it leaves rms ~0.1 and
@@ -881,7 +880,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // 57 non-mark candidates at min_id_margin where the leak model passed 33), so neither
     // decides alone: a far read needs both on the same codeword, this one's margin >=
     // min_id_margin and the leak model's >= half of it (with 15 registrations: 12 such
-    // candidates; on 3,000 cached rooms 3,228 marks read instead of 3,215).
+    // candidates; on 3,000 cached rooms 3,228 marks read instead of 3,215). It models
+    // the top colour right above the guard: the layouts with a coarse zone (zigzag,
+    // triangle) have an azimuth edge there, and decode with the leak model alone (with
+    // the model regardless, they read 209 and 208 instead of 211 of 233 random marks).
     if (id < 0 || margin < 0.5 * cfg.min_id_margin || rms > cfg.max_id_rms) return reject(10);
     int far_id = -1;
     double far_margin = 0, far_rms = 0;
