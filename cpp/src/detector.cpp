@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <limits>
 #include <string>
 
@@ -35,6 +34,20 @@ double wrap2pi(double a) {
 double wrappi(double a) {
   a = wrap2pi(a);
   return a > kPi ? a - kTau : a;
+}
+
+// The codeword fit of both ring models (section 5): least squares v ~ g pred + o over the
+// 13 reads, given the sums of v, v^2, pred, pred^2 and v pred and the unbounded gain g.
+// Gain and offset are held near the levels the reads were normalised with (white +1,
+// black -1): a free fit lets a codeword with a few matching rings explain a clean read
+// almost as well as the right one (tiny gain, large offset), which collapses the margin.
+// The misfit is relative to the contrast; infinity when the gain is not positive.
+double bounded_fit_residual(double g, double sv, double svv, double sp, double spp, double svp) {
+  constexpr int n = MarkSpec::kRings;
+  if (g <= 0.05) return std::numeric_limits<double>::infinity();
+  g = std::clamp(g, 0.5, 1.5);
+  const double o = std::clamp((sv - g * sp) / n, -0.4, 0.4);
+  return (svv - 2 * g * svp - 2 * o * sv + g * g * spp + 2 * g * o * sp + n * o * o) / (g * g);
 }
 
 struct Blob {
@@ -670,16 +683,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         const Model& mdl = models_[id * kAlphas + ai];
         const double alpha = kAlphaStep * ai;
         const double svp = sv - 2.0 * (1.0 - 2.0 * alpha) * sb - 2.0 * alpha * sn;
-        // Least squares v ~ g * pred + o, with the gain and offset held near the levels
-        // the samples were normalised with (white +1, black -1): a free fit lets a
-        // codeword with a few matching rings explain a clean read almost as well as
-        // the right one (tiny gain, large offset), which collapses the margin.
-        double g = (n * svp - mdl.sp * sv) * mdl.inv_den;
-        if (g <= 0.05) continue;
-        g = std::clamp(g, 0.5, 1.5);
-        const double o = std::clamp((sv - g * mdl.sp) / n, -0.4, 0.4);
-        const double res = (svv - 2 * g * svp - 2 * o * sv + g * g * mdl.spp + 2 * g * o * mdl.sp + n * o * o) /
-                           (g * g);  // relative to the contrast
+        const double res =
+            bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, sv, svv, mdl.sp, mdl.spp, svp);
         if (res < id_best) {
           id_best = res;
           id_alpha = ai;
@@ -799,12 +804,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           const double spp = bb + aL[lo] + aH[hi] + 2.0 * cross;
           const double den = n * spp - sp * sp;
           if (den < 1e-9) continue;
-          // The same bounded gain and offset fit as decode().
-          double g = (n * svp - sp * sv) / den;
-          if (g <= 0.05) continue;
-          g = std::clamp(g, 0.5, 1.5);
-          const double o = std::clamp((sv - g * sp) / n, -0.4, 0.4);
-          const double res = (svv - 2 * g * svp - 2 * o * sv + g * g * spp + 2 * g * o * sp + n * o * o) / (g * g);
+          const double res = bounded_fit_residual((n * svp - sp * sv) / den, sv, svv, sp, spp, svp);
           id_best[cid] = std::min(id_best[cid], std::max(0.0, res));
         }
       }
