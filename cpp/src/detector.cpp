@@ -1112,114 +1112,150 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       const double step = 0.25 / cam.fx;  // [rad] about a quarter pixel
       const int nstep = std::clamp(static_cast<int>((3.0 + 0.25 * width_px) / 0.25), 8, 120);
       double* limb = luma_limb;
-      for (int k = 0; k < 2; ++k) {
-        const double out_sign = k == 0 ? -1.0 : 1.0;
-        const double th0 = gamma + out_sign * dd;
-        double gain[2 * 120 + 1];
-        const int ns = 2 * nstep + 1;
-        bool ok = true;
-        for (int j = 0; j < ns && ok; ++j) {
-          const double th = th0 + out_sign * (j - nstep) * step;
-          const double xn = std::tan(th);
-          // Depth of the line: where the ray meets the cylinder (inside the limb), or
-          // its closest approach to the axis (outside; the background is not modelled).
-          const double proj = d * std::cos(th - gamma);
-          const double disc = r * r - (d * d - proj * proj);
-          const double t_hit = disc > 0 ? proj - std::sqrt(disc) : proj;
-          const double bl = Hm / (t_hit * std::cos(th)), al = qa * bl;
-          double sv = 0, svp = 0;
-          for (int kk = 0; kk < MarkSpec::kRings && ok; ++kk) {
-            double u, v;
-            cam.project_normalized(xn, al + bl * (r0 + (kk + 0.5) * rh), &u, &v);
-            float L = 0, rr_, bb_;
-            ok = sample(u, v, &L, &rr_, &bb_);
-            sv += L;
-            svp += L * mdl.pred[kk];
+      // The scan's lines take their depth (and so their ring rows) from an axis: near a
+      // limb the rows move fast with the surface depth, so an axis a few pixels off (a
+      // colour zone merged with its background) bends the predicted rows away from the
+      // rings and the pattern's gain fades before the limb (11 px off put one limb 2 px
+      // inside: 0.15-0.19 deg of bearing). So when the limbs move the axis by more than
+      // a pixel, scan again about the moved axis.
+      auto scan_limbs = [&](double g_axis) {
+        limb[0] = limb[1] = std::numeric_limits<double>::quiet_NaN();
+        for (int k = 0; k < 2; ++k) {
+          const double out_sign = k == 0 ? -1.0 : 1.0;
+          const double th0 = g_axis + out_sign * dd;
+          double gain[2 * 120 + 1];
+          // Lines step outwards; the profile ends at the first line that leaves the image
+          // (a limb near the border still has the samples past it that the test below needs).
+          int ns = 2 * nstep + 1;
+          for (int j = 0; j < ns; ++j) {
+            bool ok = true;
+            const double th = th0 + out_sign * (j - nstep) * step;
+            const double xn = std::tan(th);
+            // Depth of the line: where the ray meets the cylinder (inside the limb), or
+            // its closest approach to the axis (outside; the background is not modelled).
+            const double proj = d * std::cos(th - g_axis);
+            const double disc = r * r - (d * d - proj * proj);
+            const double t_hit = disc > 0 ? proj - std::sqrt(disc) : proj;
+            const double bl = Hm / (t_hit * std::cos(th)), al = qa * bl;
+            double sv = 0, svp = 0;
+            for (int kk = 0; kk < MarkSpec::kRings && ok; ++kk) {
+              double u, v;
+              cam.project_normalized(xn, al + bl * (r0 + (kk + 0.5) * rh), &u, &v);
+              float L = 0, rr_, bb_;
+              ok = sample(u, v, &L, &rr_, &bb_);
+              sv += L;
+              svp += L * mdl.pred[kk];
+            }
+            if (!ok) {
+              ns = j;
+              break;
+            }
+            gain[j] = (MarkSpec::kRings * svp - mdl.sp * sv) * mdl.inv_den;
           }
-          gain[j] = (MarkSpec::kRings * svp - mdl.sp * sv) * mdl.inv_den;
+          if (debug_) {
+            std::fprintf(stderr, "limb %d g_mid %.1f:", k, g_mid);
+            for (int j = 0; j < ns; j += 2) std::fprintf(stderr, " %.0f", gain[j]);
+            std::fprintf(stderr, "\n");
+          }
+          // The limb is the sharp drop (about a pixel wide: blur and pixel coverage) from the
+          // pattern to the background; shading towards the limb only makes a slow slope.
+          // The steepest 1-px drop with the pattern before it and next to nothing after.
+          double best_drop = 0;
+          int bj = -1;
+          for (int j = 8; j + 10 < ns; ++j) {
+            const double drop = gain[j - 2] - gain[j + 2];
+            if (drop <= best_drop) continue;
+            double before = 0, after = 0;
+            for (int i = j - 7; i <= j - 3; ++i) before += gain[i] / 5;
+            for (int i = j + 3; i <= j + 10; ++i) after = std::max(after, std::abs(gain[i]));
+            if (before > 0.3 * g_mid && after < 0.4 * before && drop > 0.3 * before) {
+              best_drop = drop;
+              bj = j;
+            }
+          }
+          if (bj < 0) continue;
+          // Then the half crossing of the local level before the drop (unbiased for a
+          // blurred step, as the steepest point is not under JPEG and noise).
+          double level = 0;
+          for (int i = bj - 7; i <= bj - 3; ++i) level += gain[i] / 5;
+          for (int j = bj - 3; j <= bj + 6; ++j)
+            if (gain[j] < 0.5 * level) {
+              const double f = (gain[j - 1] - 0.5 * level) / (gain[j - 1] - gain[j]);
+              limb[k] = th0 + out_sign * (j - 1 + f - nstep) * step;
+              break;
+            }
         }
-        if (!ok) continue;
-        if (debug_) {
-          std::fprintf(stderr, "limb %d g_mid %.1f:", k, g_mid);
-          for (int j = 0; j < ns; j += 2) std::fprintf(stderr, " %.0f", gain[j]);
-          std::fprintf(stderr, "\n");
-        }
-        // The limb is the sharp drop (about a pixel wide: blur and pixel coverage) from the
-        // pattern to the background; shading towards the limb only makes a slow slope.
-        // The steepest 1-px drop with the pattern before it and next to nothing after.
-        double best_drop = 0;
-        int bj = -1;
-        for (int j = 8; j + 10 < ns; ++j) {
-          const double drop = gain[j - 2] - gain[j + 2];
-          if (drop <= best_drop) continue;
-          double before = 0, after = 0;
-          for (int i = j - 7; i <= j - 3; ++i) before += gain[i] / 5;
-          for (int i = j + 3; i <= j + 10; ++i) after = std::max(after, std::abs(gain[i]));
-          if (before > 0.3 * g_mid && after < 0.4 * before && drop > 0.3 * before) {
-            best_drop = drop;
-            bj = j;
+      };
+      // Which limbs to trust: sets gam (and d_w_luma when both agree with the width), or
+      // returns the reject code.
+      auto pick_limbs = [&]() -> int {
+        bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
+        if (hl && hr) {
+          const double dl = 0.5 * (limb[1] - limb[0]);
+          if (dl > 1e-3) d_w_luma = r / std::sin(dl);
+          // Both ends of the ring pattern found, and its width says another distance: the
+          // rings were registered with the wrong scale (then the ID is suspect too: a 3.6 m
+          // mark read as another ID at 4.3 m had luma limbs 3.56 m apart), or the mark is
+          // cut or occluded. Not sound either way, unless the colour silhouette confirms the
+          // rings' distance closely: then one luma limb is on a background edge (10 px out
+          // at 2.2 m beside a correct one) and is dropped below.
+          const bool colour_sound = !forced && !no_limbs && !merged_seed_ && missing_side < 0 &&
+                                    std::abs(d_width / d - 1.0) < 0.25 * cfg.max_width_mismatch;
+          if ((!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) && !colour_sound) {
+            if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f\n", limb[0], limb[1], th_l, th_r, d_w_luma, d);
+            return 27;
+          }
+          // Both limbs agree with the distance (0.5 px + 1 % of the width; the limbs are good
+          // to 0.1-0.2 px, d to 0.5 %): the axis is their middle. (0.75 px + 2 % let a
+          // shaded limb 2.5 px out through as agreeing: 0.14 deg of bearing, 4 deg of azimuth.)
+          if (d_w_luma > 0 && std::abs(dl - dd) * cam.fx < 0.5 + 0.01 * width_px) {
+            gam = 0.5 * (limb[0] + limb[1]);
+          } else {
+            // They disagree (a background edge next to one limb): keep the one closer to
+            // its colour limb, as if it were the only one.
+            d_w_luma = -1;
+            const bool left = std::abs(limb[0] - th_side[0]) < std::abs(limb[1] - th_side[1]);
+            hl = left;
+            hr = !left;
+            // In a second pass the trusted side and the width set both limbs: a luma pair
+            // that contradicts them leaves no way to tell the occluded side (an occluder's
+            // edge makes the colour and the luma limb agree there). Not sound.
+            if (forced) return 28;
           }
         }
-        if (bj < 0) continue;
-        // Then the half crossing of the local level before the drop (unbiased for a
-        // blurred step, as the steepest point is not under JPEG and noise).
-        double level = 0;
-        for (int i = bj - 7; i <= bj - 3; ++i) level += gain[i] / 5;
-        for (int j = bj - 3; j <= bj + 6; ++j)
-          if (gain[j] < 0.5 * level) {
-            const double f = (gain[j - 1] - 0.5 * level) / (gain[j - 1] - gain[j]);
-            limb[k] = th0 + out_sign * (j - 1 + f - nstep) * step;
-            break;
-          }
-      }
-      bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
-      if (hl && hr) {
-        const double dl = 0.5 * (limb[1] - limb[0]);
-        if (dl > 1e-3) d_w_luma = r / std::sin(dl);
-        // Both ends of the ring pattern found, and its width says another distance: the
-        // rings were registered with the wrong scale (then the ID is suspect too: a 3.6 m
-        // mark read as another ID at 4.3 m had luma limbs 3.56 m apart), or the mark is
-        // cut or occluded. Not sound either way, unless the colour silhouette confirms the
-        // rings' distance closely: then one luma limb is on a background edge (10 px out
-        // at 2.2 m beside a correct one) and is dropped below.
-        const bool colour_sound = !forced && !no_limbs && !merged_seed_ && missing_side < 0 &&
-                                  std::abs(d_width / d - 1.0) < 0.25 * cfg.max_width_mismatch;
-        if ((!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) && !colour_sound) {
-          if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f\n", limb[0], limb[1], th_l, th_r, d_w_luma, d);
-          return reject(27);
+        if (hl != hr && missing_side < 0 && std::abs(d_width / d - 1.0) <= cfg.max_width_mismatch) {
+          // One luma limb (the other side's background carries a pattern, or a dark
+          // background hides a dark limb) on a sound colour silhouette: it and the width
+          // d implies beat both colour limbs, if it agrees with its colour limb to a few
+          // pixels. (An unsound silhouette goes to the verified second pass below.)
+          // JPEG's half-resolution chroma widens the colour zones, so a good luma limb lies
+          // on or inside its colour limb; one well outside it is a background edge (4 px out
+          // at 1.9 and 2.3 m moved the axis by 0.4-0.8 deg, the azimuth by 8-19 deg).
+          const int k = hl ? 0 : 1;
+          const double g_k = k == 0 ? limb[0] + dd : limb[1] - dd;
+          const double out_px = (k == 0 ? th_side[0] - limb[0] : limb[1] - th_side[1]) * cam.fx;
+          if (out_px < 2.0 + 0.02 * width_px && -out_px < 3.0 + 0.05 * width_px) gam = g_k;
         }
-        // Both limbs agree with the distance (0.5 px + 1 % of the width; the limbs are good
-        // to 0.1-0.2 px, d to 0.5 %): the axis is their middle. (0.75 px + 2 % let a
-        // shaded limb 2.5 px out through as agreeing: 0.14 deg of bearing, 4 deg of azimuth.)
-        if (d_w_luma > 0 && std::abs(dl - dd) * cam.fx < 0.5 + 0.01 * width_px) {
-          gam = 0.5 * (limb[0] + limb[1]);
-        } else {
-          // They disagree (a background edge next to one limb): keep the one closer to
-          // its colour limb, as if it were the only one.
-          d_w_luma = -1;
-          const bool left = std::abs(limb[0] - th_side[0]) < std::abs(limb[1] - th_side[1]);
-          hl = left;
-          hr = !left;
-          // In a second pass the trusted side and the width set both limbs: a luma pair
-          // that contradicts them leaves no way to tell the occluded side (an occluder's
-          // edge makes the colour and the luma limb agree there). Not sound.
-          if (forced) return reject(28);
+        if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
+        return 0;
+      };
+      scan_limbs(gamma);
+      if (const int rc = pick_limbs()) return reject(rc);
+      if (std::abs(gam - gamma) * cam.fx > 1.0) {
+        // The limbs moved the axis: scan again about it, and keep the first result unless
+        // the second also refines the axis.
+        const double first[4] = {limb[0], limb[1], gam, d_w_luma};
+        if (debug_) std::fprintf(stderr, "scan again about %.5f\n", gam);
+        scan_limbs(gam);
+        gam = gamma;
+        d_w_luma = -1;
+        if (pick_limbs() != 0 || gam == gamma) {
+          limb[0] = first[0];
+          limb[1] = first[1];
+          gam = first[2];
+          d_w_luma = first[3];
         }
       }
-      if (hl != hr && missing_side < 0 && std::abs(d_width / d - 1.0) <= cfg.max_width_mismatch) {
-        // One luma limb (the other side's background carries a pattern, or a dark
-        // background hides a dark limb) on a sound colour silhouette: it and the width
-        // d implies beat both colour limbs, if it agrees with its colour limb to a few
-        // pixels. (An unsound silhouette goes to the verified second pass below.)
-        // JPEG's half-resolution chroma widens the colour zones, so a good luma limb lies
-        // on or inside its colour limb; one well outside it is a background edge (4 px out
-        // at 1.9 and 2.3 m moved the axis by 0.4-0.8 deg, the azimuth by 8-19 deg).
-        const int k = hl ? 0 : 1;
-        const double g_k = k == 0 ? limb[0] + dd : limb[1] - dd;
-        const double out_px = (k == 0 ? th_side[0] - limb[0] : limb[1] - th_side[1]) * cam.fx;
-        if (out_px < 2.0 + 0.02 * width_px && -out_px < 3.0 + 0.05 * width_px) gam = g_k;
-      }
-      if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
     }
   }
   // The seed's centre is no axis; a merged seed's zones are no silhouette.
