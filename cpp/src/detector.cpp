@@ -840,29 +840,49 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // registration of the grid and keep the best fit; its margin is to the best other
     // codeword at any registration, so the search cannot buy a read with a weaker margin.
     struct Reg { int id; double r1, r2, sh, sc; };
-    Reg regs[7 * 11];
+    Reg regs[10 * 11];
     int nr = 0;
-    for_each_registration([&](double sh, double sc) {
-      double vv[MarkSpec::kRings], m, rr;
-      if (read_rings(sh, sc, vv, 0, ncol) == 0) return;
-      const int i = decode(vv, &m, &rr);
-      regs[nr++] = {i, rr, rr + m, sh, sc};
-    });
-    int bi = -1;
-    for (int i = 0; i < nr; ++i)
-      if (regs[i].id >= 0 && (bi < 0 || regs[i].r1 < regs[bi].r1)) bi = i;
-    if (bi >= 0) {
+    // Adds the registrations of scale steps [g_from, g_to] (every g_step) to those decoded
+    // so far; 1 when the best fit over all of them is a read (folded in), 0 when it is not,
+    // -1 when the folded read disagrees.
+    auto far_search = [&](int g_from, int g_to, int g_step) -> int {
+      for (int gi = g_from; gi <= g_to; gi += g_step)
+        for (int si = -5; si <= 5; ++si) {
+          const double sh = 0.08 * si, sc = 1.0 + 0.012 * gi;
+          double vv[MarkSpec::kRings], m, rr;
+          if (read_rings(sh, sc, vv, 0, ncol) == 0) continue;
+          const int i = decode(vv, &m, &rr);
+          regs[nr++] = {i, rr, rr + m, sh, sc};
+        }
+      int bi = -1;
+      for (int i = 0; i < nr; ++i)
+        if (regs[i].id >= 0 && (bi < 0 || regs[i].r1 < regs[bi].r1)) bi = i;
+      if (bi < 0) return 0;
       double second = 1e9;
       for (int i = 0; i < nr; ++i) second = std::min(second, regs[i].id != regs[bi].id ? regs[i].r1 : regs[i].r2);
       const double g_margin = second - regs[bi].r1;
-      if (g_margin >= cfg.min_id_margin && regs[bi].r1 <= cfg.max_id_rms) {
-        fold_registration(regs[bi].sh, regs[bi].sc);
-        read_rings(0.0, 1.0, v, 0, ncol);
-        id = decode(v, &margin, &rms);
-        if (id != regs[bi].id) return reject(10);
-        margin = std::min(margin, g_margin);
-      }
-    }
+      if (debug_)
+        std::fprintf(stderr, "far grid to %+.1f %%: id %d margin %.3f rms %.3f at %.2f %.3f\n", 1.2 * g_to, regs[bi].id, g_margin,
+                     regs[bi].r1, regs[bi].sh, regs[bi].sc);
+      if (g_margin < cfg.min_id_margin || regs[bi].r1 > cfg.max_id_rms) return 0;
+      fold_registration(regs[bi].sh, regs[bi].sc);
+      read_rings(0.0, 1.0, v, 0, ncol);
+      id = decode(v, &margin, &rms);
+      if (id != regs[bi].id) return -1;
+      margin = std::min(margin, g_margin);
+      return 1;
+    };
+    int got = far_search(-3, 3, 1);  // the grid above
+    // Then larger scales: the colour edges' span shrinks with distance (their zones are
+    // 2-3 px of half-resolution chroma there): against the truth on 1,000 cached rooms, by
+    // a median of 2.3 % at 3-3.5 m, 3.6 % at 3.5-4 m and 5.2 % at 4-4.5 m, and 4.7, 7.2 and
+    // 11.4 % at the 10th percentile, beyond the grid's 3.6 %. Scales +4.8, +9.6 and
+    // +14.4 % join the registrations the margin counts: on 3,000 cached rooms 3,282 marks
+    // read within 4 m instead of 3,228.
+    // (Smaller scales as well read fewer, 3,264 against 3,276 out to +-9.6 %: the extra
+    // registrations cost more margin on true reads than they find.)
+    if (got == 0) got = far_search(4, 12, 4);
+    if (got < 0) return reject(10);
   }
   if (debug_) {
     std::fprintf(stderr, "decode id=%d margin=%.3f rms=%.3f shift=%.2f scale=%.3f v:", id, margin, rms, best_shift, best_scale);

@@ -286,3 +286,26 @@ def test_far_marks_read_with_both_ring_models():
                     read += any(tt is t for _, tt in pairs)
     assert seen >= 30
     assert read >= 0.7 * seen
+
+
+def test_far_marks_read_when_the_colour_edges_understate_the_rings():
+    """At 3.6-4 m the colour zones are 2-3 px of half-resolution chroma and their edges'
+    span falls short of the rings' by a few per cent (docs/mark.md, section 4), beyond the
+    registration grid: the far search also tries scales 4.8-14.4 % larger. Without them
+    68 of 93 marks here are read (73 %); with them 80 (86 %); never a wrong ID."""
+    spec = fc.MarkSpec()
+    rng = np.random.default_rng(41)
+    det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
+    read = seen = 0
+    for _ in range(32):
+        sc = E.sweep_scene(rng, spec, float(rng.uniform(3.6, 4.0)), float(rng.uniform(0, 2 * math.pi)))
+        for img, truth in R.render_looks(sc, spec, rng, 3):
+            pairs, unmatched = E.match(det.detect(img), truth)
+            assert not unmatched
+            assert all(d.id == t["id"] for d, t in pairs)
+            for t in truth:
+                if t["in_image"] and t["visible"] >= 0.999:
+                    seen += 1
+                    read += any(tt is t for _, tt in pairs)
+    assert seen >= 80
+    assert read >= 0.8 * seen
