@@ -933,8 +933,20 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
     w /= std::max(1, nw);
     k /= std::max(1, nk);
-    if (debug_) std::fprintf(stderr, "levels white %.2f black %.2f\n", w, k);
-    if (w < 0.3 || w - k < 0.9) return reject(25);
+    // Or, under blur that takes single rings down (the leak model fitted alpha 0.2-0.3):
+    // the whites >= 0.2 and white minus black >= 0.6 and >= 0.9 of what the codeword's
+    // model predicts at its fitted leak, with both frame rings (black in every codeword)
+    // reading dark (<= 0), which a read registered a ring off does not (the wrong 157
+    // above had its start ring at +0.80; the 153 posters reach 0.6 of their model's
+    // contrast). On 3,000 cached rooms: 3,297 marks read within 4 m instead of 3,282.
+    const Model& mm = models_[id * kAlphas + best_alpha_];
+    double pw = 0, pk = 0;
+    for (int i = 0; i < MarkSpec::kRings; ++i) (c[i] ? pk : pw) += mm.pred[i];
+    pw /= std::max(1, nw);
+    pk /= std::max(1, nk);
+    const bool blurred_ok = w >= 0.2 && w - k >= 0.6 && w - k >= 0.9 * (pw - pk) && v[0] <= 0 && v[MarkSpec::kRings - 1] <= 0;
+    if (debug_) std::fprintf(stderr, "levels white %.2f black %.2f (model %.2f %.2f)\n", w, k, pw, pk);
+    if ((w < 0.3 || w - k < 0.9) && !blurred_ok) return reject(25);
     // And neutral: the print's white rings are grey under any light, while a striped box
     // or poster has coloured 'white' stripes (a blue box with black stripes read as ID
     // 153, whose rings are a period of four). Per white ring, the column mean of the

@@ -309,3 +309,28 @@ def test_far_marks_read_when_the_colour_edges_understate_the_rings():
                     read += any(tt is t for _, tt in pairs)
     assert seen >= 80
     assert read >= 0.8 * seen
+
+
+def test_far_marks_whose_single_white_rings_blur_are_read():
+    """IDs with single white rings between black ones (15, 192, 254, 133) at 3.1-3.7 m:
+    blur takes those rings down to +0.2-0.5, under the white-ring test's fixed levels.
+    The test also accepts whites at 0.9 of the contrast the codeword's model predicts at
+    its fitted leak, with both frame rings dark (docs/mark.md, section 5). With the fixed
+    levels alone 26 of 57 were read here; now 55. Never a wrong ID."""
+    spec = fc.MarkSpec()
+    rng = np.random.default_rng(51)
+    det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
+    read = seen = 0
+    for i in range(24):
+        rid = (15, 192, 254, 133)[i % 4]
+        sc = E.sweep_scene(rng, spec, float(rng.uniform(3.1, 3.7)), float(rng.uniform(0, 2 * math.pi)), rid=rid)
+        for img, truth in R.render_looks(sc, spec, rng, 3):
+            pairs, unmatched = E.match(det.detect(img), truth)
+            assert not unmatched
+            assert all(d.id == t["id"] for d, t in pairs)
+            for t in truth:
+                if t["in_image"] and t["visible"] >= 0.999:
+                    seen += 1
+                    read += any(tt is t for _, tt in pairs)
+    assert seen >= 50
+    assert read >= 0.85 * seen
