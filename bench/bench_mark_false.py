@@ -71,7 +71,7 @@ def main():
                 if abs(eb) > 0.1 or abs(ea) > 3.0:
                     outliers.append(t)
                     print(f"OUTLIER frame {i}: id {t['id']} at {t['distance']:.2f} m, bearing {math.degrees(t['bearing']):.1f} deg: "
-                          f"bearing error {eb:.3f} deg, azimuth error {ea:.2f} deg", flush=True)
+                          f"bearing error {eb:.3f} deg, azimuth error {ea:.2f} deg (margin {det.azimuth_margin:.3f})", flush=True)
             if args.save and (outliers or unmatched or any(det.id != t["id"] for det, t in pairs)):
                 kept.append((img, truth, sc.camera))
                 kept_index.append(i)
@@ -81,7 +81,8 @@ def main():
                 s = st.summary()
                 print(f"{i} frames ({empty} empty) {time.time() - t0:.0f} s: false {s['false']} wrong_id {s['wrong_id']} "
                       f"rate<=4m {s['rate']:.4f} dist_p95 {s.get('dist_p95', 0):.4f} az_p90 {s.get('az_p90', 0):.2f} "
-                      f"az_max {s.get('az_max', 0):.1f} ms {s['ms_mean']:.2f}", flush=True)
+                      f"az_max {s.get('az_max', 0):.1f} (ambiguous {s.get('az_ambiguous', 0)}, beyond 3 m "
+                      f"{s.get('az_ambiguous_far', 0)}/{s.get('n_far', 0)}) ms {s['ms_mean']:.2f}", flush=True)
     s = st.summary()
     s["empty_frames"] = empty
     if args.save:

@@ -13,6 +13,7 @@ follower:
     l_m: 0.8               # [m] desired distance, centre to centre
     phi_deg: 150           # [deg] direction of this robot seen from the leader (180 = behind)
   mark_spec: mark.json     # the sidecar of `formation mark generate` (geometry of every mark)
+  min_azimuth_margin: 0.05 # reads under it give the leader's position, not its heading
 
 limits:
   v_min: 0.0               # [m/s] no reversing

@@ -176,7 +176,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   Twist2 last_cmd, leader_twist;
   Pose2 leader_rel;
   bool have_rel = false, have_leader_twist = false;
-  uint64_t k = 0, overruns = 0, sanitized = 0, ctrl_invalid = 0;
+  uint64_t k = 0, overruns = 0, sanitized = 0, ctrl_invalid = 0, azimuth_ambiguous = 0;
   SafetyMode prev_mode = safety.mode();
   double deadline = t_start;
   double prev_start = t_start;
@@ -257,8 +257,20 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     bool stepped = false;
     if (follower) {
       if (seen) {
-        leader_rel = leader_in_robot(*best, cfg.cameras[best->camera].mount);
-        have_rel = true;
+        const Pose2 m = leader_in_robot(*best, cfg.cameras[best->camera].mount);
+        if (best->azimuth_margin >= cfg.min_azimuth_margin) {
+          leader_rel = m;
+          have_rel = true;
+        } else {
+          // Another part of the mark's azimuth pattern fits about as well (a far mark):
+          // the position is sound, the heading is not. Keep the heading coasted from the
+          // last estimate; with none yet, wait for a sound read.
+          ++azimuth_ambiguous;
+          if (have_rel) {
+            const Pose2 c = coast(leader_rel, have_leader_twist ? leader_twist : Twist2{}, last_cmd, period);
+            leader_rel = Pose2{m.x, m.y, c.theta};
+          }
+        }
       } else if (have_rel) {
         leader_rel = coast(leader_rel, have_leader_twist ? leader_twist : Twist2{}, last_cmd, period);
       }
@@ -363,6 +375,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
         j.num("bearing", o.bearing);
         j.num("azimuth", o.azimuth);
         j.num("q", o.quality);
+        j.num("am", o.azimuth_margin);
         j.close_object();
       }
       j.close_array();
@@ -421,6 +434,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     j.integer("overruns", static_cast<long long>(overruns));
     j.integer("sanitized", static_cast<long long>(sanitized));
     j.integer("ctrl_invalid", static_cast<long long>(ctrl_invalid));
+    j.integer("azimuth_ambiguous", static_cast<long long>(azimuth_ambiguous));
     j.integer("driver_faults", static_cast<long long>(driver_faults));
     j.end();
     log.write(j.text());

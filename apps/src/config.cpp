@@ -290,6 +290,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
       c.slot.phi = formation::wrap_2pi(phi_deg * kDeg);
       s.done();
       c.mark_spec = resolve(base_dir, f.string("mark_spec", ""));
+      c.min_azimuth_margin = f.number("min_azimuth_margin", c.min_azimuth_margin, 0.0, 1.0);
       f.done();
     }
     // A leader may carry a follower section it does not use (a shared template): ignored.
@@ -526,7 +527,8 @@ std::string to_yaml(const RobotConfig& c) {
     e << Key << "follower" << Value << BeginMap << Key << "leader_id" << Value << c.leader_id
       << Key << "leader_namespace" << Value << c.leader_ns << Key << "slot" << Value << BeginMap
       << Key << "l_m" << Value << c.slot.l << Key << "phi_deg" << Value
-      << c.slot.phi / kDeg << EndMap << Key << "mark_spec" << Value << c.mark_spec << EndMap;
+      << c.slot.phi / kDeg << EndMap << Key << "mark_spec" << Value << c.mark_spec << Key
+      << "min_azimuth_margin" << Value << c.min_azimuth_margin << EndMap;
     e << Key << "cameras" << Value << BeginSeq;
     for (const auto& cam : c.cameras) {
       e << BeginMap << Key << "name" << Value << cam.name << Key << "source" << Value << cam.source

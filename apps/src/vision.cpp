@@ -154,6 +154,7 @@ class DetectorFinder final : public MarkFinder {
       o.bearing = d.bearing;
       o.azimuth = d.azimuth;
       o.quality = d.quality;
+      o.azimuth_margin = d.azimuth_margin;
       out.push_back(o);
     }
   }

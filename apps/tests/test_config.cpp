@@ -53,6 +53,8 @@ TEST(Config, ExampleFilesLoad) {
   EXPECT_NEAR(f.slot.phi, 150.0 * 3.14159265358979 / 180.0, 1e-9);
   ASSERT_EQ(f.cameras.size(), 1u);
   EXPECT_EQ(f.drive.driver, "odrive_can");
+  EXPECT_DOUBLE_EQ(f.min_azimuth_margin, 0.05);
+  EXPECT_DOUBLE_EQ(parse_config(robot::to_yaml(f)).min_azimuth_margin, 0.05);
   auto l = robot::load_config(std::string(FORMATION_ROBOT_CONFIG_DIR) + "/leader.yaml");
   EXPECT_EQ(l.script.size(), 4u);
   // The resolved config round-trips through --check's YAML.
@@ -159,6 +161,12 @@ follower: {leader_id: 1, slot: {l_m: 0.8, phi_deg: 180}, mark_spec: mark.json}
 cameras: []
 )"),
             "cameras");
+  EXPECT_EQ(error_key(R"(
+robot: {id: 2, role: follower}
+follower: {leader_id: 1, slot: {l_m: 0.8, phi_deg: 180}, mark_spec: mark.json, min_azimuth_margin: 1.5}
+cameras: [{source: /dev/video0, camera_info: camera_front.yaml}]
+)"),
+            "follower.min_azimuth_margin");
   EXPECT_EQ(error_key("robot: {id: 1, role: leader}\nleader: {source: cmd_vel}\n"
                       "communication: {enabled: false}"),
             "leader.source");

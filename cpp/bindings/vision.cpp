@@ -199,6 +199,7 @@ void bind_vision(py::module_& m) {
       .def_readonly("bearing", &Detection::bearing)
       .def_readonly("azimuth", &Detection::azimuth)
       .def_readonly("quality", &Detection::quality)
+      .def_readonly("azimuth_margin", &Detection::azimuth_margin)
       .def_property_readonly("box", [](const Detection& d) {
         return py::make_tuple(d.box.x, d.box.y, d.box.width, d.box.height);
       })
@@ -206,7 +207,8 @@ void bind_vision(py::module_& m) {
         std::ostringstream os;
         os << "Detection(id=" << d.id << ", distance=" << d.distance << ", bearing=" << d.bearing
            << ", azimuth=" << d.azimuth << ", box=(" << d.box.x << ", " << d.box.y << ", "
-           << d.box.width << ", " << d.box.height << "), quality=" << d.quality << ")";
+           << d.box.width << ", " << d.box.height << "), quality=" << d.quality
+           << ", azimuth_margin=" << d.azimuth_margin << ")";
         return os.str();
       });
 

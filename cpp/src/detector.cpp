@@ -1419,26 +1419,36 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     return acc;
   };
   // Coarse grid (2 deg: well inside one zigzag tooth), then two local refinements.
-  double best_a = 0, best_c = 1e18;
-  for (int k = 0; k < 180; ++k) {
-    const double a = kTau * k / 180.0;
-    const double cst = cost(a, nullptr);
-    if (cst < best_c) {
-      best_c = cst;
-      best_a = a;
-    }
-  }
-  for (double step : {0.25 * kPi / 180, 0.03 * kPi / 180}) {
-    const double centre = best_a;
-    for (int k = -8; k <= 8; ++k) {
-      const double a = centre + k * step;
-      const double cst = cost(a, nullptr);
-      if (cst < best_c) {
-        best_c = cst;
-        best_a = a;
+  double grid_cost[180];
+  for (int k = 0; k < 180; ++k) grid_cost[k] = cost(kTau * k / 180.0, nullptr);
+  auto refine = [&](double* a_best, double* c_best) {
+    for (double step : {0.25 * kPi / 180, 0.03 * kPi / 180}) {
+      const double centre = *a_best;
+      for (int k = -8; k <= 8; ++k) {
+        const double a = centre + k * step;
+        const double cst = cost(a, nullptr);
+        if (cst < *c_best) {
+          *c_best = cst;
+          *a_best = a;
+        }
       }
     }
-  }
+  };
+  const int k1 = static_cast<int>(std::min_element(grid_cost, grid_cost + 180) - grid_cost);
+  double best_a = kTau * k1 / 180.0, best_c = grid_cost[k1];
+  refine(&best_a, &best_c);
+  // The azimuth's margin: how much worse the best fit 20 deg or more away is. Far marks'
+  // fine zones are 3-4 px tall, where the coded pattern's smallest spread under a shift
+  // (0.09 of the zone) is a third of a pixel, so another part of the pattern can fit as
+  // well: reads more than 6 deg off had margins under 0.05 (18 of 25 in 3,000 cached
+  // rooms, all beyond 3 m), reads within 6 deg a median of 0.25.
+  double second_a = 0, second_c = 1e18;
+  for (int k = 0; k < 180; ++k)
+    if (std::abs(wrappi(kTau * k / 180.0 - best_a)) >= 20 * kPi / 180 && grid_cost[k] < second_c) {
+      second_c = grid_cost[k];
+      second_a = kTau * k / 180.0;
+    }
+  if (second_c < 1e17) refine(&second_a, &second_c);
   int inliers = 0;
   cost(best_a, &inliers);
   if (debug_) for (int c = 0; c < ncol; ++c) if (cols[c].valid) std::fprintf(stderr, "col %d psi=%.4f fc=%.4f ff=%.4f zpx=%.2f\n", c, cols[c].psi, cols[c].f_coarse, cols[c].f_fine, cols[c].zone_px);
@@ -1447,6 +1457,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (cols[c].valid) nmeas += (cols[c].f_coarse >= 0) + (cols[c].f_fine >= 0);
   const double inlier_frac = nmeas ? static_cast<double>(inliers) / nmeas : 0.0;
   if (inlier_frac < cfg.min_azimuth_inliers) return reject(16);
+  det.azimuth_margin = second_c < 1e17 && nmeas ? std::max(0.0, second_c - best_c) / nmeas : 0.0;
 
   if (debug_) std::fprintf(stderr, "final id=%d margin=%.3f rms=%.3f d=%.2f\n", id, margin, rms, d);
   det.id = id;

@@ -197,6 +197,37 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "formation", *args], capture_output=True, text=True, env=env, timeout=300)
 
 
+def test_azimuth_margin_flags_reads_another_part_of_the_pattern_fits():
+    """`azimuth_margin` is how much better the azimuth fits than any azimuth 20 deg away.
+    Two rooms of seed 71 hold reads 140 deg off: a 2.5 m mark whose red zone merged with a
+    red box behind it, so its columns cover only 31 deg of the face, and a 4.5 m mark.
+    Both must read a margin under 0.05; the reads within 6 deg in those rooms, and near
+    marks, well above it (docs/mark.md, section 7)."""
+    spec = fc.MarkSpec()
+    rng = np.random.default_rng(71)
+    scenes = [R.random_scene(rng, spec, n_robots=4) for _ in range(27)]
+    bad = good = 0
+    for sc in (scenes[4], scenes[26]):
+        det = fc.MarkDetector(sc.camera.to_fc(), spec)
+        img, truth = R.render(sc, spec)
+        pairs, _ = E.match(det.detect(img), truth)
+        for d, t in pairs:
+            assert d.id == t["id"] and 0.0 <= d.azimuth_margin <= 1.0
+            err = abs(math.degrees(E.wrap_pi(d.azimuth - t["azimuth"])))
+            if err > 20:
+                bad += 1
+                assert d.azimuth_margin < 0.05, (t["id"], t["distance"], err, d.azimuth_margin)
+            elif err < 6:
+                good += 1
+                assert d.azimuth_margin > 0.1, (t["id"], t["distance"], err, d.azimuth_margin)
+    assert bad == 2 and good >= 3
+    det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
+    for k in range(6):
+        sc = E.sweep_scene(rng, spec, 0.8 + 0.35 * k, 1.1 * k)
+        for d in det.detect(R.render(sc, spec)[0]):
+            assert d.azimuth_margin > 0.1
+
+
 def test_cli_detect_json_and_annotate(tmp_path):
     spec = fc.MarkSpec()
     sc = R.Scene()
@@ -212,6 +243,7 @@ def test_cli_detect_json_and_annotate(tmp_path):
     out = json.loads(r.stdout)
     assert [d["id"] for d in out["detections"]] == [5]
     assert out["detections"][0]["distance_m"] == pytest.approx(1.4, rel=0.01)
+    assert out["detections"][0]["azimuth_margin"] > 0.1 and out["detections"][0]["azimuth_ambiguous"] is False
     assert (tmp_path / "a.png").exists()
     r = run("mark", "detect", str(tmp_path / "f.png"), "--camera", str(tmp_path / "none.yaml"))
     assert r.returncode == 2 and "none.yaml" in r.stderr

@@ -126,6 +126,9 @@ struct RobotConfig {
   std::string leader_ns;    //!< default robot<leader_id>
   formation::Slot slot;
   std::string mark_spec;    //!< MarkSpec sidecar JSON (geometry shared by every mark)
+  //! A leader read whose azimuth margin is below this gives its position only; its
+  //! heading then comes from the previous estimate (docs/mark.md, section 7).
+  double min_azimuth_margin = 0.05;
   std::vector<CameraConfig> cameras;
 
   // Leader.

@@ -38,6 +38,7 @@ struct MarkObservation {
   double bearing = 0;    //!< [rad] (-pi, pi]
   double azimuth = 0;    //!< [rad] [0, 2pi)
   double quality = 0;    //!< [0, 1]
+  double azimuth_margin = 1;  //!< [0, 1] formation::Detection::azimuth_margin
 };
 
 class MarkFinder {

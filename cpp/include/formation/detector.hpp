@@ -24,6 +24,10 @@ struct Detection {
   double azimuth = 0;    //!< [rad] direction of the camera seen from the mark's robot, [0, 2pi)
   cv::Rect box;          //!< [px] the mark's bounding box in the raw image
   double quality = 0;    //!< [0, 1] decoding margin x fit consistency; 1 is best
+  //! [0, 1] how much better the azimuth fits than any azimuth 20 deg or more away (mean
+  //! per edge measurement). Under 0.05 the azimuth may be another part of the pattern:
+  //! far marks (beyond 3 m) only; use such reads for ID, distance and bearing.
+  double azimuth_margin = 0;
 };
 
 //! Tuning. Each field's trade-off is documented in docs/mark.md ("Tuning").

@@ -8,6 +8,7 @@ import os
 import sys
 
 from formation.errors import UserError
+from formation.mark import AZIMUTH_MARGIN_MIN
 
 
 def _ids(text):
@@ -82,7 +83,8 @@ def annotate(image, dets):
     for d in dets:
         x, y, w, h = d.box
         cv2.rectangle(out, (x, y), (x + w, y + h), (0, 255, 0), 1)
-        label = f"#{d.id} {d.distance:.2f}m b{math.degrees(d.bearing):+.1f} a{math.degrees(d.azimuth):.0f}"
+        label = (f"#{d.id} {d.distance:.2f}m b{math.degrees(d.bearing):+.1f} a{math.degrees(d.azimuth):.0f}"
+                 + ("?" if d.azimuth_margin < AZIMUTH_MARGIN_MIN else ""))
         cv2.putText(out, label, (x, max(10, y - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (0, 255, 0), 1, cv2.LINE_AA)
     return out
 
@@ -90,7 +92,8 @@ def annotate(image, dets):
 def detection_dict(d):
     return {"id": d.id, "distance_m": d.distance, "bearing_deg": math.degrees(d.bearing),
             "azimuth_deg": math.degrees(d.azimuth), "bearing": d.bearing, "azimuth": d.azimuth,
-            "box": list(d.box), "quality": d.quality}
+            "box": list(d.box), "quality": d.quality, "azimuth_margin": d.azimuth_margin,
+            "azimuth_ambiguous": d.azimuth_margin < AZIMUTH_MARGIN_MIN}
 
 
 def cmd_detect(args):
@@ -115,7 +118,10 @@ def cmd_detect(args):
             print(f"{path}: {len(dets)} mark(s) in {det.last_time * 1e3:.2f} ms")
             for d in dets:
                 print(f"  id {d.id:3d}  distance {d.distance:6.3f} m  bearing {math.degrees(d.bearing):+7.2f} deg  "
-                      f"azimuth {math.degrees(d.azimuth):6.1f} deg  quality {d.quality:.2f}  box {tuple(d.box)}")
+                      f"azimuth {math.degrees(d.azimuth):6.1f} deg{'?' if d.azimuth_margin < AZIMUTH_MARGIN_MIN else ' '} "
+                      f"quality {d.quality:.2f}  box {tuple(d.box)}")
+            if any(d.azimuth_margin < AZIMUTH_MARGIN_MIN for d in dets):
+                print(f"  (? azimuth margin under {AZIMUTH_MARGIN_MIN}: the azimuth may be another part of the pattern)")
         if args.annotate:
             out = args.annotate
             if len(args.images) > 1:

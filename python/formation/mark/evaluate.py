@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from formation import render as R
+from formation.mark import AZIMUTH_MARGIN_MIN
 
 TAU = 2 * math.pi
 
@@ -79,6 +80,7 @@ class Stats:
                 row["e_dist"] = d.distance / t["distance"] - 1
                 row["e_az"] = wrap_pi(d.azimuth - t["azimuth"])
                 row["e_bear"] = wrap_pi(d.bearing - t["bearing"])
+                row["az_margin"] = getattr(d, "azimuth_margin", 1.0)
             self.rows.append(row)
 
     def summary(self, d_det=4.0, d_acc=3.0):
@@ -94,6 +96,15 @@ class Stats:
             out.update(dist_p95=float(np.percentile(ed, 95)), dist_mean=float(np.mean([r["e_dist"] for r in acc])),
                        az_p90=float(np.percentile(ea, 90)), az_max=float(ea.max()), az_p50=float(np.median(ea)),
                        bear_p95=float(np.percentile(eb, 95)), bear_max=float(eb.max()), n_acc=len(acc))
+            # Reads whose azimuth another part of the pattern fits about as well
+            # (Detection.azimuth_margin under AZIMUTH_MARGIN_MIN): within d_acc, and beyond.
+            amb = np.array([r["az_margin"] < AZIMUTH_MARGIN_MIN for r in acc])
+            out["az_ambiguous"] = int(amb.sum())
+            out["az_max_sound"] = float(ea[~amb].max()) if (~amb).any() else 0.0
+        far = [r for r in self.rows if d_acc < r["distance"] <= d_det and r["found"]]
+        if far:
+            out["az_ambiguous_far"] = int(sum(r["az_margin"] < AZIMUTH_MARGIN_MIN for r in far))
+            out["n_far"] = len(far)
         t = np.array(self.times) * 1e3
         out["ms_mean"] = float(t.mean()) if len(t) else 0.0
         out["ms_p95"] = float(np.percentile(t, 95)) if len(t) else 0.0
