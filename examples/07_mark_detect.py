@@ -15,6 +15,7 @@ import cv2
 
 import formation_cpp as fc
 from formation import render
+from formation.mark import AZIMUTH_MARGIN_MIN
 from formation.mark.cli import annotate
 from formation.mark.generate import generate
 
@@ -37,6 +38,8 @@ for d in detections:
     pose = fc.relative_pose_from_mark(d.distance, d.bearing, d.azimuth)
     print(f"id {d.id}: distance {d.distance:.3f} m (true {t['distance']:.3f}), bearing {math.degrees(d.bearing):+.2f} deg "
           f"(true {math.degrees(t['bearing']):+.2f}), azimuth {math.degrees(d.azimuth):.1f} deg "
-          f"(true {math.degrees(t['azimuth']):.1f}); pose in camera frame x {pose.x:.2f} y {pose.y:.2f} "
-          f"theta {math.degrees(pose.theta):.1f} deg")
+          f"(true {math.degrees(t['azimuth']):.1f}, margin {d.azimuth_margin:.2f}); pose in camera frame "
+          f"x {pose.x:.2f} y {pose.y:.2f} theta {math.degrees(pose.theta):.1f} deg")
+    if d.azimuth_margin < AZIMUTH_MARGIN_MIN:  # a far mark: another part of the pattern fits too
+        print("  the azimuth (and theta) is not sound: use the distance and bearing only")
 print(f"{len(detections)} marks in {detector.last_time * 1e3:.2f} ms")

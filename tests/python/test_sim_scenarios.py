@@ -108,6 +108,12 @@ BAD = [
     ("initial: {}", "t.yaml: initial: no start for robot(s) [2]"),
     ("initial: {random: {x_m: [1, -1], y_m: [0, 1]}}", "t.yaml: initial.random.x_m: low 1 is above high -1"),
     ("sensor: [1, 2]", "t.yaml: sensor: expected a mapping, got a list"),
+    ("sensor: {model: camera}", "t.yaml: sensor.model: expected one of noise, vision"),
+    ("sensor: {model: vision, sigma_bearing_deg: 0.1}", "t.yaml: sensor.sigma_bearing_deg: belongs to the noise model"),
+    ("sensor: {model: vision, cameras: [{yaw_deg: 0, fov_deg: 90}]}", "t.yaml: sensor.cameras[0].fov_deg: the field of view comes from"),
+    ("sensor: {model: vision, cameras: [{yaw: 0}]}", "t.yaml: sensor.cameras[0].yaw: unknown key"),
+    ("sensor: {model: vision, supersample: 0}", "t.yaml: sensor.supersample: must be >= 1"),
+    ("sensor: {model: vision, min_azimuth_margin: 2}", "t.yaml: sensor.min_azimuth_margin: must be <= 1"),
 ]
 
 

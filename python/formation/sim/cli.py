@@ -104,7 +104,7 @@ def _fmt(x, scale=1.0, nd=1, none="-"):
 def _print_summary(m):
     t = m["team"]
     print(f"{m['scenario']} with {m['controller'].get('spec')}: {m['robots']} robots, {m['duration_s']:g} s simulated "
-          f"in {t['wall_time_s']:.2f} s ({t['real_time_factor']:.0f}x real time)")
+          f"in {t['wall_time_s']:.2f} s ({_factor(t['real_time_factor'])} real time)")
     shown = m["followers"] if len(m["followers"]) <= 12 else m["followers"][:12]
     for f in shown:
         print(f"  R{f['id']} <- R{f['leader']}: formed {_fmt(f['formed_time_s'], nd=1)} s, settle {_fmt(f['settle_time_s'], nd=1)} s, "
@@ -120,6 +120,13 @@ def _print_summary(m):
 
 COLUMNS = ["controller", "formed [s]", "settle [s]", "RMS e_l [mm]", "RMS e_phi [deg]", "max e_l [mm]",
            "last-half RMS e_l [mm]", "peak a [m/s^2]", "messages", "collisions", "min dist [m]"]
+
+
+def _factor(f) -> str:
+    """'214x', or '0.34x' for runs slower than real time (vision in the loop)."""
+    if f is None:
+        return "-"
+    return f"{f:.0f}x" if f >= 10 else f"{f:.2g}x"
 
 
 def compare_rows(metrics_by_ctrl: dict) -> list[list[str]]:

@@ -89,7 +89,8 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
              progress: bool | None = None, comms_mode: str | None = None) -> Result:
     """Runs a scenario. ``controller`` overrides the scenario's spec (e.g. "paper:m=1"),
     ``seed`` its seed, ``sensor`` the sensor model (default: :class:`MarkSensor` with the
-    scenario's settings), ``avoidance`` its collision-avoidance switch, ``comms_mode``
+    scenario's settings, or :class:`~formation.sim.vision.VisionSensor` for
+    ``sensor: {model: vision}``), ``avoidance`` its collision-avoidance switch, ``comms_mode``
     the comms mode ("on_change" or "periodic")."""
     seed = sc.seed if seed is None else int(seed)
     ss = np.random.SeedSequence(seed)
@@ -113,6 +114,9 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
     fidx = np.arange(1, len(ids))
     start = initial_poses(sc, rng_init)
     world = World(ids, [start[int(r)] for r in ids], [sc.limits] * len(ids))
+    if sensor is None and sc.vision is not None:
+        from formation.sim.vision import VisionSensor  # noqa: PLC0415 (needs formation_cpp)
+        sensor = VisionSensor(sc.vision)
     sensor = sensor or MarkSensor(sc.sensor)
 
     phases = sc.phases()

@@ -351,6 +351,9 @@ class Scenario:
     avoidance: Avoidance
     output: OutputConfig
     source: dict                 #: the parsed YAML, for the record
+    #: ``sensor: {model: vision}``: render each follower's cameras and read them with the
+    #: real detector (formation.sim.vision); None: the noise model ``sensor`` above
+    vision: object = None
 
     @property
     def robot_ids(self) -> list[int]:
@@ -366,6 +369,39 @@ class Scenario:
     def phases(self):
         """[(start [s], edges)] in time order, the first at 0."""
         return [(0.0, self.edges)] + [(s.time, s.edges) for s in self.switches]
+
+
+_NOISE_KEYS = ("sigma_distance_rel", "sigma_bearing_deg", "sigma_azimuth_deg", "min_range_m", "fov_deg",
+               "occlusion", "occluders_nearest", "dropout_prob", "outlier_prob")
+
+
+def _vision_config(sr):
+    """``sensor: {model: vision, ...}`` -> formation.sim.vision.VisionSensorConfig."""
+    from formation.sim.vision import VisionSensorConfig  # noqa: PLC0415
+
+    for k in _NOISE_KEYS:
+        if sr.has(k):
+            sr.fail("belongs to the noise model: with model: vision the detector's own errors, "
+                    "field of view and occlusion apply", k)
+    c = VisionSensorConfig()
+    if sr.has("cameras"):
+        mounts = []
+        for k, it in enumerate(sr.items("cameras")):
+            cr = Reader(it, sr.file, f"{sr.path}.cameras[{k}]" if sr.path else f"cameras[{k}]")
+            if cr.has("fov_deg"):
+                cr.fail("the field of view comes from the camera model (f = 525 px: 62 deg) with model: vision",
+                        "fov_deg")
+            mounts.append((cr.num("x_m", 0.0), cr.num("y_m", 0.0), math.radians(cr.num("yaw_deg", 0.0))))
+            cr.done()
+        if not mounts:
+            sr.fail("needs at least one camera", "cameras")
+        c.cameras = mounts
+    if sr.has("camera_height_m"):
+        c.camera_height = sr.num("camera_height_m", lo=0, lo_open=True)
+    c.max_range = sr.num("max_range_m", c.max_range, lo=0, lo_open=True)
+    c.min_azimuth_margin = sr.num("min_azimuth_margin", c.min_azimuth_margin, lo=0, hi=1)
+    c.supersample = sr.num("supersample", c.supersample, integer=True, lo=1, hi=4)
+    return c
 
 
 def parse(data, file: str = "<scenario>") -> Scenario:
@@ -457,8 +493,13 @@ def parse(data, file: str = "<scenario>") -> Scenario:
     ir.done()
 
     sr = top.sub("sensor", {})
+    vision = None
+    if sr.text("model", "noise", choices=["noise", "vision"]) == "vision":
+        vision = _vision_config(sr)
     cams = None
-    if sr.has("cameras"):
+    if vision is not None:
+        pass
+    elif sr.has("cameras"):
         cams = []
         for k, it in enumerate(sr.items("cameras")):
             cr = Reader(it, file, f"sensor.cameras[{k}]")
@@ -468,7 +509,7 @@ def parse(data, file: str = "<scenario>") -> Scenario:
             sr.fail("needs at least one camera", "cameras")
     elif sr.has("fov_deg"):
         cams = [(0.0, math.radians(sr.num("fov_deg", lo=0, lo_open=True, hi=360)))]
-    sensor = MarkSensorConfig(
+    sensor = MarkSensorConfig() if vision is not None else MarkSensorConfig(
         sigma_distance_rel=sr.num("sigma_distance_rel", 0.01, lo=0),
         sigma_bearing=math.radians(sr.num("sigma_bearing_deg", 0.2, lo=0)),
         sigma_azimuth=math.radians(sr.num("sigma_azimuth_deg", 2.0, lo=0)),
@@ -520,7 +561,7 @@ def parse(data, file: str = "<scenario>") -> Scenario:
                     substeps=substeps, seed=seed, controller=controller, limits=lim, leader_id=leader_id,
                     leader_path=LeaderPath(segs), leader_accel=accel, leader_alpha=alpha, edges=edges,
                     switches=switches, initial=init, sensor=sensor, comms=comms, tracker=tracker,
-                    avoidance=avoid, output=out, source=data)
+                    avoidance=avoid, output=out, source=data, vision=vision)
 
 
 def builtin_dir():

@@ -1,0 +1,118 @@
+"""Vision in the loop: each follower's camera images rendered, read by the real detector.
+
+:class:`VisionSensor` is a drop-in :class:`~formation.sim.sensors.SensorModel`. Each
+period, for every observing robot and each of its cameras, it renders what that camera
+sees of the other robots (``formation.render``: their marks, bodies, floor, walls, light,
+noise, blur, JPEG, and occlusion between robots, all physical) and runs
+``formation_cpp.MarkDetector`` on the image, as ``formation-robot`` does on a robot. The
+readings are turned from the camera's frame into the robot's (the camera's mount), so
+agents get exactly what the noise model gives them: (ID, distance, bearing, azimuth).
+
+A read whose azimuth margin is under ``min_azimuth_margin`` (another part of the mark's
+azimuth pattern fits about as well; docs/mark.md, section 7) is dropped: the agents'
+trackers then coast, where ``formation-robot`` keeps its position and coasts only the
+heading.
+
+It costs a render per camera per observer per period (0.1-0.2 s for a VGA image), so it
+suits small teams and short runs: ``sensor: {model: vision}`` in a scenario, or
+``simulate(scenario, sensor=VisionSensor(...))``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from formation.sim import geometry as geo
+from formation.sim.sensors import PerObserverSensor, Truth
+
+
+@dataclass
+class VisionSensorConfig:
+    #: camera mounts on the robot as (x [m] forward, y [m] left, yaw [rad]); default one
+    #: camera at the robot's centre looking forward
+    cameras: list = field(default_factory=lambda: [(0.0, 0.0, 0.0)])
+    #: [m] optical centre above the floor; None: level with the middle of the mark
+    camera_height: float | None = None
+    #: the camera model (formation.render.CameraModel); None: VGA, f = 525 px, no distortion
+    camera: object = None
+    #: marks farther than this (centre to centre) are not rendered: they would not be read
+    max_range: float = 6.0
+    #: drop reads whose ``Detection.azimuth_margin`` is below this
+    min_azimuth_margin: float = 0.05
+    #: sub-samples per pixel side of the renderer (3 is the evaluation's; 1 is 2x faster)
+    supersample: int = 1
+    #: the room's walls stand this far [m] beyond the farthest robot from the camera
+    room_margin: float = 4.0
+
+
+class VisionSensor(PerObserverSensor):
+    """Renders each observer's cameras and reads the images with the real mark detector."""
+
+    def __init__(self, config: VisionSensorConfig | None = None, spec=None):
+        import formation_cpp as fc  # noqa: PLC0415 (the noise model needs no C++ module)
+        from formation import render  # noqa: PLC0415
+
+        self.config = config or VisionSensorConfig()
+        c = self.config
+        if not c.cameras:
+            raise ValueError("VisionSensorConfig.cameras: needs at least one camera mount")
+        if not (c.max_range > 0 and c.supersample >= 1 and 0 <= c.min_azimuth_margin <= 1):
+            raise ValueError("VisionSensorConfig: max_range > 0, supersample >= 1 and "
+                             f"min_azimuth_margin in [0, 1] (got {c.max_range}, {c.supersample}, "
+                             f"{c.min_azimuth_margin})")
+        self._render = render
+        self.spec = spec if spec is not None else fc.MarkSpec()
+        self.camera = c.camera if c.camera is not None else render.CameraModel()
+        self.detector = fc.MarkDetector(self.camera.to_fc(), self.spec)
+        self.height = (c.camera_height if c.camera_height is not None
+                       else self.spec.base_height_m + 0.5 * self.spec.height_m)
+        self.half_fov = math.atan2(0.5 * self.camera.width, self.camera.fx)
+        self.frames = 0            #: images rendered and read so far
+        self.ambiguous = 0         #: reads dropped for their azimuth margin
+        self.detect_time = 0.0     #: [s] in the detector, all frames
+
+    def sense_one(self, truth: Truth, observer: int, rng: np.random.Generator):
+        R = self._render
+        c = self.config
+        me = truth.poses[observer]
+        others = [k for k in range(len(truth.ids)) if k != observer
+                  and math.hypot(*(truth.poses[k, :2] - me[:2])) <= c.max_range]
+        if not others:
+            return []
+        best: dict[int, tuple[float, tuple]] = {}   # id -> (quality, reading): one per mark
+        for mount in c.cameras:
+            cam_pose = geo.compose(me, np.asarray(mount, dtype=float))
+            # A camera with no robot in its field of view is not rendered (it could only
+            # give false detections, which the evaluation measures: none in 10,000 frames).
+            rel = geo.relative(cam_pose, truth.poses[others])
+            dist = np.hypot(rel[:, 0], rel[:, 1])
+            margin = np.arcsin(np.minimum(1.0, truth.radius / np.maximum(dist, 1e-9)))
+            if not (np.abs(np.arctan2(rel[:, 1], rel[:, 0])) <= self.half_fov + margin).any():
+                continue
+            sc = R.Scene(camera=self.camera)
+            sc.cam_x, sc.cam_y, sc.cam_yaw = float(cam_pose[0]), float(cam_pose[1]), float(cam_pose[2])
+            sc.cam_z = self.height
+            sc.seed = int(rng.integers(0, 2**31 - 1))   # the image noise of this frame
+            reach = c.max_range + c.room_margin
+            sc.room = (sc.cam_x - reach, sc.cam_x + reach, sc.cam_y - reach, sc.cam_y + reach, 2.6)
+            sc.robots = [R.Robot(id=int(truth.ids[k]), x=float(truth.poses[k, 0]), y=float(truth.poses[k, 1]),
+                                 theta=float(truth.poses[k, 2]), body_radius=float(truth.radius))
+                         for k in others]
+            image, _ = R.render(sc, self.spec, supersample=c.supersample)
+            dets = self.detector.detect(image)
+            self.frames += 1
+            self.detect_time += self.detector.last_time
+            for d in dets:
+                if d.azimuth_margin < c.min_azimuth_margin:
+                    self.ambiguous += 1
+                    continue
+                # the leader's pose in the camera's frame, then in the robot's
+                in_cam = geo.relative_pose_from_mark(d.distance, d.bearing, d.azimuth)
+                in_robot = geo.compose(np.asarray(mount, dtype=float), np.asarray(in_cam, dtype=float))
+                reading = tuple(float(x) for x in geo.mark_from_relative(in_robot))
+                if d.id not in best or d.quality > best[d.id][0]:
+                    best[d.id] = (d.quality, reading)
+        return [(rid,) + r for rid, (_, r) in best.items()]
