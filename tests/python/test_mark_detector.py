@@ -297,17 +297,16 @@ def test_detector_starts_no_threads_and_timing_pins_one_cpu():
         E.pin_one_cpu(100000)
 
 
-def test_far_marks_read_with_both_ring_models():
-    """Marks at 3.3-3.9 m (a ring is 1.3-1.5 px): most are read, none with a wrong ID.
-    Far reads need the leak and the phase-aware ring model to agree (docs/mark.md,
-    section 5); a model that stopped agreeing would lose all of them (42 marks in view:
-    34-40 read on three seeds)."""
+def read_far_marks(seed, n_scenes, d_range, ids=None):
+    """(marks read, marks fully in view) over n_scenes sweep scenes at d_range, 3 looks
+    each; every read has the right ID and there is no false detection."""
     spec = fc.MarkSpec()
-    rng = np.random.default_rng(31)
+    rng = np.random.default_rng(seed)
     det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
     read = seen = 0
-    for _ in range(16):
-        sc = E.sweep_scene(rng, spec, float(rng.uniform(3.3, 3.9)), float(rng.uniform(0, 2 * math.pi)))
+    for i in range(n_scenes):
+        kw = {} if ids is None else {"rid": ids[i % len(ids)]}
+        sc = E.sweep_scene(rng, spec, float(rng.uniform(*d_range)), float(rng.uniform(0, 2 * math.pi)), **kw)
         for img, truth in R.render_looks(sc, spec, rng, 3):
             pairs, unmatched = E.match(det.detect(img), truth)
             assert not unmatched
@@ -316,6 +315,15 @@ def test_far_marks_read_with_both_ring_models():
                 if t["in_image"] and t["visible"] >= 0.999:
                     seen += 1
                     read += any(tt is t for _, tt in pairs)
+    return read, seen
+
+
+def test_far_marks_read_with_both_ring_models():
+    """Marks at 3.3-3.9 m (a ring is 1.3-1.5 px): most are read, none with a wrong ID.
+    Far reads need the leak and the phase-aware ring model to agree (docs/mark.md,
+    section 5); a model that stopped agreeing would lose all of them (42 marks in view:
+    34-40 read on three seeds)."""
+    read, seen = read_far_marks(31, 16, (3.3, 3.9))
     assert seen >= 30
     assert read >= 0.7 * seen
 
@@ -325,20 +333,7 @@ def test_far_marks_read_when_the_colour_edges_understate_the_rings():
     span falls short of the rings' by a few per cent (docs/mark.md, section 4), beyond the
     registration grid: the far search also tries scales 4.8-14.4 % larger. Without them
     68 of 93 marks here are read (73 %); with them 80 (86 %); never a wrong ID."""
-    spec = fc.MarkSpec()
-    rng = np.random.default_rng(41)
-    det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
-    read = seen = 0
-    for _ in range(32):
-        sc = E.sweep_scene(rng, spec, float(rng.uniform(3.6, 4.0)), float(rng.uniform(0, 2 * math.pi)))
-        for img, truth in R.render_looks(sc, spec, rng, 3):
-            pairs, unmatched = E.match(det.detect(img), truth)
-            assert not unmatched
-            assert all(d.id == t["id"] for d, t in pairs)
-            for t in truth:
-                if t["in_image"] and t["visible"] >= 0.999:
-                    seen += 1
-                    read += any(tt is t for _, tt in pairs)
+    read, seen = read_far_marks(41, 32, (3.6, 4.0))
     assert seen >= 80
     assert read >= 0.8 * seen
 
@@ -349,20 +344,6 @@ def test_far_marks_whose_single_white_rings_blur_are_read():
     The test also accepts whites at 0.9 of the contrast the codeword's model predicts at
     its fitted leak, with both frame rings dark (docs/mark.md, section 5). With the fixed
     levels alone 26 of 57 were read here; now 55. Never a wrong ID."""
-    spec = fc.MarkSpec()
-    rng = np.random.default_rng(51)
-    det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
-    read = seen = 0
-    for i in range(24):
-        rid = (15, 192, 254, 133)[i % 4]
-        sc = E.sweep_scene(rng, spec, float(rng.uniform(3.1, 3.7)), float(rng.uniform(0, 2 * math.pi)), rid=rid)
-        for img, truth in R.render_looks(sc, spec, rng, 3):
-            pairs, unmatched = E.match(det.detect(img), truth)
-            assert not unmatched
-            assert all(d.id == t["id"] for d, t in pairs)
-            for t in truth:
-                if t["in_image"] and t["visible"] >= 0.999:
-                    seen += 1
-                    read += any(tt is t for _, tt in pairs)
+    read, seen = read_far_marks(51, 24, (3.1, 3.7), ids=(15, 192, 254, 133))
     assert seen >= 50
     assert read >= 0.85 * seen
