@@ -162,6 +162,7 @@ def test_leader_at_known_poses_then_vanishes(tmp_path):
         x, y, th = POSES[p["k"] // HOLD]
         dets = [d for d in p["detections"] if d["id"] == 1]
         assert dets and p["leader"]["seen"], p["k"]
+        assert all(d["am"] > 0.05 for d in dets) and p["azimuth_ambiguous"] == 0, p
         L = p["leader"]
         rng = math.hypot(x, y)
         assert abs(L["x"] - x) < 0.02 * rng + 0.01, (p["k"], L, (x, y, th))
@@ -194,6 +195,33 @@ def test_leader_at_known_poses_then_vanishes(tmp_path):
         assert math.isfinite(p["cmd"]["v"]) and math.isfinite(p["cmd"]["omega"])
         assert 0.0 <= p["cmd"]["v"] <= 0.6 and abs(p["cmd"]["omega"]) <= 1.5
     assert any(e["event"] == "mode" and e["detail"].endswith("-> leader_lost") for e in events)
+
+
+def test_reads_under_the_azimuth_margin_give_no_heading(tmp_path):
+    """follower.min_azimuth_margin: a read under it moves the leader's position only, and
+    before any sound read the follower waits. At 1.0 every read is under it: the leader
+    is seen in every period, each read is counted, and the controller never runs."""
+    spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
+    frames = tmp_path / "frames"
+    render_sequence(frames, spec, POSES[:2], HOLD, 0, 0)
+    xml = cyclone_config(tmp_path)
+    log = tmp_path / "follower.jsonl"
+    cfg = follower_config(tmp_path, frames, xml)
+    cfg["follower"]["min_azimuth_margin"] = 1.0
+    n_seen = 2 * HOLD
+    with start_leader(tmp_path, xml) as leader:
+        time.sleep(0.5)
+        with Robot(write_config(tmp_path / "follower.yaml", cfg)) as follower:
+            assert wait_for(lambda: log.exists() and len(read_log(log)[0]) > n_seen + 5, 60.0), follower.stderr
+            rc = follower.stop()
+        assert leader.stop() == 0
+    assert rc == 0, follower.stderr
+    periods, _ = read_log(log)
+    seen = [p for p in periods if p["leader"]["seen"]]
+    assert len(seen) >= n_seen
+    assert all("control" not in p for p in periods)
+    assert periods[-1]["azimuth_ambiguous"] == len(seen)
+    assert all(p["cmd"]["v"] == 0.0 and p["cmd"]["omega"] == 0.0 for p in periods)
 
 
 def test_dead_leader_loses_liveliness_and_follower_stops(tmp_path):
