@@ -224,6 +224,43 @@ def test_reads_under_the_azimuth_margin_give_no_heading(tmp_path):
     assert all(p["cmd"]["v"] == 0.0 and p["cmd"]["omega"] == 0.0 for p in periods)
 
 
+def test_an_ambiguous_read_moves_the_position_and_coasts_the_heading(tmp_path):
+    """A sound read, then reads under follower.min_azimuth_margin (here 0.46, between the
+    margins of the two poses' images: 0.48 and 0.44): during the second pose the leader's
+    position follows the reads and its heading is the previous one coasted on the
+    follower's own turn, not the read's."""
+    spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
+    poses = [POSES[3], POSES[2]]
+    det = fc.MarkDetector(render.CameraModel().to_fc(), spec)
+    margins = [det.detect(render.render(scene_with(spec, [p]), spec)[0])[0].azimuth_margin for p in poses]
+    assert margins[0] > 0.46 > margins[1], margins
+    frames = tmp_path / "frames"
+    render_sequence(frames, spec, poses, HOLD, 0, 0)
+    xml = cyclone_config(tmp_path)
+    log = tmp_path / "follower.jsonl"
+    cfg = follower_config(tmp_path, frames, xml)
+    cfg["follower"]["min_azimuth_margin"] = 0.46
+    with start_leader(tmp_path, xml) as leader:
+        time.sleep(0.5)
+        with Robot(write_config(tmp_path / "follower.yaml", cfg)) as follower:
+            assert wait_for(lambda: log.exists() and len(read_log(log)[0]) > 2 * HOLD + 3, 60.0), follower.stderr
+            rc = follower.stop()
+        assert leader.stop() == 0
+    assert rc == 0, follower.stderr
+    periods, _ = read_log(log)
+    first, second = periods[:HOLD], periods[HOLD:2 * HOLD]
+    x0, y0, th0 = poses[0]
+    assert all(abs(wrap(p["leader"]["theta"] - th0)) < math.radians(4.0) for p in first)
+    x1, y1, th1 = poses[1]
+    for prev, p in zip(periods[HOLD - 1:], second):
+        L = p["leader"]
+        assert L["seen"] and abs(L["x"] - x1) < 0.04 and abs(L["y"] - y1) < 0.04, (p["k"], L)
+        coasted = prev["leader"]["theta"] - prev["cmd"]["omega"] * PERIOD
+        assert abs(wrap(L["theta"] - coasted)) < 1e-3, (p["k"], L, coasted)
+    assert abs(wrap(second[-1]["leader"]["theta"] - th1)) > math.radians(10.0)
+    assert second[-1]["azimuth_ambiguous"] == HOLD and first[-1]["azimuth_ambiguous"] == 0
+
+
 def test_dead_leader_loses_liveliness_and_follower_stops(tmp_path):
     spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
     frames = tmp_path / "frames"
