@@ -616,10 +616,24 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // Registration: the colour edges fix the rings to about half a pixel and their span to a
   // few per cent (JPEG halves the chroma resolution); search shift and scale for the
   // largest ring contrast, then fold them into every column's mapping.
-  // The grid: shift +-0.4 ring in 0.08, scale +-3.6 % in 1.2 %.
-  auto for_each_registration = [](auto&& f) {
-    for (int gi = -3; gi <= 3; ++gi)
+  // The grid: shift +-0.4 ring in 0.08, scale steps of 1.2 % (+-3.6 % here; far marks
+  // also try larger ones below).
+  auto for_each_registration = [](int g_from, int g_to, int g_step, auto&& f) {
+    for (int gi = g_from; gi <= g_to; gi += g_step)
       for (int si = -5; si <= 5; ++si) f(0.08 * si, 1.0 + 0.012 * gi);
+  };
+  // Codeword fits at several registrations: the best (its index, or -1) and its margin to
+  // the best *other* codeword at any of them, so a search cannot buy a weaker margin.
+  struct RegFit { int id; double r1, r2, sh, sc; };
+  auto best_fit = [](const RegFit* regs, int nr, double* margin) {
+    int bi = -1;
+    for (int i = 0; i < nr; ++i)
+      if (regs[i].id >= 0 && (bi < 0 || regs[i].r1 < regs[bi].r1)) bi = i;
+    if (bi < 0) return -1;
+    double second = 1e9;
+    for (int i = 0; i < nr; ++i) second = std::min(second, regs[i].id != regs[bi].id ? regs[i].r1 : regs[i].r2);
+    *margin = second - regs[bi].r1;
+    return bi;
   };
   auto fold_registration = [&](double shift, double scale) {
     for (int c = 0; c < ncol; ++c) {
@@ -630,7 +644,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   };
   double best_shift = 0, best_energy = -1, best_scale = 1.0;
   double v[MarkSpec::kRings];
-  for_each_registration([&](double sh, double sc) {
+  for_each_registration(-3, 3, 1, [&](double sh, double sc) {
     if (read_rings(sh, sc, v, 0, ncol) == 0) return;
     double e = 0;
     for (double x : v) e += std::abs(x);
@@ -714,8 +728,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // The region above the guard is the dark top colour (luma about 0.8 of the way from
     // white to black); below the rings, the fine zone's always-white margin.
     constexpr double d_above = 0.8;
-    struct Reg { int id; double r1, r2; };
-    Reg regs[3];
+    RegFit regs[3];
     int nr = 0;
     double id_best[MarkSpec::kMaxId + 1];
     for (int si = -1; si <= 1; ++si) {
@@ -808,7 +821,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           id_best[cid] = std::min(id_best[cid], std::max(0.0, res));
         }
       }
-      Reg rg{-1, 1e9, 1e9};
+      RegFit rg{-1, 1e9, 1e9, sh, 1.0};
       for (int cid = 0; cid <= MarkSpec::kMaxId; ++cid) {
         const double r = std::sqrt(id_best[cid] / n);
         if (r < rg.r1) {
@@ -821,14 +834,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       }
       if (rg.id >= 0) regs[nr++] = rg;
     }
-    int bi = -1;
-    for (int i = 0; i < nr; ++i)
-      if (bi < 0 || regs[i].r1 < regs[bi].r1) bi = i;
+    const int bi = best_fit(regs, nr, out_margin);
     if (bi < 0) return;
-    double second = 1e9;
-    for (int i = 0; i < nr; ++i) second = std::min(second, regs[i].id != regs[bi].id ? regs[i].r1 : regs[i].r2);
     *out_id = regs[bi].id;
-    *out_margin = second - regs[bi].r1;
     *out_rms = regs[bi].r1;
   };
   read_rings(0.0, 1.0, v, 0, ncol);
@@ -839,28 +847,21 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // cent only, and the largest contrast can pick a wrong registration. Decode at every
     // registration of the grid and keep the best fit; its margin is to the best other
     // codeword at any registration, so the search cannot buy a read with a weaker margin.
-    struct Reg { int id; double r1, r2, sh, sc; };
-    Reg regs[10 * 11];
+    RegFit regs[10 * 11];
     int nr = 0;
     // Adds the registrations of scale steps [g_from, g_to] (every g_step) to those decoded
     // so far; 1 when the best fit over all of them is a read (folded in), 0 when it is not,
     // -1 when the folded read disagrees.
     auto far_search = [&](int g_from, int g_to, int g_step) -> int {
-      for (int gi = g_from; gi <= g_to; gi += g_step)
-        for (int si = -5; si <= 5; ++si) {
-          const double sh = 0.08 * si, sc = 1.0 + 0.012 * gi;
-          double vv[MarkSpec::kRings], m, rr;
-          if (read_rings(sh, sc, vv, 0, ncol) == 0) continue;
-          const int i = decode(vv, &m, &rr);
-          regs[nr++] = {i, rr, rr + m, sh, sc};
-        }
-      int bi = -1;
-      for (int i = 0; i < nr; ++i)
-        if (regs[i].id >= 0 && (bi < 0 || regs[i].r1 < regs[bi].r1)) bi = i;
+      for_each_registration(g_from, g_to, g_step, [&](double sh, double sc) {
+        double vv[MarkSpec::kRings], m, rr;
+        if (read_rings(sh, sc, vv, 0, ncol) == 0) return;
+        const int i = decode(vv, &m, &rr);
+        regs[nr++] = {i, rr, rr + m, sh, sc};
+      });
+      double g_margin = 0;
+      const int bi = best_fit(regs, nr, &g_margin);
       if (bi < 0) return 0;
-      double second = 1e9;
-      for (int i = 0; i < nr; ++i) second = std::min(second, regs[i].id != regs[bi].id ? regs[i].r1 : regs[i].r2);
-      const double g_margin = second - regs[bi].r1;
       if (debug_)
         std::fprintf(stderr, "far grid to %+.1f %%: id %d margin %.3f rms %.3f at %.2f %.3f\n", 1.2 * g_to, regs[bi].id, g_margin,
                      regs[bi].r1, regs[bi].sh, regs[bi].sc);
