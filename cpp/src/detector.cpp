@@ -92,6 +92,10 @@ struct MarkDetector::Impl {
   std::vector<char> pair_measured;  // [top * bottoms + bottom]: measured as a regular pair
   bool merged_seed_ = false;  // measure() of a seed from overlapping merged zones
   std::vector<Column> cols;
+  // cols of a first pass, kept while measure() tries a second one with forced limbs (which
+  // lays its own columns): the first pass goes on with them if the second fails.
+  std::vector<Column> cols_first_;
+  bool luma_forced_ = false;  // measure() on limbs from the luma pair that agreed with the rings
   std::vector<Detection> cand;
   const cv::Mat* img = nullptr;
   std::array<int, 32> rejects{};
@@ -163,6 +167,7 @@ struct MarkDetector::Impl {
       }
     }
     cols.resize(kMaxColumns);
+    cols_first_.resize(kMaxColumns);
     tops.reserve(64);
     bottoms.reserve(64);
     cand.reserve(16);
@@ -644,18 +649,27 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   };
   double best_shift = 0, best_energy = -1, best_scale = 1.0;
   double v[MarkSpec::kRings];
+  // Every registration's samples are kept: once the contrast has picked one and the ID is
+  // decoded there, the registration that codeword fits best is chosen from them (below).
+  constexpr int kGrid = 7 * 11;
+  double grid_v[kGrid][MarkSpec::kRings];
+  double grid_sh[kGrid], grid_sc[kGrid];
+  int ng = 0, g_best = -1;
   for_each_registration(-3, 3, 1, [&](double sh, double sc) {
-    if (read_rings(sh, sc, v, 0, ncol) == 0) return;
+    if (read_rings(sh, sc, grid_v[ng], 0, ncol) == 0) return;
     double e = 0;
-    for (double x : v) e += std::abs(x);
+    for (double x : grid_v[ng]) e += std::abs(x);
+    grid_sh[ng] = sh;
+    grid_sc[ng] = sc;
     if (e > best_energy) {
       best_energy = e;
-      best_shift = sh;
-      best_scale = sc;
+      g_best = ng;
     }
+    ++ng;
   });
   if (best_energy < 0) return reject(9);
-  fold_registration(best_shift, best_scale);  // from here on the mappings are registered
+  best_shift = grid_sh[g_best];
+  best_scale = grid_sc[g_best];
   // Maximum-likelihood decoding over the 256 codewords (section 5): a ring's sample
   // leaks a fraction alpha into its neighbours (blur at ~1 px per ring), gain and offset
   // are free. The margin between the best and the second-best codeword, relative to the
@@ -839,9 +853,30 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     *out_id = regs[bi].id;
     *out_rms = regs[bi].r1;
   };
-  read_rings(0.0, 1.0, v, 0, ncol);
+  // One codeword's misfit (rms, over the leak levels) to samples vv.
+  auto code_rms = [&](const double* vv, int cid) {
+    constexpr int n = MarkSpec::kRings;
+    double sv = 0, svv = 0;
+    for (int k = 0; k < n; ++k) {
+      sv += vv[k];
+      svv += vv[k] * vv[k];
+    }
+    double bestr = 1e18;
+    for (int ai = 0; ai < kAlphas; ++ai) {
+      const Model& mdl = models_[cid * kAlphas + ai];
+      double svp = 0;
+      for (int k = 0; k < n; ++k) svp += vv[k] * mdl.pred[k];
+      bestr = std::min(bestr, bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, sv, svv, mdl.sp, mdl.spp, svp));
+    }
+    return std::sqrt(std::max(0.0, bestr) / n);
+  };
+  best_shift = grid_sh[g_best];
+  best_scale = grid_sc[g_best];
+  fold_registration(best_shift, best_scale);  // from here on the mappings are registered
+  std::copy(grid_v[g_best], grid_v[g_best] + MarkSpec::kRings, v);
   double margin = 0, rms = 0;
   int id = decode(v, &margin, &rms);
+  bool far_folded = false;  // the far search below chose the registration
   if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) && height_px * s.ring < 2.5) {
     // Far marks (rings under 2.5 px): the colour edges register the rings to a few per
     // cent only, and the largest contrast can pick a wrong registration. Decode at every
@@ -867,6 +902,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
                      regs[bi].r1, regs[bi].sh, regs[bi].sc);
       if (g_margin < cfg.min_id_margin || regs[bi].r1 > cfg.max_id_rms) return 0;
       fold_registration(regs[bi].sh, regs[bi].sc);
+      far_folded = true;
       read_rings(0.0, 1.0, v, 0, ncol);
       id = decode(v, &margin, &rms);
       if (id != regs[bi].id) return -1;
@@ -985,6 +1021,35 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (read_rings(0.0, 1.0, vh, 0, ncol / 2) > 0 && decode(vh, &mh, &rh2) != id) return reject(11);
     if (read_rings(0.0, 1.0, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(12);
   }
+  if (!far_folded) {
+    // The ID is decided; now the geometry. The largest contrast is not the best
+    // registration for a codeword with long runs of one colour: a 2.96 m mark 213 (rings
+    // 1011111111111) compressed by 3.6 % and moved 0.4 ring fitted at rms 0.10 and read
+    // 92 deg off in azimuth, where the unmoved samples fit it at 0.075 and give the
+    // azimuth to 0.2 deg. So the decoded codeword picks the registration of the grid it
+    // fits best (maximum likelihood, given the ID), if the face decodes to the same ID
+    // there. Only the geometry uses it: deciding the ID there too read 18 more of 4,452
+    // marks, but one 4.7 m mark as another ID (the search buys the wrong codeword a fit).
+    int g_ml = g_best;
+    double r_ml = code_rms(grid_v[g_best], id);
+    for (int g = 0; g < ng; ++g) {
+      const double rg = code_rms(grid_v[g], id);
+      if (rg < r_ml - 1e-9) {
+        r_ml = rg;
+        g_ml = g;
+      }
+    }
+    double m2 = 0, rms2 = 0;
+    if (g_ml != g_best && decode(grid_v[g_ml], &m2, &rms2) == id) {
+      // Relative to the registration folded in: scale sc2 / sc1, shift (sh2 - sh1) / sc1.
+      fold_registration((grid_sh[g_ml] - best_shift) / best_scale, grid_sc[g_ml] / best_scale);
+      best_shift = grid_sh[g_ml];
+      best_scale = grid_sc[g_ml];
+      std::copy(grid_v[g_ml], grid_v[g_ml] + MarkSpec::kRings, v);
+    } else {
+      decode(v, &m2, &rms2);  // best_alpha_ for the whole face at the registration kept
+    }
+  }
   const auto rings = mark_rings(id);
   // Per-column levels from the decoded codeword's model: the threshold halfway between
   // the modelled white and black, not between the extremes of the (blurred) samples.
@@ -1019,7 +1084,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
 
   // A second pass with trusted limbs: the outer columns on both sides must show this
   // codeword too, or the limb (and the bearing) is not sound.
-  if (forced || no_limbs) {
+  if ((forced && !luma_forced_) || no_limbs) {
     for (int side = 0; side < 2; ++side) {
       int n = 0, good = 0;
       for (int c = 0; c < ncol; ++c) {
@@ -1299,6 +1364,24 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (d2 > 0) d = d2;
   }
   const double mismatch = std::abs((d_w_luma > 0 && gam != gamma ? d_w_luma : d_width) / d - 1.0);
+  if (!forced && d_w_luma > 0 && gam != gamma && std::abs(d_width / d - 1.0) > cfg.max_width_mismatch) {
+    // Both luma limbs agree with the rings' distance, but the colour silhouette the
+    // columns were laid on does not (a blue box against the bottom zone and a dark one
+    // behind the top: colour limbs 6.6 m apart on a 2.6 m mark). The columns then cover
+    // only the middle of the face, +-20 deg, where the azimuth pattern is ambiguous (one
+    // read 143 deg off). Measure again on the luma limbs; keep this pass if that fails.
+    const double limbs[2] = {luma_limb[0], luma_limb[1]};
+    std::copy(cols.begin(), cols.begin() + ncol, cols_first_.begin());
+    Detection dk;
+    luma_forced_ = true;
+    const bool ok = measure(T, B, dk, limbs);
+    luma_forced_ = false;
+    if (ok) {
+      det = dk;
+      return true;
+    }
+    std::copy(cols_first_.begin(), cols_first_.begin() + ncol, cols.begin());
+  }
   if (debug_) std::fprintf(stderr, "cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d limbs=%d,%d forced=%d\n", uc, d_width, d, gamma, nd,
                           zn[0][0] + zn[1][0], zn[0][1] + zn[1][1], forced != nullptr);
   if (!forced && gam == gamma && (mismatch > 0.5 * cfg.max_width_mismatch || missing_side >= 0)) {
@@ -1314,6 +1397,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     const double dd = std::asin(r / d);
     Detection best;
     bool ok = false;
+    std::copy(cols.begin(), cols.begin() + ncol, cols_first_.begin());
     for (int k = 0; k < 2; ++k) {
       // The side's luma limb when it was found (the end of the ring pattern, whatever
       // the background), else its colour limb.
@@ -1333,6 +1417,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       return true;
     }
     if (unsound) return reject(14);
+    std::copy(cols_first_.begin(), cols_first_.begin() + ncol, cols.begin());  // the first pass's
     // A suspect silhouette whose second passes failed keeps its first measurement only
     // on a clear read: a 3.6 m mark behind an occluder, squeezed by a registration at the
     // edge of the search, passed as another ID at 4.3 m with margin 0.122.
