@@ -1271,14 +1271,43 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
               bj = j;
             }
           }
-          if (bj < 0) continue;
           // Then the half crossing of the local level before the drop (unbiased for a
           // blurred step, as the steepest point is not under JPEG and noise).
-          double level = 0;
-          for (int i = bj - 7; i <= bj - 3; ++i) level += gain[i] / 5;
-          for (int j = bj - 3; j <= bj + 6; ++j)
-            if (gain[j] < 0.5 * level) {
-              const double f = (gain[j - 1] - 0.5 * level) / (gain[j - 1] - gain[j]);
+          double level = 0, floor_level = 0;
+          int from = bj - 3, to = bj + 6;
+          if (bj < 0) {
+            // None: the background may echo the pattern. A wall above the floor line and the
+            // floor below correlate with a code of white upper rings (a 2.2 m mark 171 fell
+            // from 117 to a flat 37 over 2.5 px; both colour limbs lay 2-3 px inside, the
+            // bearing 0.18 deg off). Then the limb is a wider step down to a flat non-zero
+            // level: the plateau 1.25-2.25 px before, the level 1.5-3.5 px after, flat to
+            // 15 % of the step from 2 px on, the step over half the plateau and its
+            // steepest 1-px drop over a quarter of it; the limb is its half crossing.
+            for (int j = 10; j + 14 < ns; ++j) {
+              const double drop = gain[j - 2] - gain[j + 2];
+              if (drop <= best_drop) continue;
+              double before = 0, after = 0, dev = 0;
+              for (int i = j - 9; i <= j - 5; ++i) before += gain[i] / 5;
+              for (int i = j + 6; i <= j + 14; ++i) after += gain[i] / 9;
+              for (int i = j + 8; i <= j + 14; ++i) dev = std::max(dev, std::abs(gain[i] - after));
+              const double stp = before - after;
+              if (before > 0.3 * g_mid && stp > 0.5 * before && dev < 0.15 * stp && drop > 0.25 * stp) {
+                best_drop = drop;
+                bj = j;
+                level = before;
+                floor_level = after;
+              }
+            }
+            if (bj < 0) continue;
+            from = bj - 6;
+            to = bj + 8;
+          } else {
+            for (int i = bj - 7; i <= bj - 3; ++i) level += gain[i] / 5;
+          }
+          const double half = 0.5 * (level + floor_level);
+          for (int j = from; j <= to; ++j)
+            if (gain[j] < half) {
+              const double f = (gain[j - 1] - half) / (gain[j - 1] - gain[j]);
               limb[k] = th0 + out_sign * (j - 1 + f - nstep) * step;
               break;
             }
