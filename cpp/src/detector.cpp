@@ -926,6 +926,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     for (double x : v) std::fprintf(stderr, " %.2f", x);
     std::fprintf(stderr, "\n");
   }
+  double far_margin = -1, far_rms = 1;  // the far model's fit (far marks only)
   if (height_px * s.ring < 2.5 && s.coarse_zone == 0) {
     // Far marks: a second model must agree. Under 2.5 px a ring's read depends on where
     // it falls on the pixel rows (centred on a row it keeps its contrast, across two it
@@ -943,7 +944,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // the model regardless, they read 209 and 208 instead of 211 of 233 random marks).
     if (id < 0 || margin < 0.5 * cfg.min_id_margin || rms > cfg.max_id_rms) return reject(10);
     int far_id = -1;
-    double far_margin = 0, far_rms = 0;
     decode_far(&far_id, &far_margin, &far_rms);
     if (debug_) std::fprintf(stderr, "far model id=%d margin=%.3f rms=%.3f\n", far_id, far_margin, far_rms);
     if (far_id != id || far_margin < cfg.min_id_margin || far_rms > cfg.max_id_rms) return reject(10);
@@ -983,7 +983,15 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     pk /= std::max(1, nk);
     const bool blurred_ok = w >= 0.2 && w - k >= 0.6 && w - k >= 0.9 * (pw - pk) && v[0] <= 0 && v[MarkSpec::kRings - 1] <= 0;
     if (debug_) std::fprintf(stderr, "levels white %.2f black %.2f (model %.2f %.2f)\n", w, k, pw, pk);
-    if ((w < 0.3 || w - k < 0.9) && !blurred_ok) return reject(25);
+    // Or, on a far mark, the phase-aware model explains the read tightly (rms <= 0.1)
+    // and clearly (margin >= 0.2): where the leak model's registration is half a ring off
+    // (its frame rings then read white), the samples say little about the levels, and 24
+    // of 120 missed marks at 3.5-4 m were right reads stopped here. The misread this test
+    // was made for fits poorly (the 4 m '157' above; a 4.3 m mark read as 197 with the far
+    // model's margin 0.25 had its rms 0.18). On the 20,000 cached frames of seeds 2025 and
+    // 2026: 50 more marks within 4 m, no wrong ID (none either at margin 0.12, rms 0.14).
+    const bool far_tight = far_margin >= 0.2 && far_rms <= 0.1;
+    if ((w < 0.3 || w - k < 0.9) && !blurred_ok && !far_tight) return reject(25);
     // And neutral: the print's white rings are grey under any light, while a striped box
     // or poster has coloured 'white' stripes (a blue box with black stripes read as ID
     // 153, whose rings are a period of four). Per white ring, the column mean of the
