@@ -3,8 +3,8 @@
 and the crop; the camera's principal point is moved with the crop). Each must now give
 its target mark: with the right ID, and for the "accurate" cases, within the accuracy
 targets of a mark within 3 m (azimuth 3 deg, bearing 0.1 deg; distance 2 %, as 1 % is a
-p95 target, not a maximum); no frame
-may give a wrong ID or a detection that is no mark."""
+p95 target, not a maximum); no frame may give a wrong ID or a detection that is no
+mark."""
 
 import json
 import math
