@@ -199,28 +199,31 @@ def run(*args):
 
 def test_azimuth_margin_flags_reads_another_part_of_the_pattern_fits():
     """`azimuth_margin` is how much better the azimuth fits than any azimuth 20 deg away.
-    Two rooms of seed 71 hold reads 140 deg off: a 2.5 m mark whose red zone merged with a
-    red box behind it, so its columns cover only 31 deg of the face, and a 4.5 m mark.
-    Both must read a margin under 0.05; the reads within 6 deg in those rooms, and near
-    marks, well above it (docs/mark.md, section 7)."""
+    Two rooms of seed 71 held reads 140 deg off, both flagged under 0.05: a 2.5 m mark whose
+    red zone merged with a red box behind it, so its columns covered only 31 deg of the
+    face, and a 4.5 m mark. Since the re-measure on the luma limbs (docs/mark.md, section
+    6) both are right; the 4.5 m one still reads a margin under 0.05 (far reads may be
+    flagged when right: the flag is conservative). Every read there must now be within
+    6 deg, and those within 3 m must not be flagged (section 7)."""
     spec = fc.MarkSpec()
     rng = np.random.default_rng(71)
     scenes = [R.random_scene(rng, spec, n_robots=4) for _ in range(27)]
-    bad = good = 0
+    near = 0
     for sc in (scenes[4], scenes[26]):
         det = fc.MarkDetector(sc.camera.to_fc(), spec)
         img, truth = R.render(sc, spec)
         pairs, _ = E.match(det.detect(img), truth)
+        assert len(pairs) == 3
         for d, t in pairs:
             assert d.id == t["id"] and 0.0 <= d.azimuth_margin <= 1.0
             err = abs(math.degrees(E.wrap_pi(d.azimuth - t["azimuth"])))
-            if err > 20:
-                bad += 1
-                assert d.azimuth_margin < 0.05, (t["id"], t["distance"], err, d.azimuth_margin)
-            elif err < 6:
-                good += 1
+            assert err < 6, (t["id"], t["distance"], err, d.azimuth_margin)
+            if t["distance"] <= 3.0:
+                near += 1
                 assert d.azimuth_margin > 0.1, (t["id"], t["distance"], err, d.azimuth_margin)
-    assert bad == 2 and good >= 3
+            if t["id"] == 225:
+                assert t["distance"] > 4.4 and d.azimuth_margin < 0.05
+    assert near == 4
     det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
     for k in range(6):
         sc = E.sweep_scene(rng, spec, 0.8 + 0.35 * k, 1.1 * k)
