@@ -44,7 +44,8 @@ struct DetectorConfig {
   double min_id_margin = 0.12;
   //! Largest RMS misfit of the best codeword, relative to the ring contrast [-].
   double max_id_rms = 0.20;
-  //! Smallest ring pitch [px] decoded at all (0.04 x 0.2 m is 1.1 px at 4.0 m, f = 525 px):
+  //! Smallest ring pitch [px] decoded at all (the coded mark's 0.61 / 13 x 0.2 m rings are 1.1 px at
+  //! 4.5 m with f = 525 px; the other designs' 0.04 x 0.2 m at 3.8 m):
   //! below it the blur merges rings and a misread becomes likely.
   double min_ring_px = 1.1;
   //! Largest tolerated disagreement between the width and the height distances [-].
