@@ -12,19 +12,77 @@ JSON line. Usage:
 
 --save FILE.pkl keeps the frames of every printed case, as a pickle of
 {"frames": [(image, truth, camera), ...], "index": [frame numbers]}, to look at again.
+
+Rendering is nearly all of the run's time (about 0.2 s a frame against 2 ms to detect).
+--cache-dir DIR also stores every frame there, losslessly (PNG of the decoded JPEG, with
+its truth and camera, 500 frames a file, about 2.7 GB per 10,000 frames); a later run
+with --from-cache DIR scores those frames instead of rendering them (a detector change on
+10,000 frames in under two minutes) and prints exactly what the rendering run printed,
+times aside.
 """
 
 import argparse
+import glob
 import json
 import math
+import os
 import pickle
+import sys
 import time
 
+import cv2
 import numpy as np
 
 import formation_cpp as fc
 from formation import render as R
 from formation.mark import evaluate as E
+
+
+def frame_source(args, spec):
+    """(camera, robots, [(image, truth), ...]) per cast scene: rendered (and stored when
+    --cache-dir is given) or read back from --from-cache."""
+    if args.from_cache:
+        files = sorted(glob.glob(os.path.join(args.from_cache, "frames_*.pkl")))
+        if not files:
+            sys.exit(f"bench_mark_false.py: --from-cache {args.from_cache}: no frames_*.pkl files there")
+        try:
+            with open(os.path.join(args.from_cache, "meta.json")) as f:
+                meta = json.load(f)
+        except (OSError, ValueError) as e:
+            sys.exit(f"bench_mark_false.py: --from-cache {args.from_cache}: meta.json: {e}")
+        if meta["design"] != args.design:
+            sys.exit(f"bench_mark_false.py: --from-cache {args.from_cache}: frames of design {meta['design']!r}, "
+                     f"not {args.design!r}")
+        left = args.frames
+        for fn in files:
+            with open(fn, "rb") as f:
+                for camera, n, looks in pickle.load(f):
+                    looks = looks[:left]
+                    yield camera, n, [(cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR), truth)
+                                      for png, truth in looks]
+                    left -= len(looks)
+                    if left <= 0:
+                        return
+        return
+    rng = np.random.default_rng(args.seed)
+    if args.cache_dir:
+        os.makedirs(args.cache_dir, exist_ok=True)
+        with open(os.path.join(args.cache_dir, "meta.json"), "w") as f:
+            json.dump(dict(seed=args.seed, design=args.design, looks=args.looks), f)
+    chunk, nchunk, i = [], 0, 0
+    while i < args.frames:
+        n = 0 if rng.random() < 0.25 else int(rng.integers(1, 5))
+        sc = R.random_scene(rng, spec, n_robots=n)
+        looks = list(R.render_looks(sc, spec, rng, min(args.looks, args.frames - i)))
+        i += len(looks)
+        if args.cache_dir:
+            chunk.append((sc.camera, n, [(cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])[1].tobytes(), truth)
+                                         for img, truth in looks]))
+            if sum(len(c[2]) for c in chunk) >= 500 or i >= args.frames:
+                with open(os.path.join(args.cache_dir, f"frames_{nchunk:04d}.pkl"), "wb") as f:
+                    pickle.dump(chunk, f)
+                chunk, nchunk = [], nchunk + 1
+        yield sc.camera, n, looks
 
 
 def main():
@@ -34,25 +92,26 @@ def main():
     ap.add_argument("--design", default="coded")
     ap.add_argument("--looks", type=int, default=4, help="frames per cast scene")
     ap.add_argument("--save", metavar="FILE.pkl", help="keep the frames of the printed cases here")
+    ap.add_argument("--cache-dir", metavar="DIR", help="also store every frame here (see above)")
+    ap.add_argument("--from-cache", metavar="DIR", help="score the frames stored in DIR instead of rendering")
     args = ap.parse_args()
+    if args.from_cache and args.cache_dir:
+        sys.exit("bench_mark_false.py: --from-cache and --cache-dir exclude each other")
     spec = fc.MarkSpec(azimuth_design=args.design)
-    rng = np.random.default_rng(args.seed)
     st = E.Stats()
     dets = {}
     empty = 0
     kept, kept_index = [], []
     t0 = time.time()
     i = 0
-    while i < args.frames:
-        n = 0 if rng.random() < 0.25 else int(rng.integers(1, 5))
-        sc = R.random_scene(rng, spec, n_robots=n)
-        key = tuple(sc.camera.dist)
+    for sc_camera, n, looks in frame_source(args, spec):
+        key = tuple(sc_camera.dist)
         if key not in dets:
             if len(dets) > 64:
                 dets.clear()
-            dets[key] = fc.MarkDetector(sc.camera.to_fc(), spec)
+            dets[key] = fc.MarkDetector(sc_camera.to_fc(), spec)
         d = dets[key]
-        for img, truth in R.render_looks(sc, spec, rng, min(args.looks, args.frames - i)):
+        for img, truth in looks:
             found = d.detect(img)
             st.add(found, truth, d.last_time)
             pairs, unmatched = E.match(found, truth)
@@ -73,7 +132,7 @@ def main():
                     print(f"OUTLIER frame {i}: id {t['id']} at {t['distance']:.2f} m, bearing {math.degrees(t['bearing']):.1f} deg: "
                           f"bearing error {eb:.3f} deg, azimuth error {ea:.2f} deg (margin {det.azimuth_margin:.3f})", flush=True)
             if args.save and (outliers or unmatched or any(det.id != t["id"] for det, t in pairs)):
-                kept.append((img, truth, sc.camera))
+                kept.append((img, truth, sc_camera))
                 kept_index.append(i)
             empty += n == 0
             i += 1
