@@ -69,7 +69,7 @@ def frame_source(args, spec):
         os.makedirs(args.cache_dir, exist_ok=True)
         with open(os.path.join(args.cache_dir, "meta.json"), "w") as f:
             json.dump(dict(seed=args.seed, design=args.design, looks=args.looks), f)
-    chunk, nchunk, i = [], 0, 0
+    chunk, in_chunk, nchunk, i = [], 0, 0, 0
     while i < args.frames:
         n = 0 if rng.random() < 0.25 else int(rng.integers(1, 5))
         sc = R.random_scene(rng, spec, n_robots=n)
@@ -78,10 +78,11 @@ def frame_source(args, spec):
         if args.cache_dir:
             chunk.append((sc.camera, n, [(cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])[1].tobytes(), truth)
                                          for img, truth in looks]))
-            if sum(len(c[2]) for c in chunk) >= 500 or i >= args.frames:
+            in_chunk += len(looks)
+            if in_chunk >= 500 or i >= args.frames:
                 with open(os.path.join(args.cache_dir, f"frames_{nchunk:04d}.pkl"), "wb") as f:
                     pickle.dump(chunk, f)
-                chunk, nchunk = [], nchunk + 1
+                chunk, in_chunk, nchunk = [], 0, nchunk + 1
         yield sc.camera, n, looks
 
 

@@ -95,7 +95,6 @@ struct MarkDetector::Impl {
   // cols of a first pass, kept while measure() tries a second one with forced limbs (which
   // lays its own columns): the first pass goes on with them if the second fails.
   std::vector<Column> cols_first_;
-  bool luma_forced_ = false;  // measure() on limbs from the luma pair that agreed with the rings
   std::vector<Detection> cand;
   const cv::Mat* img = nullptr;
   std::array<int, 32> rejects{};
@@ -286,12 +285,14 @@ struct MarkDetector::Impl {
 
   // `forced`: limb angles (left, right) to use instead of measuring the silhouette: the
   // second pass of a candidate whose silhouette disagreed with its height (section 6).
-  bool measure(const Blob& T, const Blob& B, Detection& det, const double* forced = nullptr);
+  // forced: limbs to lay the columns on (a second pass); limbs_verified: they are a luma
+  // pair that agreed with the rings' distance, so the outer columns need not vouch for them.
+  bool measure(const Blob& T, const Blob& B, Detection& det, const double* forced = nullptr, bool limbs_verified = false);
   void detect(const cv::Mat& bgr, std::vector<Detection>& out);
 };
 
 // Silhouette, columns, code, distance and azimuth of one candidate (sections 3-6).
-bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, const double* forced) {
+bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, const double* forced, bool limbs_verified) {
   const MarkSpec& s = spec;
   const double r = s.radius_m, Hm = s.height_m;
   auto reject = [&](int why) {
@@ -668,8 +669,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     ++ng;
   });
   if (best_energy < 0) return reject(9);
-  best_shift = grid_sh[g_best];
-  best_scale = grid_sc[g_best];
   // Maximum-likelihood decoding over the 256 codewords (section 5): a ring's sample
   // leaks a fraction alpha into its neighbours (blur at ~1 px per ring), gain and offset
   // are free. The margin between the best and the second-best codeword, relative to the
@@ -1041,6 +1040,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     int g_ml = g_best;
     double r_ml = code_rms(grid_v[g_best], id);
     for (int g = 0; g < ng; ++g) {
+      if (g == g_best) continue;
       const double rg = code_rms(grid_v[g], id);
       if (rg < r_ml - 1e-9) {
         r_ml = rg;
@@ -1092,7 +1092,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
 
   // A second pass with trusted limbs: the outer columns on both sides must show this
   // codeword too, or the limb (and the bearing) is not sound.
-  if ((forced && !luma_forced_) || no_limbs) {
+  if ((forced && !limbs_verified) || no_limbs) {
     for (int side = 0; side < 2; ++side) {
       int n = 0, good = 0;
       for (int c = 0; c < ncol; ++c) {
@@ -1410,10 +1410,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     const double limbs[2] = {luma_limb[0], luma_limb[1]};
     std::copy(cols.begin(), cols.begin() + ncol, cols_first_.begin());
     Detection dk;
-    luma_forced_ = true;
-    const bool ok = measure(T, B, dk, limbs);
-    luma_forced_ = false;
-    if (ok) {
+    if (measure(T, B, dk, limbs, true)) {
       det = dk;
       return true;
     }
