@@ -1022,11 +1022,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (q[nq / 2] > 0.45) return reject(29);
     }
   }
-  // Both halves of the face must agree on their own.
+  // Both halves of the face must agree on their own (their decodes leave the whole
+  // face's leak level, which the levels below use).
   {
+    const int face_alpha = best_alpha_;
     double vh[MarkSpec::kRings], mh, rh2;
     if (read_rings(0.0, 1.0, vh, 0, ncol / 2) > 0 && decode(vh, &mh, &rh2) != id) return reject(11);
     if (read_rings(0.0, 1.0, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(12);
+    best_alpha_ = face_alpha;
   }
   if (!far_folded) {
     // The ID is decided; now the geometry. The largest contrast is not the best
@@ -1047,6 +1050,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         g_ml = g;
       }
     }
+    const int face_alpha = best_alpha_;
     double m2 = 0, rms2 = 0;
     if (g_ml != g_best && decode(grid_v[g_ml], &m2, &rms2) == id) {
       // Relative to the registration folded in: scale sc2 / sc1, shift (sh2 - sh1) / sc1.
@@ -1055,7 +1059,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       best_scale = grid_sc[g_ml];
       std::copy(grid_v[g_ml], grid_v[g_ml] + MarkSpec::kRings, v);
     } else {
-      decode(v, &m2, &rms2);  // best_alpha_ for the whole face at the registration kept
+      best_alpha_ = face_alpha;  // that decode's, when it read another ID
     }
   }
   const auto rings = mark_rings(id);
