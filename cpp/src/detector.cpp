@@ -117,6 +117,10 @@ struct MarkDetector::Impl {
   static constexpr int kSigmas = 4;
   static constexpr double kSigmaPx[kSigmas] = {0.4, 0.55, 0.7, 0.85};
   static constexpr double kEdgeHalf = 4.5;
+  // A far read whose registration search fell short of the margin stands only on a far
+  // model fit this clear (its usual bar: min_id_margin and max_id_rms).
+  static constexpr double kLooseFarMargin = 0.15;
+  static constexpr double kLooseFarRms = 0.12;
   static constexpr int kEdgeSteps = 64;
   std::vector<double> edge_cdf_[kSigmas];
   double edge_cdf(int si, double x) const {
@@ -499,6 +503,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // Axis position in the (forward, right) plane.
   const double Ax = d * std::cos(gamma), Ay = d * std::sin(gamma);
   const double y_lo = yn_top - 0.06 * (yn_bot - yn_top), y_hi = yn_bot + 0.06 * (yn_bot - yn_top);
+  // Samples of the mark itself (the same on every line: each is scaled by its depth).
+  const int i_in0 = static_cast<int>(std::ceil((yn_top - y_lo) / (y_hi - y_lo) * (nsamp - 1)));
+  const int i_in1 = static_cast<int>(std::floor((yn_bot - y_lo) / (y_hi - y_lo) * (nsamp - 1)));
   int nvalid = 0;
   for (int c = 0; c < ncol; ++c) {
     Column& col = cols[c];
@@ -514,13 +521,31 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     const double zr = (Ax - r * std::cos(gamma)) / px;
     col.y0 = y_lo * zr;
     col.dy = (y_hi - y_lo) * zr / (nsamp - 1);
+    // The line reaches 6 % of the height past both ends of the mark; a near mark whose
+    // top or bottom is within that of the image border has those samples outside the
+    // image (a 0.69 m mark 5 px above the bottom lost every central line, and with them
+    // its azimuth). Nothing is read there: they repeat the last sample inside the image.
     bool ok = true;
+    int pad_to = -1, pad_from = nsamp;  // [0, pad_to] and [pad_from, nsamp) fell outside
     for (int i = 0; i < nsamp && ok; ++i) {
       double u, v;
       cam.project_normalized(col.x_n, col.y0 + i * col.dy, &u, &v);
-      ok = sample(u, v, &col.lum[i], &col.red[i], &col.blue[i]);
+      if (sample(u, v, &col.lum[i], &col.red[i], &col.blue[i])) continue;
+      if (i < i_in0 && pad_to == i - 1) pad_to = i;
+      else if (i > i_in1 && pad_from == nsamp) pad_from = i;
+      else if (!(i > i_in1 && pad_from < i)) ok = false;
     }
     if (!ok) continue;
+    for (int i = pad_to; i >= 0; --i) {
+      col.lum[i] = col.lum[i + 1];
+      col.red[i] = col.red[i + 1];
+      col.blue[i] = col.blue[i + 1];
+    }
+    for (int i = pad_from; i < nsamp; ++i) {
+      col.lum[i] = col.lum[i - 1];
+      col.red[i] = col.red[i - 1];
+      col.blue[i] = col.blue[i - 1];
+    }
     // Colour edges (ID-independent): red -> dark at Y = top_colour, dark -> blue at
     // Y = 1 - bottom_colour. Half-plateau crossings.
     auto idx = [&](double yn) { return (yn * zr - col.y0) / col.dy; };
@@ -876,12 +901,17 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   double margin = 0, rms = 0;
   int id = decode(v, &margin, &rms);
   bool far_folded = false;  // the far search below chose the registration
+  bool far_loose = false;   // ... from a fit short of the margin (the far model must be clearer)
   if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) && height_px * s.ring < 2.5) {
     // Far marks (rings under 2.5 px): the colour edges register the rings to a few per
     // cent only, and the largest contrast can pick a wrong registration. Decode at every
     // registration of the grid and keep the best fit; its margin is to the best other
     // codeword at any registration, so the search cannot buy a read with a weaker margin.
     RegFit regs[10 * 11];
+    // The best fit over the grid whose margin fell short (its margin as r2 - r1): only
+    // the layout without a coarse zone, whose far reads the far model checks as well.
+    const bool loose_ok = s.coarse_zone == 0;
+    RegFit loose{-1, 0.0, 0.0, 0.0, 1.0};
     int nr = 0;
     // Adds the registrations of scale steps [g_from, g_to] (every g_step) to those decoded
     // so far; 1 when the best fit over all of them is a read (folded in), 0 when it is not,
@@ -899,7 +929,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (debug_)
         std::fprintf(stderr, "far grid to %+.1f %%: id %d margin %.3f rms %.3f at %.2f %.3f\n", 1.2 * g_to, regs[bi].id, g_margin,
                      regs[bi].r1, regs[bi].sh, regs[bi].sc);
-      if (g_margin < cfg.min_id_margin || regs[bi].r1 > cfg.max_id_rms) return 0;
+      if (g_margin < cfg.min_id_margin || regs[bi].r1 > cfg.max_id_rms) {
+        // Short of the margin, but not of half of it: kept for the far model (below).
+        if (loose_ok && g_margin >= 0.5 * cfg.min_id_margin && regs[bi].r1 <= cfg.max_id_rms && g_margin > loose.r2 - loose.r1)
+          loose = {regs[bi].id, 0.0, g_margin, regs[bi].sh, regs[bi].sc};
+        return 0;
+      }
       fold_registration(regs[bi].sh, regs[bi].sc);
       far_folded = true;
       read_rings(0.0, 1.0, v, 0, ncol);
@@ -919,6 +954,28 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // registrations cost more margin on true reads than they find.)
     if (got == 0) got = far_search(4, 12, 4);
     if (got < 0) return reject(10);
+    if (got == 0 && loose.id >= 0) {
+      // No registration reads with the full margin, but one came within half of it: on
+      // far marks those are mostly right reads (1.2-1.5 px per ring, where the leak
+      // model's misfit leaves right codewords margins of 0.06-0.12 and its grid only
+      // brackets the true registration), which the far model then explains tightly:
+      // margin 0.2-0.4 at rms 0.02-0.1 on 3,000 cached rooms. So such a read goes on,
+      // and stands only if the far model confirms it with more than its usual margin
+      // (kLooseFarMargin, kLooseFarRms below). Clutter got there too (a poster of broad
+      // black and white bands read as ID 90 with far margin 0.57 and rms 0.04), and the
+      // checks after the code stop it: on 30,000 cached frames (seeds 2025-2027) 278 more
+      // marks read within 4 m (3.5-4 m: 87.7 -> 92.2 % on seed 2025), no wrong ID and no
+      // false detection; none either at a far bar of 0.12 and rms 0.15 (seeds 2025-2026,
+      // 27 more reads). (Keeping fits down to a quarter of the margin read fewer: more
+      // registrations compete.)
+      fold_registration(loose.sh, loose.sc);
+      far_folded = true;
+      far_loose = true;
+      read_rings(0.0, 1.0, v, 0, ncol);
+      id = decode(v, &margin, &rms);
+      if (id != loose.id) return reject(10);
+      margin = std::min(margin, loose.r2);
+    }
   }
   if (debug_) {
     std::fprintf(stderr, "decode id=%d margin=%.3f rms=%.3f shift=%.2f scale=%.3f v:", id, margin, rms, best_shift, best_scale);
@@ -946,6 +1003,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     decode_far(&far_id, &far_margin, &far_rms);
     if (debug_) std::fprintf(stderr, "far model id=%d margin=%.3f rms=%.3f\n", far_id, far_margin, far_rms);
     if (far_id != id || far_margin < cfg.min_id_margin || far_rms > cfg.max_id_rms) return reject(10);
+    if (far_loose && (far_margin < kLooseFarMargin || far_rms > kLooseFarRms)) return reject(10);
     // The registration, and the margin the later checks use, stay the leak model's: the
     // far model's best registration is loosely held by long runs of one colour (a 2.7 m
     // mark 213 folded to it read 3.7 % near and 130 deg off in azimuth).
