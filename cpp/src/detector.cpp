@@ -649,9 +649,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // largest ring contrast, then fold them into every column's mapping.
   // The grid: shift +-0.4 ring in 0.08, scale steps of 1.2 % (+-3.6 % here; far marks
   // also try larger ones below).
-  auto for_each_registration = [](int g_from, int g_to, int g_step, auto&& f) {
+  auto for_each_registration = [](int g_from, int g_to, int g_step, auto&& f, int s_half = 5, int s_min = 0) {
     for (int gi = g_from; gi <= g_to; gi += g_step)
-      for (int si = -5; si <= 5; ++si) f(0.08 * si, 1.0 + 0.012 * gi);
+      for (int si = -s_half; si <= s_half; ++si)
+        if (std::abs(si) >= s_min) f(0.08 * si, 1.0 + 0.012 * gi);
   };
   // Codeword fits at several registrations: the best (its index, or -1) and its margin to
   // the best *other* codeword at any of them, so a search cannot buy a weaker margin.
@@ -907,22 +908,22 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // cent only, and the largest contrast can pick a wrong registration. Decode at every
     // registration of the grid and keep the best fit; its margin is to the best other
     // codeword at any registration, so the search cannot buy a read with a weaker margin.
-    RegFit regs[10 * 11];
+    RegFit regs[10 * 21];
     // The best fit over the grid whose margin fell short (its margin as r2 - r1): only
     // the layout without a coarse zone, whose far reads the far model checks as well.
     const bool loose_ok = s.coarse_zone == 0;
     RegFit loose{-1, 0.0, 0.0, 0.0, 1.0};
     int nr = 0;
-    // Adds the registrations of scale steps [g_from, g_to] (every g_step) to those decoded
-    // so far; 1 when the best fit over all of them is a read (folded in), 0 when it is not,
-    // -1 when the folded read disagrees.
-    auto far_search = [&](int g_from, int g_to, int g_step) -> int {
+    // Adds the registrations of scale steps [g_from, g_to] (every g_step) and shift steps
+    // s_min <= |s| <= s_half to those decoded so far; 1 when the best fit over all of them
+    // is a read (folded in), 0 when it is not, -1 when the folded read disagrees.
+    auto far_search = [&](int g_from, int g_to, int g_step, int s_half = 5, int s_min = 0) -> int {
       for_each_registration(g_from, g_to, g_step, [&](double sh, double sc) {
         double vv[MarkSpec::kRings], m, rr;
         if (read_rings(sh, sc, vv, 0, ncol) == 0) return;
         const int i = decode(vv, &m, &rr);
         regs[nr++] = {i, rr, rr + m, sh, sc};
-      });
+      }, s_half, s_min);
       double g_margin = 0;
       const int bi = best_fit(regs, nr, &g_margin);
       if (bi < 0) return 0;
@@ -930,8 +931,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         std::fprintf(stderr, "far grid to %+.1f %%: id %d margin %.3f rms %.3f at %.2f %.3f\n", 1.2 * g_to, regs[bi].id, g_margin,
                      regs[bi].r1, regs[bi].sh, regs[bi].sc);
       if (g_margin < cfg.min_id_margin || regs[bi].r1 > cfg.max_id_rms) {
-        // Short of the margin, but not of half of it: kept for the far model (below).
-        if (loose_ok && g_margin >= 0.5 * cfg.min_id_margin && regs[bi].r1 <= cfg.max_id_rms && g_margin > loose.r2 - loose.r1)
+        // Short of the margin, but not of half of it: kept for the far model (below), from
+        // the shifts of the first grid only.
+        if (loose_ok && s_min == 0 && g_margin >= 0.5 * cfg.min_id_margin && regs[bi].r1 <= cfg.max_id_rms && g_margin > loose.r2 - loose.r1)
           loose = {regs[bi].id, 0.0, g_margin, regs[bi].sh, regs[bi].sc};
         return 0;
       }
@@ -953,6 +955,15 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // (Smaller scales as well read fewer, 3,264 against 3,276 out to +-9.6 %: the extra
     // registrations cost more margin on true reads than they find.)
     if (got == 0) got = far_search(4, 12, 4);
+    // Then shifts out to +-0.8 ring: each colour edge of a far mark is good to a pixel of
+    // the half-resolution chroma, so the rings can be a whole ring (1.2 px at 3.7 m) off
+    // where the edges put them, and some right reads had a frame ring reading white at
+    // every shift above. These registrations join the others (the margin counts all) and
+    // read at the full margin only: as near misses for the far model (below) they let a
+    // wrong ID through (a 3.7 m mark 13 read as 229 at shift 0.8, far margin 0.20, rms
+    // 0.07). On 20,000 cached frames (seeds 2025, 2026) 33 more marks read within 4 m.
+    if (got == 0) got = far_search(-3, 3, 1, 10, 6);
+    if (got == 0) got = far_search(4, 12, 4, 10, 6);
     if (got < 0) return reject(10);
     if (got == 0 && loose.id >= 0) {
       // No registration reads with the full margin, but one came within half of it: on
@@ -1047,7 +1058,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // was made for fits poorly (the 4 m '157' above; a 4.3 m mark read as 197 with the far
     // model's margin 0.25 had its rms 0.18). On the 20,000 cached frames of seeds 2025 and
     // 2026: 50 more marks within 4 m, no wrong ID (none either at margin 0.12, rms 0.14).
-    const bool far_tight = far_margin >= 0.2 && far_rms <= 0.1;
+    // The bar is that of a far read registered short of the margin (0.15, 0.12; it was
+    // 0.2, 0.1): 11 more on those frames.
+    const bool far_tight = far_margin >= kLooseFarMargin && far_rms <= kLooseFarRms;
     if ((w < 0.3 || w - k < 0.9) && !blurred_ok && !far_tight) return reject(25);
     // And neutral: the print's white rings are grey under any light, while a striped box
     // or poster has coloured 'white' stripes (a blue box with black stripes read as ID

@@ -4,7 +4,8 @@ and the crop; the camera's principal point is moved with the crop). Each must no
 its target mark: with the right ID, and for the "accurate" cases, within the accuracy
 targets of a mark within 3 m (azimuth 3 deg, bearing 0.1 deg; distance 2 %, as 1 % is a
 p95 target, not a maximum); no frame may give a wrong ID or a detection that is no
-mark."""
+mark. The "no wrong id" cases are frames a rejected variant of the detector misread: their
+target may stay unread."""
 
 import json
 import math
@@ -29,6 +30,8 @@ def test_frame_once_wrong_is_right(case):
     assert not unmatched, f"{case['image']}: detections matching no mark: {unmatched}"
     for d, t in pairs:
         assert d.id == t["id"], f"{case['image']}: read {d.id} for mark {t['id']} ({case['before']})"
+    if case["expect"] == "no wrong id":
+        return  # a frame that a plausible change once misread: the target may stay unread
     got = [(d, t) for d, t in pairs if t["id"] == case["target"]]
     assert got, f"{case['image']}: mark {case['target']} not read ({case['before']})"
     d, t = got[0]
