@@ -977,7 +977,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       // checks after the code stop it: on 30,000 cached frames (seeds 2025-2027) 278 more
       // marks read within 4 m (3.5-4 m: 87.7 -> 92.2 % on seed 2025), no wrong ID and no
       // false detection; none either at a far bar of 0.12 and rms 0.15 (seeds 2025-2026,
-      // 27 more reads). (Keeping fits down to a quarter of the margin read fewer: more
+      // 9 more reads). (Keeping fits down to a quarter of the margin read fewer: more
       // registrations compete.)
       fold_registration(loose.sh, loose.sc);
       far_folded = true;
