@@ -525,26 +525,21 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // top or bottom is within that of the image border has those samples outside the
     // image (a 0.69 m mark 5 px above the bottom lost every central line, and with them
     // its azimuth). Nothing is read there: they repeat the last sample inside the image.
-    bool ok = true;
-    int pad_to = -1, pad_from = nsamp;  // [0, pad_to] and [pad_from, nsamp) fell outside
-    for (int i = 0; i < nsamp && ok; ++i) {
+    int first = -1, last = -1;  // the samples inside the image
+    for (int i = 0; i < nsamp; ++i) {
       double u, v;
       cam.project_normalized(col.x_n, col.y0 + i * col.dy, &u, &v);
-      if (sample(u, v, &col.lum[i], &col.red[i], &col.blue[i])) continue;
-      if (i < i_in0 && pad_to == i - 1) pad_to = i;
-      else if (i > i_in1 && pad_from == nsamp) pad_from = i;
-      else if (!(i > i_in1 && pad_from < i)) ok = false;
+      if (sample(u, v, &col.lum[i], &col.red[i], &col.blue[i])) {
+        if (first < 0) first = i;
+        last = i;
+      } else if (first >= 0) {
+        break;  // left the image
+      }
     }
-    if (!ok) continue;
-    for (int i = pad_to; i >= 0; --i) {
-      col.lum[i] = col.lum[i + 1];
-      col.red[i] = col.red[i + 1];
-      col.blue[i] = col.blue[i + 1];
-    }
-    for (int i = pad_from; i < nsamp; ++i) {
-      col.lum[i] = col.lum[i - 1];
-      col.red[i] = col.red[i - 1];
-      col.blue[i] = col.blue[i - 1];
+    if (first < 0 || first > i_in0 || last < i_in1) continue;
+    for (float* x : {col.lum, col.red, col.blue}) {
+      std::fill(x, x + first, x[first]);
+      std::fill(x + last + 1, x + nsamp, x[last]);
     }
     // Colour edges (ID-independent): red -> dark at Y = top_colour, dark -> blue at
     // Y = 1 - bottom_colour. Half-plateau crossings.
@@ -909,21 +904,22 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // registration of the grid and keep the best fit; its margin is to the best other
     // codeword at any registration, so the search cannot buy a read with a weaker margin.
     RegFit regs[10 * 21];
-    // The best fit over the grid whose margin fell short (its margin as r2 - r1): only
-    // the layout without a coarse zone, whose far reads the far model checks as well.
+    // The best fit over the first grids whose margin fell short (r2 - r1): only for the
+    // layout without a coarse zone, whose far reads the far model checks as well.
     const bool loose_ok = s.coarse_zone == 0;
     RegFit loose{-1, 0.0, 0.0, 0.0, 1.0};
     int nr = 0;
-    // Adds the registrations of scale steps [g_from, g_to] (every g_step) and shift steps
-    // s_min <= |s| <= s_half to those decoded so far; 1 when the best fit over all of them
-    // is a read (folded in), 0 when it is not, -1 when the folded read disagrees.
-    auto far_search = [&](int g_from, int g_to, int g_step, int s_half = 5, int s_min = 0) -> int {
+    // Adds the registrations of scale steps [g_from, g_to] (every g_step) to those decoded
+    // so far, at shifts up to 0.4 ring, or (wide) at 0.48-0.8 ring; 1 when the best fit
+    // over all of them is a read (folded in), 0 when it is not, -1 when the folded read
+    // disagrees.
+    auto far_search = [&](int g_from, int g_to, int g_step, bool wide = false) -> int {
       for_each_registration(g_from, g_to, g_step, [&](double sh, double sc) {
         double vv[MarkSpec::kRings], m, rr;
         if (read_rings(sh, sc, vv, 0, ncol) == 0) return;
         const int i = decode(vv, &m, &rr);
         regs[nr++] = {i, rr, rr + m, sh, sc};
-      }, s_half, s_min);
+      }, wide ? 10 : 5, wide ? 6 : 0);
       double g_margin = 0;
       const int bi = best_fit(regs, nr, &g_margin);
       if (bi < 0) return 0;
@@ -931,10 +927,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         std::fprintf(stderr, "far grid to %+.1f %%: id %d margin %.3f rms %.3f at %.2f %.3f\n", 1.2 * g_to, regs[bi].id, g_margin,
                      regs[bi].r1, regs[bi].sh, regs[bi].sc);
       if (g_margin < cfg.min_id_margin || regs[bi].r1 > cfg.max_id_rms) {
-        // Short of the margin, but not of half of it: kept for the far model (below), from
-        // the shifts of the first grid only.
-        if (loose_ok && s_min == 0 && g_margin >= 0.5 * cfg.min_id_margin && regs[bi].r1 <= cfg.max_id_rms && g_margin > loose.r2 - loose.r1)
-          loose = {regs[bi].id, 0.0, g_margin, regs[bi].sh, regs[bi].sc};
+        // Short of the margin, but not of half of it: kept for the far model (below).
+        if (loose_ok && !wide && g_margin >= 0.5 * cfg.min_id_margin && regs[bi].r1 <= cfg.max_id_rms && g_margin > loose.r2 - loose.r1)
+          loose = {regs[bi].id, regs[bi].r1, regs[bi].r1 + g_margin, regs[bi].sh, regs[bi].sc};
         return 0;
       }
       fold_registration(regs[bi].sh, regs[bi].sc);
@@ -962,8 +957,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // read at the full margin only: as near misses for the far model (below) they let a
     // wrong ID through (a 3.7 m mark 13 read as 229 at shift 0.8, far margin 0.20, rms
     // 0.07). On 20,000 cached frames (seeds 2025, 2026) 33 more marks read within 4 m.
-    if (got == 0) got = far_search(-3, 3, 1, 10, 6);
-    if (got == 0) got = far_search(4, 12, 4, 10, 6);
+    if (got == 0) got = far_search(-3, 3, 1, true);
+    if (got == 0) got = far_search(4, 12, 4, true);
     if (got < 0) return reject(10);
     if (got == 0 && loose.id >= 0) {
       // No registration reads with the full margin, but one came within half of it: on
@@ -985,7 +980,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       read_rings(0.0, 1.0, v, 0, ncol);
       id = decode(v, &margin, &rms);
       if (id != loose.id) return reject(10);
-      margin = std::min(margin, loose.r2);
+      margin = std::min(margin, loose.r2 - loose.r1);
     }
   }
   if (debug_) {
