@@ -110,7 +110,6 @@ struct MarkDetector::Impl {
   std::vector<Model> models_;
   static constexpr int kLoRings = 7;  // decode tables: rings 0-6 and 7-12
   std::vector<uint16_t> code_mask_;  // bit k: ring k of the codeword is black
-  int best_alpha_ = 0;
   // The far-mark ring model (section 5): a pixel row's response to the print above an
   // image row y is edge_cdf(row - y), the integral of a 1 px box (the pixel) blurred by
   // a Gaussian; tabulated for a few blur levels over +-kEdgeHalf px in 1/kEdgeSteps px.
@@ -694,7 +693,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // leaks a fraction alpha into its neighbours (blur at ~1 px per ring), gain and offset
   // are free. The margin between the best and the second-best codeword, relative to the
   // contrast, is the error detection on top of the CRC.
-  auto decode = [&](const double* vv, double* margin, double* rms_out) {
+  // The codeword's fitted leak level goes to *alpha_out (an index of the levels) if given.
+  auto decode = [&](const double* vv, double* margin, double* rms_out, int* alpha_out = nullptr) {
     constexpr int n = MarkSpec::kRings;
     double sv = 0, svv = 0;
     for (int k = 0; k < n; ++k) {
@@ -720,7 +720,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       tn_hi[m] = tn_hi[m & (m - 1)] + w[k];
     }
     double best = 1e18, second = 1e18;
-    int best_id = -1;
+    int best_id = -1, best_alpha = 0;
     for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
       double id_best = 1e18;
       int id_alpha = 0;
@@ -742,7 +742,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         second = best;
         best = id_best;
         best_id = id;
-        best_alpha_ = id_alpha;
+        best_alpha = id_alpha;
       } else if (id_best < second) {
         second = id_best;
       }
@@ -751,6 +751,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     second = std::max(second, 0.0);
     *rms_out = std::sqrt(best / n);
     *margin = std::sqrt(second / n) - std::sqrt(best / n);
+    if (alpha_out) *alpha_out = best_alpha;
     return best_id;
   };
   // The far-mark model (see its use below): at the current registration and shifted by
@@ -895,7 +896,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   fold_registration(best_shift, best_scale);  // from here on the mappings are registered
   std::copy(grid_v[g_best], grid_v[g_best] + MarkSpec::kRings, v);
   double margin = 0, rms = 0;
-  int id = decode(v, &margin, &rms);
+  int face_alpha = 0;  // the leak level of the decode that decided the ID
+  int id = decode(v, &margin, &rms, &face_alpha);
   bool far_folded = false;  // the far search below chose the registration
   bool far_loose = false;   // ... from a fit short of the margin (the far model must be clearer)
   if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) && height_px * s.ring < 2.5) {
@@ -935,7 +937,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       fold_registration(regs[bi].sh, regs[bi].sc);
       far_folded = true;
       read_rings(0.0, 1.0, v, 0, ncol);
-      id = decode(v, &margin, &rms);
+      id = decode(v, &margin, &rms, &face_alpha);
       if (id != regs[bi].id) return -1;
       margin = std::min(margin, g_margin);
       return 1;
@@ -978,7 +980,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       far_folded = true;
       far_loose = true;
       read_rings(0.0, 1.0, v, 0, ncol);
-      id = decode(v, &margin, &rms);
+      id = decode(v, &margin, &rms, &face_alpha);
       if (id != loose.id) return reject(10);
       margin = std::min(margin, loose.r2 - loose.r1);
     }
@@ -1039,7 +1041,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // reading dark (<= 0), which a read registered a ring off does not (the wrong 157
     // above had its start ring at +0.80; the 153 posters reach 0.6 of their model's
     // contrast). On 3,000 cached rooms: 3,297 marks read within 4 m instead of 3,282.
-    const Model& mm = models_[id * kAlphas + best_alpha_];
+    const Model& mm = models_[id * kAlphas + face_alpha];
     double pw = 0, pk = 0;
     for (int i = 0; i < MarkSpec::kRings; ++i) (c[i] ? pk : pw) += mm.pred[i];
     pw /= std::max(1, nw);
@@ -1088,14 +1090,11 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (q[nq / 2] > 0.45) return reject(29);
     }
   }
-  // Both halves of the face must agree on their own (their decodes leave the whole
-  // face's leak level, which the levels below use).
+  // Both halves of the face must agree on their own.
   {
-    const int face_alpha = best_alpha_;
     double vh[MarkSpec::kRings], mh, rh2;
     if (read_rings(0.0, 1.0, vh, 0, ncol / 2) > 0 && decode(vh, &mh, &rh2) != id) return reject(11);
     if (read_rings(0.0, 1.0, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(12);
-    best_alpha_ = face_alpha;
   }
   if (!far_folded) {
     // The ID is decided; now the geometry. The largest contrast is not the best
@@ -1116,23 +1115,22 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         g_ml = g;
       }
     }
-    const int face_alpha = best_alpha_;
     double m2 = 0, rms2 = 0;
-    if (g_ml != g_best && decode(grid_v[g_ml], &m2, &rms2) == id) {
+    int alpha2 = 0;
+    if (g_ml != g_best && decode(grid_v[g_ml], &m2, &rms2, &alpha2) == id) {
+      face_alpha = alpha2;
       // Relative to the registration folded in: scale sc2 / sc1, shift (sh2 - sh1) / sc1.
       fold_registration((grid_sh[g_ml] - best_shift) / best_scale, grid_sc[g_ml] / best_scale);
       best_shift = grid_sh[g_ml];
       best_scale = grid_sc[g_ml];
       std::copy(grid_v[g_ml], grid_v[g_ml] + MarkSpec::kRings, v);
-    } else {
-      best_alpha_ = face_alpha;  // that decode's, when it read another ID
     }
   }
   const auto rings = mark_rings(id);
   // Per-column levels from the decoded codeword's model: the threshold halfway between
   // the modelled white and black, not between the extremes of the (blurred) samples.
   {
-    const Model& mdl = models_[id * kAlphas + best_alpha_];
+    const Model& mdl = models_[id * kAlphas + face_alpha];
     for (int c = 0; c < ncol; ++c) {
       Column& col = cols[c];
       if (!col.valid) continue;
@@ -1272,7 +1270,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   double luma_limb[2] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
   if (d > 1.02 * r) {
     const double dd = std::asin(r / d);
-    const Model& mdl = models_[id * kAlphas + best_alpha_];
+    const Model& mdl = models_[id * kAlphas + face_alpha];
     // y_n = a + b Y on every line, with a / b the same for all (camera height over Hm).
     double q[kMaxColumns];
     int nq = 0;
