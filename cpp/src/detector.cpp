@@ -1160,6 +1160,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
 
   // A second pass with trusted limbs: the outer columns on both sides must show this
   // codeword too, or the limb (and the bearing) is not sound.
+  // Without colour limbs the columns lie about the seed's centre, which a zone fading at
+  // the limbs (dim light, one side shaded) moves by a few pixels: the outer columns on one
+  // side then fall off the mark (a 3.3 m mark, seed 4 px right of its axis: 4 of 5 fit
+  // on the left, 0 of 5 on the right). Such a candidate is not rejected here but measured
+  // again on its luma limbs, if both agree with the rings' distance (below).
+  bool outer_unsound = false;
   if ((forced && !limbs_verified) || no_limbs) {
     for (int side = 0; side < 2; ++side) {
       int n = 0, good = 0;
@@ -1171,7 +1177,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         if (debug_) std::fprintf(stderr, "  side %d col %d psi %.2f valid %d fit %.3f\n", side, c, col.psi, col.valid, col.fit_rms);
       }
       if (debug_) std::fprintf(stderr, "forced side %d: %d/%d outer columns fit\n", side, good, n);
-      if (n == 0 || good * 4 < n * 3) return reject(24);
+      if (n == 0 || good * 4 < n * 3) {
+        if (!no_limbs) return reject(24);
+        outer_unsound = true;  // decided on the luma limbs (below)
+      }
     }
   }
 
@@ -1463,6 +1472,22 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   }
   // The seed's centre is no axis; a merged seed's zones are no silhouette.
   if ((no_limbs || merged_seed_) && d_w_luma < 0) return reject(23);
+  if (outer_unsound) {
+    // The columns laid on the seed's centre missed the mark on one side; both luma limbs
+    // agree with the rings' distance (the test above), so they are the silhouette: measure
+    // again on them, every test of that pass included (the ID must read again there).
+    // On 30,000 cached frames (seeds 2025-2027): 91 more marks read within 4 m, no wrong ID
+    // and no false detection; every bad azimuth among them (3 beyond 3.9 m) is flagged by
+    // its azimuth margin.
+    const double limbs[2] = {luma_limb[0], luma_limb[1]};
+    Detection dk;
+    if (debug_) std::fprintf(stderr, "outer columns unsound: again on the luma limbs %.5f %.5f\n", limbs[0], limbs[1]);
+    if (measure(T, B, dk, limbs, true)) {
+      det = dk;
+      return true;
+    }
+    return reject(24);
+  }
   if (gam != gamma) {
     // The distance again with the refined axis.
     const double d2 = axis_distance(gam);
