@@ -1164,7 +1164,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // the limbs (dim light, one side shaded) moves by a few pixels: the outer columns on one
   // side then fall off the mark (a 3.3 m mark, seed 4 px right of its axis: 4 of 5 fit
   // on the left, 0 of 5 on the right). Such a candidate is not rejected here but measured
-  // again on its luma limbs, if both agree with the rings' distance (below).
+  // again on its luma limbs, if both agree with the rings' distance (below); so is a
+  // second pass whose trusted limb was off.
   bool outer_unsound = false;
   if ((forced && !limbs_verified) || no_limbs) {
     for (int side = 0; side < 2; ++side) {
@@ -1178,7 +1179,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       }
       if (debug_) std::fprintf(stderr, "forced side %d: %d/%d outer columns fit\n", side, good, n);
       if (n == 0 || good * 4 < n * 3) {
-        if (!no_limbs) return reject(24);
         outer_unsound = true;  // decided on the luma limbs (below)
       }
     }
@@ -1472,11 +1472,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   }
   // The seed's centre is no axis; a merged seed's zones are no silhouette.
   if ((no_limbs || merged_seed_) && d_w_luma < 0) return reject(23);
+  if (outer_unsound && d_w_luma < 0) return reject(24);  // a forced pass's pair disagreed
   if (outer_unsound) {
     // The columns laid on the seed's centre missed the mark on one side; both luma limbs
     // agree with the rings' distance (the test above), so they are the silhouette: measure
     // again on them, every test of that pass included (the ID must read again there).
-    // On 30,000 cached frames (seeds 2025-2027): 91 more marks read within 4 m, no wrong ID
+    // On 30,000 cached frames (seeds 2025-2027): 98 more marks read within 4 m (7 of them
+    // from second passes), no wrong ID
     // and no false detection; every bad azimuth among them (3 beyond 3.9 m) is flagged by
     // its azimuth margin.
     const double limbs[2] = {luma_limb[0], luma_limb[1]};
