@@ -1178,9 +1178,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         if (debug_) std::fprintf(stderr, "  side %d col %d psi %.2f valid %d fit %.3f\n", side, c, col.psi, col.valid, col.fit_rms);
       }
       if (debug_) std::fprintf(stderr, "forced side %d: %d/%d outer columns fit\n", side, good, n);
-      if (n == 0 || good * 4 < n * 3) {
-        outer_unsound = true;  // decided on the luma limbs (below)
-      }
+      if (n == 0 || good * 4 < n * 3) outer_unsound = true;  // decided on the luma limbs (below)
     }
   }
 
@@ -1472,23 +1470,24 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   }
   // The seed's centre is no axis; a merged seed's zones are no silhouette.
   if ((no_limbs || merged_seed_) && d_w_luma < 0) return reject(23);
-  if (outer_unsound && d_w_luma < 0) return reject(24);  // a forced pass's pair disagreed
-  if (outer_unsound) {
-    // The columns laid on the seed's centre missed the mark on one side; both luma limbs
-    // agree with the rings' distance (the test above), so they are the silhouette: measure
-    // again on them, every test of that pass included (the ID must read again there).
-    // On 30,000 cached frames (seeds 2025-2027): 98 more marks read within 4 m (7 of them
-    // from second passes), no wrong ID
-    // and no false detection; every bad azimuth among them (3 beyond 3.9 m) is flagged by
-    // its azimuth margin.
+  // A pass on the luma limbs (a second one, verified by them: every test of a pass, the ID
+  // included, runs again on its columns); into det when it holds.
+  auto on_luma_limbs = [&]() {
     const double limbs[2] = {luma_limb[0], luma_limb[1]};
     Detection dk;
-    if (debug_) std::fprintf(stderr, "outer columns unsound: again on the luma limbs %.5f %.5f\n", limbs[0], limbs[1]);
-    if (measure(T, B, dk, limbs, true)) {
-      det = dk;
-      return true;
-    }
-    return reject(24);
+    if (debug_) std::fprintf(stderr, "again on the luma limbs %.5f %.5f\n", limbs[0], limbs[1]);
+    if (!measure(T, B, dk, limbs, true)) return false;
+    det = dk;
+    return true;
+  };
+  if (outer_unsound) {
+    // The columns (about the seed's centre, or a second pass's trusted limb) missed the
+    // mark on one side. When both luma limbs agree with the rings' distance they are the
+    // silhouette: measure again on them. On 30,000 cached frames (seeds 2025-2027): 98
+    // more marks read within 4 m (7 of them from second passes), no wrong ID and no false
+    // detection; every bad azimuth among them (3 beyond 3.9 m) is flagged by its
+    // azimuth margin.
+    return (d_w_luma > 0 && on_luma_limbs()) || reject(24);
   }
   if (gam != gamma) {
     // The distance again with the refined axis.
@@ -1502,13 +1501,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // behind the top: colour limbs 6.6 m apart on a 2.6 m mark). The columns then cover
     // only the middle of the face, +-20 deg, where the azimuth pattern is ambiguous (one
     // read 143 deg off). Measure again on the luma limbs; keep this pass if that fails.
-    const double limbs[2] = {luma_limb[0], luma_limb[1]};
     std::copy(cols.begin(), cols.begin() + ncol, cols_first_.begin());
-    Detection dk;
-    if (measure(T, B, dk, limbs, true)) {
-      det = dk;
-      return true;
-    }
+    if (on_luma_limbs()) return true;
     std::copy(cols_first_.begin(), cols_first_.begin() + ncol, cols.begin());
   }
   if (debug_) std::fprintf(stderr, "cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d limbs=%d,%d forced=%d\n", uc, d_width, d, gamma, nd,
