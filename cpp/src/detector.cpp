@@ -64,12 +64,14 @@ struct Column {
   bool valid = false;
   int n = 0;           // samples
   double y0 = 0, dy = 0;  // sample i is at normalised y0 + i*dy
+  double inv_dy = 0;      // 1 / dy (the ring reads are the detector's inner loop: no divisions)
   float lum[kMaxSamples];   // luma: the (dark) colour zones and the black print are below half
   float red[kMaxSamples];   // R - max(G, B)
   float blue[kMaxSamples];  // B - max(G, R)
   // Vertical mapping y_n = a + b * Y (Y: fraction of the mark height from the top).
   double a = 0, b = 0;
   double lo = 0, hi = 0, thr = 0;  // luminance levels in the ring region
+  double inv_half = 0;             // 2 / (hi - lo): a sample's level relative to the contrast
   double f_coarse = -1, f_fine = -1;
   double zone_px = 0;  // [px] mark height at this column
   double rho = 0;      // [m] horizontal range to the surface point of this line
@@ -120,6 +122,19 @@ struct MarkDetector::Impl {
   // model fit this clear (its usual bar: min_id_margin and max_id_rms).
   static constexpr double kLooseFarMargin = 0.15;
   static constexpr double kLooseFarRms = 0.12;
+  // The coded fine zone's fraction at 7.5 deg knots: every slope of the pattern starts on
+  // one, so interpolating them is exact, and inline (the azimuth fit evaluates it ~10^4
+  // times per mark: 7 % of the frame time as a call).
+  static constexpr int kFineKnots = 48;
+  bool fine_table_ = false;
+  double fine_knot_[kFineKnots + 1] = {};
+  double fine_at(double a) const {
+    if (!fine_table_) return fine_fraction(spec, a);
+    double x = a * (kFineKnots / kTau);
+    x -= kFineKnots * std::floor(x / kFineKnots);
+    const int i = std::min(static_cast<int>(x), kFineKnots - 1);
+    return fine_knot_[i] + (x - i) * (fine_knot_[i + 1] - fine_knot_[i]);
+  }
   static constexpr int kEdgeSteps = 64;
   std::vector<double> edge_cdf_[kSigmas];
   double edge_cdf(int si, double x) const {
@@ -167,6 +182,10 @@ struct MarkDetector::Impl {
         const double x = -kEdgeHalf + static_cast<double>(i) / kEdgeSteps;
         edge_cdf_[si][i] = sg * (psi((x + 0.5) / sg) - psi((x - 0.5) / sg));
       }
+    }
+    if (s.azimuth_design == AzimuthDesign::Coded) {
+      fine_table_ = true;
+      for (int j = 0; j <= kFineKnots; ++j) fine_knot_[j] = fine_fraction(s, kTau * j / kFineKnots);
     }
     cols.resize(kMaxColumns);
     cols_first_.resize(kMaxColumns);
@@ -520,6 +539,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     const double zr = (Ax - r * std::cos(gamma)) / px;
     col.y0 = y_lo * zr;
     col.dy = (y_hi - y_lo) * zr / (nsamp - 1);
+    col.inv_dy = 1.0 / col.dy;
     // The line reaches 6 % of the height past both ends of the mark; a near mark whose
     // top or bottom is within that of the image border has those samples outside the
     // image (a 0.69 m mark 5 px above the bottom lost every central line, and with them
@@ -584,7 +604,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // --- Ring code (section 5). ---
   const double r0 = s.rings_top(), r1 = s.rings_bottom(), rh = s.ring;
   auto lum_at = [&](const Column& col, double Y) -> double {
-    const double t = (col.a + col.b * Y - col.y0) / col.dy;
+    const double t = (col.a + col.b * Y - col.y0) * col.inv_dy;
     if (t < 0 || t > col.n - 1.001) return std::numeric_limits<double>::quiet_NaN();
     const int i = static_cast<int>(t);
     const double f = t - i;
@@ -604,6 +624,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     col.lo = lo;
     col.hi = hi;
     col.thr = 0.5 * (lo + hi);
+    col.inv_half = 2.0 / (hi - lo);
     if (hi - lo < 25) {
       col.valid = false;
       --nvalid;
@@ -615,23 +636,24 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const double Yc = 0.5 * (r0 + r1);
   // Ring samples at a registration: shift [rings] and scale about the ring zone's centre,
   // relative to the columns' current mappings.
+  // The rings' sample positions are linear in the ring index on every column, so a column
+  // is inside the image for all of them when it is for the first and the last.
   auto read_rings = [&](double shift, double scale, double* v, int c_from, int c_to) {
     for (int k = 0; k < MarkSpec::kRings; ++k) v[k] = 0;
     int n = 0;
+    const double y_first = Yc + (r0 + 0.5 * rh - Yc) * scale + shift * rh, y_step = rh * scale;
     for (int c = c_from; c < c_to; ++c) {
       const Column& col = cols[c];
       if (!col.valid || std::abs(col.psi) > 0.8) continue;
-      const double half = 0.5 * (col.hi - col.lo);
-      bool ok = true;
-      double tmpv[MarkSpec::kRings];
-      for (int k = 0; k < MarkSpec::kRings && ok; ++k) {
-        const double Y = r0 + (k + 0.5) * rh;
-        const double L = lum_at(col, Yc + (Y - Yc) * scale + shift * rh);
-        ok = !std::isnan(L);
-        tmpv[k] = (L - col.thr) / half;
+      const double t0 = (col.a + col.b * y_first - col.y0) * col.inv_dy, dt = col.b * y_step * col.inv_dy;
+      const double t_end = t0 + (MarkSpec::kRings - 1) * dt, t_max = col.n - 1.001;
+      if (!(t0 >= 0 && t0 <= t_max && t_end >= 0 && t_end <= t_max)) continue;
+      for (int k = 0; k < MarkSpec::kRings; ++k) {
+        const double t = t0 + k * dt;
+        const int i = static_cast<int>(t);
+        const double L = col.lum[i] + (t - i) * (col.lum[i + 1] - col.lum[i]);
+        v[k] += (L - col.thr) * col.inv_half;
       }
-      if (!ok) continue;
-      for (int k = 0; k < MarkSpec::kRings; ++k) v[k] += tmpv[k];
       ++n;
     }
     if (n == 0) return 0;
@@ -1155,6 +1177,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       col.thr += half * o;
       col.hi = col.thr + half * g;
       col.lo = col.thr - half * g;
+      col.inv_half = 1.0 / (half * g);
     }
   }
 
@@ -1618,7 +1641,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         in += e2 < trunc2 ? 1 : 0;
       }
       if (col.f_fine >= 0) {
-        const double e = scaled(col.f_fine - fine_fraction(s, a), s.fine_zone * col.zone_px);
+        const double e = scaled(col.f_fine - fine_at(a), s.fine_zone * col.zone_px);
         const double e2 = std::min(e * e, trunc2);
         acc += e2;
         in += e2 < trunc2 ? 1 : 0;
