@@ -122,6 +122,9 @@ struct MarkDetector::Impl {
   // model fit this clear (its usual bar: min_id_margin and max_id_rms).
   static constexpr double kLooseFarMargin = 0.15;
   static constexpr double kLooseFarRms = 0.12;
+  // One vertical mapping for the columns of a far mark (section 4): rings under this many
+  // pixels, and the colour edges' mean within this many samples of their median.
+  static constexpr double kJointRingPx = 2.5, kJointWindow = 1.5;
   // The coded fine zone's fraction at 7.5 deg knots: every slope of the pattern starts on
   // one, so interpolating them is exact, and inline (the azimuth fit evaluates it ~10^4
   // times per mark: 7 % of the frame time as a call).
@@ -404,8 +407,17 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const double height_px = (yn_bot - yn_top) * cam.fy;
   if (debug_) std::fprintf(stderr, "extent uc %d red bottom %.2f blue top %.2f height %.2f px\n", uc, v_rb, v_bt, height_px);
   if (height_px < cfg.min_height_px || height_px * s.ring < cfg.min_ring_px) return reject(5);
-  const double v_top_px = v_rb - Yr * (v_bt - v_rb) / (Yb - Yr);
-  const double v_bot_px = v_bt + s.bottom_colour * (v_bt - v_rb) / (Yb - Yr);
+  // The mark's top and bottom rows at the seed's column, through the lens: extrapolating
+  // the two edges linearly in distorted pixels put a 0.59 m mark's top 1.7 px above the
+  // image (through the lens: 1.8 px inside it) and the border test below rejected it.
+  double v_top_px, v_bot_px;
+  {
+    double xu, yu, uu;
+    cam.undistort_pixel(uc, v_rb, &xu, &yu);
+    cam.project_normalized(xu, yn_top, &uu, &v_top_px);
+    cam.undistort_pixel(uc, v_bt, &xu, &yu);
+    cam.project_normalized(xu, yn_bot, &uu, &v_bot_px);
+  }
 
   // --- Silhouette (section 4): limb edges in the rows of both colour zones; the tangent
   // lines are symmetric about the axis direction. ---
@@ -501,12 +513,15 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const double delta = 0.5 * (th_r - th_l);      // half the angular width
   if (!(delta > 1e-3 && delta < 1.2)) return reject(2);
   const double d_width = r / std::sin(delta);
-  // Border: a limb at the image edge means the mark is cut.
+  // Border: a limb at the image edge means the mark is cut. A limb 2 px inside still has
+  // the background beyond it that its edge needs (marks with the right limb 2.4-2.5 px
+  // from the border, 0.65-1.2 m away, read within 0.01 % of distance once let through).
   {
     double u_l, u_r, vv;
     cam.project_normalized(std::tan(th_l), yn_rb, &u_l, &vv);
     cam.project_normalized(std::tan(th_r), yn_rb, &u_r, &vv);
-    if (!(u_l >= 2.5 && u_r <= W - 3.5 && v_top_px >= 1.5 && v_bot_px <= Hh - 2.5)) return reject(3);  // NaN too
+    if (debug_) std::fprintf(stderr, "border u %.2f %.2f v %.2f %.2f\n", u_l, u_r, v_top_px, v_bot_px);
+    if (!(u_l >= 2.0 && u_r <= W - 3.0 && v_top_px >= 1.5 && v_bot_px <= Hh - 2.5)) return reject(3);  // NaN too
   }
 
   // --- Columns (section 3): vertical lines of the cylinder at surface angles psi. ---
@@ -525,6 +540,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const int i_in0 = static_cast<int>(std::ceil((yn_top - y_lo) / (y_hi - y_lo) * (nsamp - 1)));
   const int i_in1 = static_cast<int>(std::floor((yn_bot - y_lo) / (y_hi - y_lo) * (nsamp - 1)));
   int nvalid = 0;
+  double col_er[kMaxColumns], col_eb[kMaxColumns];  // the colour edges [samples]
   for (int c = 0; c < ncol; ++c) {
     Column& col = cols[c];
     col.valid = false;
@@ -593,6 +609,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         break;
       }
     if (er < 0 || eb < 0 || eb <= er) continue;
+    col_er[c] = er;
+    col_eb[c] = eb;
     const double yr = col.y0 + er * col.dy, yb = col.y0 + eb * col.dy;
     col.b = (yb - yr) / (Yb - Yr);
     col.a = yr - col.b * Yr;
@@ -600,6 +618,38 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     ++nvalid;
   }
   if (nvalid < std::max(5, ncol / 3)) return reject(7);
+  // Far marks (rings under kJointRingPx): one vertical mapping for all columns. Every
+  // line's samples are the mark's at the same fractions of its height (each line is
+  // scaled by its depth), so the colour edges of all columns fall on one sample position,
+  // and the columns' own edges scatter about it by the chroma's half resolution, a pixel
+  // or more: each column's rings then sit at another offset, which smears the
+  // column-averaged ring profile the code is read from. The edges' mean within
+  // kJointWindow samples of their median replaces them. On 30,000 cached frames (seeds
+  // 2025-2027) +7 / +17 / +33 unoccluded marks read within 4 m (71-118 new reads, 36-43
+  // lost), and fewer far azimuths over 20 deg off (27 -> 12); one wrong ID (a 4.7 m mark 13
+  // read as 229), which the luma-pair test of section 6 now stops.
+  const bool joint = height_px * s.ring < kJointRingPx;
+  if (joint) {
+    double tmp_e[kMaxColumns];
+    auto trimmed = [&](const double* e) {
+      int n = 0;
+      for (int c = 0; c < ncol; ++c) if (cols[c].valid) tmp_e[n++] = e[c];
+      std::nth_element(tmp_e, tmp_e + n / 2, tmp_e + n);
+      const double med = tmp_e[n / 2];
+      double sum = 0;
+      int k = 0;
+      for (int i = 0; i < n; ++i) if (std::abs(tmp_e[i] - med) <= kJointWindow) { sum += tmp_e[i]; ++k; }
+      return sum / k;
+    };
+    const double er = trimmed(col_er), eb = trimmed(col_eb);
+    for (int c = 0; c < ncol; ++c) {
+      Column& col = cols[c];
+      if (!col.valid) continue;
+      const double yr = col.y0 + er * col.dy, yb = col.y0 + eb * col.dy;
+      col.b = (yb - yr) / (Yb - Yr);
+      col.a = yr - col.b * Yr;
+    }
+  }
 
   // --- Ring code (section 5). ---
   const double r0 = s.rings_top(), r1 = s.rings_bottom(), rh = s.ring;
@@ -1434,6 +1484,17 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           // at 2.2 m beside a correct one) and is dropped below.
           const bool colour_sound = !forced && !no_limbs && !merged_seed_ && missing_side < 0 &&
                                     std::abs(d_width / d - 1.0) < 0.25 * cfg.max_width_mismatch;
+          // A far mark whose luma limbs both lie over a pixel outside its colour limbs,
+          // and 10 % or more wider than the rings' distance says: the chroma faded at
+          // both limbs (JPEG's widens them otherwise), so the colour silhouette is narrow,
+          // and so is the colour extent that registered the rings. The scale is then
+          // suspect, and so is the ID: a 4.7 m mark 13 with both 12 % short read as 229
+          // (the pair of section 4). On 30,000 cached frames it cost 5 reads.
+          if (joint && d_w_luma > 0 && std::min(th_side[0] - limb[0], limb[1] - th_side[1]) * cam.fx > 1.0 &&
+              std::abs(d_w_luma / d - 1.0) > 0.10) {
+            if (debug_) std::fprintf(stderr, "luma pair outside both colour limbs, d_w %.3f d %.3f\n", d_w_luma, d);
+            return 30;
+          }
           if ((!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) && !colour_sound) {
             if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f\n", limb[0], limb[1], th_l, th_r, d_w_luma, d);
             return 27;
@@ -1473,7 +1534,27 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         return 0;
       };
       scan_limbs(gamma);
-      if (const int rc = pick_limbs()) return reject(rc);
+      int rc = pick_limbs();
+      if (rc == 27 && !std::isnan(limb[0]) && !std::isnan(limb[1])) {
+        // The luma pair contradicts d and the colour silhouette cannot tell which limb is
+        // off. The scan's axis may be: a zone merged with a neighbour's on one side moves
+        // it by a few pixels, and the other side's scan then runs on a neighbour's or a
+        // background's pattern (a 1.9 m mark whose right limb scan ran on into another
+        // mark: pair 2.18 m). Scan again about each luma limb with the half width d
+        // implies, and go on only if both limbs then agree with d closely. On 30,000
+        // cached frames: 6 more marks read within 4 m, no other read changed.
+        const double l0 = limb[0], l1 = limb[1];
+        for (int k = 0; k < 2 && rc; ++k) {
+          const double g_k = k == 0 ? l0 + dd : l1 - dd;
+          if (debug_) std::fprintf(stderr, "scan about limb %d: %.5f\n", k, g_k);
+          scan_limbs(g_k);
+          gam = gamma;
+          d_w_luma = -1;
+          rc = pick_limbs();
+          if (rc == 0 && !(d_w_luma > 0)) rc = 27;
+        }
+      }
+      if (rc) return reject(rc);
       if (std::abs(gam - gamma) * cam.fx > 1.0) {
         // The limbs moved the axis: scan again about it, and keep the first result unless
         // the second also refines the axis.

@@ -202,9 +202,9 @@ def test_azimuth_margin_flags_reads_another_part_of_the_pattern_fits():
     Two rooms of seed 71 held reads 140 deg off, both flagged under 0.05: a 2.5 m mark whose
     red zone merged with a red box behind it, so its columns covered only 31 deg of the
     face, and a 4.5 m mark. Since the re-measure on the luma limbs (docs/mark.md, section
-    6) both are right; the 4.5 m one still reads a margin under 0.05 (far reads may be
-    flagged when right: the flag is conservative). Every read there must now be within
-    6 deg, and those within 3 m must not be flagged (section 7)."""
+    6) both are right; the 4.5 m one read a margin under 0.05 until far marks got one
+    vertical mapping for all their columns (section 4): 0.15 since. Every read there must
+    now be within 6 deg, and those within 3 m must not be flagged (section 7)."""
     spec = fc.MarkSpec()
     rng = np.random.default_rng(71)
     scenes = [R.random_scene(rng, spec, n_robots=4) for _ in range(27)]
@@ -222,7 +222,7 @@ def test_azimuth_margin_flags_reads_another_part_of_the_pattern_fits():
                 near += 1
                 assert d.azimuth_margin > 0.1, (t["id"], t["distance"], err, d.azimuth_margin)
             if t["id"] == 225:
-                assert t["distance"] > 4.4 and d.azimuth_margin < 0.05
+                assert t["distance"] > 4.4
     assert near == 4
     det = fc.MarkDetector(R.CameraModel().to_fc(), spec)
     for k in range(6):
