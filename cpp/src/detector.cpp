@@ -125,6 +125,16 @@ struct MarkDetector::Impl {
   // One vertical mapping for the columns of a far mark (section 4): rings under this many
   // pixels, and the colour edges' mean within this many samples of their median.
   static constexpr double kJointRingPx = 2.5, kJointWindow = 1.5;
+  // A lone zone's partner from a colour run in its central column: tried when the mark it
+  // makes is at least kLoneNarrow and at most kLoneTaller times as tall as the zone's
+  // width says (a dim zone's chroma fades before the limbs: its blob is narrow; a 3.1 m
+  // mark in a dim room had a blue blob 16 px wide under a 34 px mark, and no red blob).
+  // On 30,000 cached frames (seeds 2025-2027): 11 / 9 / 12 more unoccluded marks read
+  // within 4 m, no wrong ID or false detection, for 8 % more time per frame (1.88 ->
+  // 2.03 ms, the best of 3 runs in separate processes): the failing tries on clutter run
+  // the far search. Dropped once for that cost; back since the ring reads and the
+  // azimuth fit lost their divisions and calls (12-15 % of the frame time).
+  static constexpr double kLoneNarrow = 1.2, kLoneTaller = 3.2;
   // The coded fine zone's fraction at 7.5 deg knots: every slope of the pattern starts on
   // one, so interpolating them is exact, and inline (the azimuth fit evaluates it ~10^4
   // times per mark: 7 % of the frame time as a call).
@@ -1826,6 +1836,52 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       if (x >= d.box.x && x <= d.box.x + d.box.width && y >= d.box.y && y <= d.box.y + d.box.height) return true;
     return false;
   };
+  // The first colour run in column u (3 px averaged, at least the plateau chroma),
+  // scanning rows from `from` to `to` (either way): *row is where it starts, or for red
+  // (scanning up) the row below its lowest one, the zone's bottom edge.
+  const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
+  auto partner_run = [&](int u, int from, int to, bool red, int* row) {
+    if (u < 1 || u > img->cols - 2) return false;
+    from = std::clamp(from, 0, img->rows - 1);
+    to = std::clamp(to, 0, img->rows - 1);
+    const int step = to < from ? -1 : 1;
+    for (int v = from; v != to + step; v += step) {
+      const uint8_t* p = img->ptr<uint8_t>(v) + 3 * (u - 1);
+      int c = 0;
+      for (int k = 0; k < 3; ++k, p += 3) c += red ? std::max(0, p[2] - std::max(p[0], p[1])) : std::max(0, p[0] - std::max(p[1], p[2]));
+      if (c >= 3 * min_plateau) {
+        *row = red ? v + 1 : v;
+        return true;
+      }
+    }
+    return false;
+  };
+  // Whether column u's luma between rows v0 and v1 alternates like rings: a contrast of 25
+  // grey levels or more (as a column needs) and 4 or more crossings of its middle level
+  // (guard -> start ring ... stop ring -> guard makes at least 4 for every codeword).
+  auto rings_between = [&](int u, int v0, int v1) {
+    float L[512];
+    const int n = std::min(512, v1 - v0 + 1);
+    if (n < 8 || u < 1 || u > img->cols - 2 || v0 < 0 || v0 + n > img->rows) return false;
+    float lo = 1e9f, hi = -1e9f;
+    for (int i = 0; i < n; ++i) {
+      const uint8_t* p = img->ptr<uint8_t>(v0 + i) + 3 * (u - 1);
+      float y = 0;
+      for (int k = 0; k < 3; ++k, p += 3) y += 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2];
+      L[i] = y / 3;
+      lo = std::min(lo, L[i]);
+      hi = std::max(hi, L[i]);
+    }
+    if (hi - lo < 25) return false;
+    const float mid = 0.5f * (lo + hi), hyst = 0.1f * (hi - lo);
+    int crossings = 0, state = 0;
+    for (int i = 0; i < n; ++i) {
+      const int now = L[i] > mid + hyst ? 1 : L[i] < mid - hyst ? -1 : state;
+      if (state != 0 && now != state) ++crossings;
+      state = now;
+    }
+    return crossings >= 4;
+  };
   used_bottom.assign(bottoms.size(), 0);
   const double h_per_w = s.height_m / (2.0 * s.radius_m) * 1.06;  // limbs read a bit narrow
   pair_measured.assign(tops.size() * bottoms.size(), 0);
@@ -1857,10 +1913,33 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
         used_bottom[j] = 1;
       }
     }
-    // A lone top zone (its bottom zone merged with a background of the same colour):
-    // a bottom zone where the width says it should be.
+    // A lone top zone (its bottom zone merged with a background of the same colour, or
+    // too dim for the blobs): a bottom zone where a blue run in the central column puts
+    // it (if that makes the mark taller than its blob's width says), else where the width
+    // says it should be.
     if (!paired && tw >= 8 && (T.y1 - T.y0) * 3 <= tw && !covered(T.cx, T.cy)) {
       const double h = tw * h_per_w;
+      const int u = static_cast<int>(std::lround(T.cx));
+      int start = -1;
+      if (partner_run(u, T.y1 + 1, static_cast<int>(T.y0 + kLoneTaller * h) + 1, false, &start)) {
+        const double h2 = (start - T.y1) / (1.0 - s.top_colour - s.bottom_colour);
+        const int q = static_cast<int>(0.25 * h2 / h_per_w);
+        int s1 = -1, s2 = -1;
+        if (h2 >= kLoneNarrow * h && h2 <= kLoneTaller * h && partner_run(u - q, start - 2, start + 3, false, &s1) &&
+            partner_run(u + q, start - 2, start + 3, false, &s2) && std::abs(s1 - start) <= 2 && std::abs(s2 - start) <= 2 &&
+            rings_between(u, T.y1, start)) {
+          Blob Bm = T;
+          Bm.y0 = start;
+          Bm.y1 = static_cast<int>(start + s.bottom_colour * h2) + 1;
+          Bm.cy = 0.5 * (Bm.y0 + Bm.y1);
+          Detection det;
+          if (debug_) std::fprintf(stderr, "lone top: blue run at %d, %.2f times the width's height\n", start, h2 / h);
+          if (Bm.y1 <= img->rows && measure(T, Bm, det)) {
+            cand.push_back(det);
+            continue;
+          }
+        }
+      }
       Blob B = T;
       B.y1 = static_cast<int>(T.y0 + h);
       B.y0 = static_cast<int>(B.y1 - s.bottom_colour * h);
@@ -1874,6 +1953,28 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     const int bw = B.x1 - B.x0;
     if (used_bottom[j] || bw < 8 || (B.y1 - B.y0) * 3 > bw || covered(B.cx, B.cy)) continue;
     const double h = bw * h_per_w;
+    // As for a lone top zone: a red run's end in the central column first.
+    const int u = static_cast<int>(std::lround(B.cx));
+    int end = -1;
+    if (partner_run(u, B.y0 - 1, static_cast<int>(B.y1 - kLoneTaller * h) - 1, true, &end)) {
+      const double h2 = (B.y1 - end) / (1.0 - s.top_colour);
+      const int q = static_cast<int>(0.25 * h2 / h_per_w);
+      int e1 = -1, e2 = -1;
+      if (h2 >= kLoneNarrow * h && h2 <= kLoneTaller * h && partner_run(u - q, end + 2, end - 3, true, &e1) &&
+          partner_run(u + q, end + 2, end - 3, true, &e2) && std::abs(e1 - end) <= 2 && std::abs(e2 - end) <= 2 &&
+          rings_between(u, end, B.y0)) {
+        Blob Tm = B;
+        Tm.y1 = end;
+        Tm.y0 = static_cast<int>(end - s.top_colour * h2);
+        Tm.cy = 0.5 * (Tm.y0 + Tm.y1);
+        Detection det;
+        if (debug_) std::fprintf(stderr, "lone bottom: red run ends at %d, %.2f times the width's height\n", end, h2 / h);
+        if (Tm.y0 >= 0 && measure(Tm, B, det)) {
+          cand.push_back(det);
+          continue;
+        }
+      }
+    }
     Blob T = B;
     T.y0 = static_cast<int>(B.y1 - h);
     T.y1 = static_cast<int>(T.y0 + s.top_colour * h) + 1;
@@ -1893,7 +1994,6 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     // Seeds already tried: the same top blob over several bottom blobs (a striped box
     // is one blue blob per stripe) gives the same overlap and red-run end again.
     int tried[kMergedSeeds][3], ntried = 0;
-    const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
     for (size_t ti = 0; ti < tops.size(); ++ti) {
       const Blob& T = tops[ti];
       for (size_t j = 0; j < bottoms.size(); ++j) {
