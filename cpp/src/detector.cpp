@@ -24,6 +24,10 @@ constexpr int kMaxColumns = 48;
 constexpr int kMaxSamples = 320;
 constexpr size_t kMaxBlobs = 64;  // colour blobs per zone and frame
 
+// Red and blue chroma of a BGR pixel: the channel's lead over the larger of the others.
+int red_chroma(const uint8_t* p) { return std::max(0, p[2] - std::max(p[0], p[1])); }
+int blue_chroma(const uint8_t* p) { return std::max(0, p[0] - std::max(p[1], p[2])); }
+
 double wrap2pi(double a) {
   a = std::fmod(a, kTau);
   if (a < 0) a += kTau;
@@ -64,14 +68,12 @@ struct Column {
   bool valid = false;
   int n = 0;           // samples
   double y0 = 0, dy = 0;  // sample i is at normalised y0 + i*dy
-  double inv_dy = 0;      // 1 / dy (the ring reads are the detector's inner loop: no divisions)
   float lum[kMaxSamples];   // luma: the (dark) colour zones and the black print are below half
   float red[kMaxSamples];   // R - max(G, B)
   float blue[kMaxSamples];  // B - max(G, R)
   // Vertical mapping y_n = a + b * Y (Y: fraction of the mark height from the top).
   double a = 0, b = 0;
   double lo = 0, hi = 0, thr = 0;  // luminance levels in the ring region
-  double inv_half = 0;             // 2 / (hi - lo): a sample's level relative to the contrast
   double f_coarse = -1, f_fine = -1;
   double zone_px = 0;  // [px] mark height at this column
   double rho = 0;      // [m] horizontal range to the surface point of this line
@@ -352,8 +354,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     const uint8_t* p = img->ptr<uint8_t>(v_from + i) + 3 * (uc - 1);
     float ra = 0, ba = 0;
     for (int k = 0; k < 3; ++k, p += 3) {
-      ra += std::max(0, p[2] - std::max(p[0], p[1]));
-      ba += std::max(0, p[0] - std::max(p[1], p[2]));
+      ra += red_chroma(p);
+      ba += blue_chroma(p);
     }
     rs[i] = ra / 3;
     bs[i] = ba / 3;
@@ -551,6 +553,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const int i_in1 = static_cast<int>(std::floor((yn_bot - y_lo) / (y_hi - y_lo) * (nsamp - 1)));
   int nvalid = 0;
   double col_er[kMaxColumns], col_eb[kMaxColumns];  // the colour edges [samples]
+  // A column's vertical mapping y_n = a + b Y from its colour edges at samples er, eb.
+  auto map_edges = [&](Column& col, double er, double eb) {
+    const double yr = col.y0 + er * col.dy, yb = col.y0 + eb * col.dy;
+    col.b = (yb - yr) / (Yb - Yr);
+    col.a = yr - col.b * Yr;
+  };
   for (int c = 0; c < ncol; ++c) {
     Column& col = cols[c];
     col.valid = false;
@@ -565,7 +573,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     const double zr = (Ax - r * std::cos(gamma)) / px;
     col.y0 = y_lo * zr;
     col.dy = (y_hi - y_lo) * zr / (nsamp - 1);
-    col.inv_dy = 1.0 / col.dy;
     // The line reaches 6 % of the height past both ends of the mark; a near mark whose
     // top or bottom is within that of the image border has those samples outside the
     // image (a 0.69 m mark 5 px above the bottom lost every central line, and with them
@@ -621,9 +628,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (er < 0 || eb < 0 || eb <= er) continue;
     col_er[c] = er;
     col_eb[c] = eb;
-    const double yr = col.y0 + er * col.dy, yb = col.y0 + eb * col.dy;
-    col.b = (yb - yr) / (Yb - Yr);
-    col.a = yr - col.b * Yr;
+    map_edges(col, er, eb);
     col.valid = true;
     ++nvalid;
   }
@@ -652,19 +657,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       return sum / k;
     };
     const double er = trimmed(col_er), eb = trimmed(col_eb);
-    for (int c = 0; c < ncol; ++c) {
-      Column& col = cols[c];
-      if (!col.valid) continue;
-      const double yr = col.y0 + er * col.dy, yb = col.y0 + eb * col.dy;
-      col.b = (yb - yr) / (Yb - Yr);
-      col.a = yr - col.b * Yr;
-    }
+    for (int c = 0; c < ncol; ++c)
+      if (cols[c].valid) map_edges(cols[c], er, eb);
   }
 
   // --- Ring code (section 5). ---
   const double r0 = s.rings_top(), r1 = s.rings_bottom(), rh = s.ring;
   auto lum_at = [&](const Column& col, double Y) -> double {
-    const double t = (col.a + col.b * Y - col.y0) * col.inv_dy;
+    const double t = (col.a + col.b * Y - col.y0) / col.dy;
     if (t < 0 || t > col.n - 1.001) return std::numeric_limits<double>::quiet_NaN();
     const int i = static_cast<int>(t);
     const double f = t - i;
@@ -684,7 +684,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     col.lo = lo;
     col.hi = hi;
     col.thr = 0.5 * (lo + hi);
-    col.inv_half = 2.0 / (hi - lo);
     if (hi - lo < 25) {
       col.valid = false;
       --nvalid;
@@ -697,7 +696,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // Ring samples at a registration: shift [rings] and scale about the ring zone's centre,
   // relative to the columns' current mappings.
   // The rings' sample positions are linear in the ring index on every column, so a column
-  // is inside the image for all of them when it is for the first and the last.
+  // is inside the image for all of them when it is for the first and the last; and two
+  // divisions per column instead of per sample (they were a third of this function's time).
   auto read_rings = [&](double shift, double scale, double* v, int c_from, int c_to) {
     for (int k = 0; k < MarkSpec::kRings; ++k) v[k] = 0;
     int n = 0;
@@ -705,14 +705,15 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     for (int c = c_from; c < c_to; ++c) {
       const Column& col = cols[c];
       if (!col.valid || std::abs(col.psi) > 0.8) continue;
-      const double t0 = (col.a + col.b * y_first - col.y0) * col.inv_dy, dt = col.b * y_step * col.inv_dy;
+      const double inv_dy = 1.0 / col.dy, inv_half = 2.0 / (col.hi - col.lo);
+      const double t0 = (col.a + col.b * y_first - col.y0) * inv_dy, dt = col.b * y_step * inv_dy;
       const double t_end = t0 + (MarkSpec::kRings - 1) * dt, t_max = col.n - 1.001;
       if (!(t0 >= 0 && t0 <= t_max && t_end >= 0 && t_end <= t_max)) continue;
       for (int k = 0; k < MarkSpec::kRings; ++k) {
         const double t = t0 + k * dt;
         const int i = static_cast<int>(t);
         const double L = col.lum[i] + (t - i) * (col.lum[i + 1] - col.lum[i]);
-        v[k] += (L - col.thr) * col.inv_half;
+        v[k] += (L - col.thr) * inv_half;
       }
       ++n;
     }
@@ -1237,7 +1238,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       col.thr += half * o;
       col.hi = col.thr + half * g;
       col.lo = col.thr - half * g;
-      col.inv_half = 1.0 / (half * g);
     }
   }
 
@@ -1543,8 +1543,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
         return 0;
       };
-      scan_limbs(gamma);
-      int rc = pick_limbs();
+      // The limbs scanned about axis g, and which of them to trust (pick_limbs).
+      auto scan_and_pick = [&](double g) {
+        scan_limbs(g);
+        gam = gamma;
+        d_w_luma = -1;
+        return pick_limbs();
+      };
+      int rc = scan_and_pick(gamma);
       if (rc == 27 && !std::isnan(limb[0]) && !std::isnan(limb[1])) {
         // The luma pair contradicts d and the colour silhouette cannot tell which limb is
         // off. The scan's axis may be: a zone merged with a neighbour's on one side moves
@@ -1557,10 +1563,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         for (int k = 0; k < 2 && rc; ++k) {
           const double g_k = k == 0 ? l0 + dd : l1 - dd;
           if (debug_) std::fprintf(stderr, "scan about limb %d: %.5f\n", k, g_k);
-          scan_limbs(g_k);
-          gam = gamma;
-          d_w_luma = -1;
-          rc = pick_limbs();
+          rc = scan_and_pick(g_k);
           if (rc == 0 && !(d_w_luma > 0)) rc = 27;
         }
       }
@@ -1570,10 +1573,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         // the second also refines the axis.
         const double first[4] = {limb[0], limb[1], gam, d_w_luma};
         if (debug_) std::fprintf(stderr, "scan again about %.5f\n", gam);
-        scan_limbs(gam);
-        gam = gamma;
-        d_w_luma = -1;
-        if (pick_limbs() != 0 || gam == gamma) {
+        if (scan_and_pick(gam) != 0 || gam == gamma) {
           limb[0] = first[0];
           limb[1] = first[1];
           gam = first[2];
@@ -1848,7 +1848,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     for (int v = from; v != to + step; v += step) {
       const uint8_t* p = img->ptr<uint8_t>(v) + 3 * (u - 1);
       int c = 0;
-      for (int k = 0; k < 3; ++k, p += 3) c += red ? std::max(0, p[2] - std::max(p[0], p[1])) : std::max(0, p[0] - std::max(p[1], p[2]));
+      for (int k = 0; k < 3; ++k, p += 3) c += red ? red_chroma(p) : blue_chroma(p);
       if (c >= 3 * min_plateau) {
         *row = red ? v + 1 : v;
         return true;
@@ -1882,8 +1882,44 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     }
     return crossings >= 4;
   };
-  used_bottom.assign(bottoms.size(), 0);
   const double h_per_w = s.height_m / (2.0 * s.radius_m) * 1.06;  // limbs read a bit narrow
+  // A lone zone Z (the top one, or the bottom one) whose expected partner height h comes
+  // from its width: the other zone where a colour run in Z's central column starts (blue,
+  // below a top zone) or ends (red, above a bottom zone), if that makes the mark
+  // kLoneNarrow-kLoneTaller times as tall as h says, the run spans a quarter width either
+  // side and the rows between alternate like rings. True when that candidate measured.
+  auto partner_from_run = [&](const Blob& Z, bool top_zone, double h) {
+    const int dir = top_zone ? 1 : -1;  // from Z towards its partner, in rows
+    const int u = static_cast<int>(std::lround(Z.cx));
+    const int from = top_zone ? Z.y1 + 1 : Z.y0 - 1;
+    const int to = top_zone ? static_cast<int>(Z.y0 + kLoneTaller * h) + 1 : static_cast<int>(Z.y1 - kLoneTaller * h) - 1;
+    int e = -1;
+    if (!partner_run(u, from, to, !top_zone, &e)) return false;
+    const double h2 = top_zone ? (e - Z.y1) / (1.0 - s.top_colour - s.bottom_colour) : (Z.y1 - e) / (1.0 - s.top_colour);
+    if (!(h2 >= kLoneNarrow * h && h2 <= kLoneTaller * h)) return false;
+    const int q = static_cast<int>(0.25 * h2 / h_per_w);
+    for (const int uq : {u - q, u + q}) {
+      int eq = -1;
+      if (!partner_run(uq, e - 2 * dir, e + 3 * dir, !top_zone, &eq) || std::abs(eq - e) > 2) return false;
+    }
+    if (!(top_zone ? rings_between(u, Z.y1, e) : rings_between(u, e, Z.y0))) return false;
+    Blob P = Z;
+    if (top_zone) {
+      P.y0 = e;
+      P.y1 = static_cast<int>(e + s.bottom_colour * h2) + 1;
+    } else {
+      P.y1 = e;
+      P.y0 = static_cast<int>(e - s.top_colour * h2);
+    }
+    P.cy = 0.5 * (P.y0 + P.y1);
+    if (debug_) std::fprintf(stderr, "lone %s: partner run at %d, %.2f times the width's height\n", top_zone ? "top" : "bottom", e, h2 / h);
+    if (top_zone ? P.y1 > img->rows : P.y0 < 0) return false;
+    Detection det;
+    if (!(top_zone ? measure(Z, P, det) : measure(P, Z, det))) return false;
+    cand.push_back(det);
+    return true;
+  };
+  used_bottom.assign(bottoms.size(), 0);
   pair_measured.assign(tops.size() * bottoms.size(), 0);
   for (size_t ti = 0; ti < tops.size(); ++ti) {
     const Blob& T = tops[ti];
@@ -1919,27 +1955,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     // says it should be.
     if (!paired && tw >= 8 && (T.y1 - T.y0) * 3 <= tw && !covered(T.cx, T.cy)) {
       const double h = tw * h_per_w;
-      const int u = static_cast<int>(std::lround(T.cx));
-      int start = -1;
-      if (partner_run(u, T.y1 + 1, static_cast<int>(T.y0 + kLoneTaller * h) + 1, false, &start)) {
-        const double h2 = (start - T.y1) / (1.0 - s.top_colour - s.bottom_colour);
-        const int q = static_cast<int>(0.25 * h2 / h_per_w);
-        int s1 = -1, s2 = -1;
-        if (h2 >= kLoneNarrow * h && h2 <= kLoneTaller * h && partner_run(u - q, start - 2, start + 3, false, &s1) &&
-            partner_run(u + q, start - 2, start + 3, false, &s2) && std::abs(s1 - start) <= 2 && std::abs(s2 - start) <= 2 &&
-            rings_between(u, T.y1, start)) {
-          Blob Bm = T;
-          Bm.y0 = start;
-          Bm.y1 = static_cast<int>(start + s.bottom_colour * h2) + 1;
-          Bm.cy = 0.5 * (Bm.y0 + Bm.y1);
-          Detection det;
-          if (debug_) std::fprintf(stderr, "lone top: blue run at %d, %.2f times the width's height\n", start, h2 / h);
-          if (Bm.y1 <= img->rows && measure(T, Bm, det)) {
-            cand.push_back(det);
-            continue;
-          }
-        }
-      }
+      if (partner_from_run(T, true, h)) continue;
       Blob B = T;
       B.y1 = static_cast<int>(T.y0 + h);
       B.y0 = static_cast<int>(B.y1 - s.bottom_colour * h);
@@ -1953,28 +1969,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     const int bw = B.x1 - B.x0;
     if (used_bottom[j] || bw < 8 || (B.y1 - B.y0) * 3 > bw || covered(B.cx, B.cy)) continue;
     const double h = bw * h_per_w;
-    // As for a lone top zone: a red run's end in the central column first.
-    const int u = static_cast<int>(std::lround(B.cx));
-    int end = -1;
-    if (partner_run(u, B.y0 - 1, static_cast<int>(B.y1 - kLoneTaller * h) - 1, true, &end)) {
-      const double h2 = (B.y1 - end) / (1.0 - s.top_colour);
-      const int q = static_cast<int>(0.25 * h2 / h_per_w);
-      int e1 = -1, e2 = -1;
-      if (h2 >= kLoneNarrow * h && h2 <= kLoneTaller * h && partner_run(u - q, end + 2, end - 3, true, &e1) &&
-          partner_run(u + q, end + 2, end - 3, true, &e2) && std::abs(e1 - end) <= 2 && std::abs(e2 - end) <= 2 &&
-          rings_between(u, end, B.y0)) {
-        Blob Tm = B;
-        Tm.y1 = end;
-        Tm.y0 = static_cast<int>(end - s.top_colour * h2);
-        Tm.cy = 0.5 * (Tm.y0 + Tm.y1);
-        Detection det;
-        if (debug_) std::fprintf(stderr, "lone bottom: red run ends at %d, %.2f times the width's height\n", end, h2 / h);
-        if (Tm.y0 >= 0 && measure(Tm, B, det)) {
-          cand.push_back(det);
-          continue;
-        }
-      }
-    }
+    if (partner_from_run(B, false, h)) continue;  // as for a lone top zone
     Blob T = B;
     T.y0 = static_cast<int>(B.y1 - h);
     T.y1 = static_cast<int>(T.y0 + s.top_colour * h) + 1;
