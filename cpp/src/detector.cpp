@@ -137,6 +137,12 @@ struct MarkDetector::Impl {
   // the far search. Dropped once for that cost; back since the ring reads and the
   // azimuth fit lost their divisions and calls (12-15 % of the frame time).
   static constexpr double kLoneNarrow = 1.2, kLoneTaller = 3.2;
+  // A limb's profile is notched (section 6) when it comes back by more than kNotch of its
+  // step within 2 px of dipping: then the limb scan's axis lies off that side. Only
+  // on marks at least kNotchWidthPx wide (within about 3 m): the square root that makes
+  // the notch is a near mark's (at 3.7-3.8 m the steps moved 4 reads by 0.01-0.03 deg,
+  // two of them the wrong way).
+  static constexpr double kNotch = 0.2, kNotchWidthPx = 35.0;
   // The coded fine zone's fraction at 7.5 deg knots: every slope of the pattern starts on
   // one, so interpolating them is exact, and inline (the azimuth fit evaluates it ~10^4
   // times per mark: 7 % of the frame time as a call).
@@ -1376,6 +1382,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       const double step = 0.25 / cam.fx;  // [rad] about a quarter pixel
       const int nstep = std::clamp(static_cast<int>((3.0 + 0.25 * width_px) / 0.25), 8, 120);
       double* limb = luma_limb;
+      double notch[2] = {0, 0};  // the notch of each limb's profile (below), 0 without one
       // The scan's lines take their depth (and so their ring rows) from an axis: near a
       // limb the rows move fast with the surface depth, so an axis a few pixels off (a
       // colour zone merged with its background) bends the predicted rows away from the
@@ -1384,6 +1391,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       // a pixel, scan again about the moved axis.
       auto scan_limbs = [&](double g_axis) {
         limb[0] = limb[1] = std::numeric_limits<double>::quiet_NaN();
+        notch[0] = notch[1] = 0;
         for (int k = 0; k < 2; ++k) {
           const double out_sign = k == 0 ? -1.0 : 1.0;
           const double th0 = g_axis + out_sign * dd;
@@ -1475,6 +1483,26 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             if (gain[j] < half) {
               const double f = (gain[j - 1] - half) / (gain[j - 1] - gain[j]);
               limb[k] = th0 + out_sign * (j - 1 + f - nstep) * step;
+              // The notch: how far the gain comes back, within 2 px, from its lowest
+              // point in the 1.5 px past the crossing (or from the background's level
+              // 2.5-4.5 px past it, if that is lower), over the step. A blurred limb
+              // falls and stays down. The scan's own ring rows make a notch when its axis
+              // is off: each line's depth comes from the ray's hit on the cylinder about
+              // that axis, which changes like a square root near the predicted tangent, so
+              // with the axis a pixel or two away from this limb the predicted rows jump
+              // off the rings inside the true limb (a 0.70 m mark, axis 1.6 px off: 45,
+              // 38, 7, 15, 24, 29, then a flat 20), and the crossing lands there, 2 px
+              // inside. About the true axis that profile reads 50, 44, 28, 22, 21, 21.
+              if (j + 18 < ns) {
+                int jm = j;
+                for (int i = j + 1; i <= j + 6; ++i)
+                  if (gain[i] < gain[jm]) jm = i;
+                double back = gain[jm], floor_after = 0;
+                for (int i = jm + 1; i <= jm + 8 && i < ns; ++i) back = std::max(back, gain[i]);
+                for (int i = j + 10; i <= j + 18; ++i) floor_after += gain[i] / 9;
+                notch[k] = (back - std::min(gain[jm], floor_after)) / std::max(level - floor_after, 1e-9);
+                if (debug_) std::fprintf(stderr, "limb %d notch %.2f (low %.1f, back %.1f, floor %.1f, level %.1f)\n", k, notch[k], gain[jm], back, floor_after, level);
+              }
               break;
             }
         }
@@ -1574,6 +1602,37 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         const double first[4] = {limb[0], limb[1], gam, d_w_luma};
         if (debug_) std::fprintf(stderr, "scan again about %.5f\n", gam);
         if (scan_and_pick(gam) != 0 || gam == gamma) {
+          limb[0] = first[0];
+          limb[1] = first[1];
+          gam = first[2];
+          d_w_luma = first[3];
+        }
+      }
+      if (d_w_luma > 0 && width_px >= kNotchWidthPx && (notch[0] > kNotch) != (notch[1] > kNotch)) {
+        // One limb notched (above): the scan's axis lies away from that limb, and the
+        // pair's middle cannot show it (scanned about an axis 1 px off, that 0.70 m mark's
+        // limbs put their middle back on it: both move with the axis). Step the axis
+        // towards the notched limb, half a pixel at a time up to 3 px, and take the first
+        // scan whose limbs both agree with d without a notch; stop where the notch stops
+        // shrinking (a background with a pattern of its own, not the axis), and keep
+        // these limbs if no scan is clean. On 30,000 cached frames (seeds 2025-2027) it
+        // moved 33 bearings within 3 m, 29 of them closer (0.137 -> 0.033 deg on that
+        // mark; 0.044-0.078 -> 0.001-0.029 deg on 16 others within 1.6 m) and 4 by
+        // 0.004-0.016 deg farther, for no measurable time.
+        const double first[4] = {limb[0], limb[1], gam, d_w_luma};
+        const int k = notch[0] > kNotch ? 0 : 1;
+        const double towards = k == 0 ? -1.0 : 1.0;
+        double last = notch[k];
+        bool clean = false;
+        for (int s = 1; s <= 6 && !clean; ++s) {
+          const double g_s = first[2] + towards * 0.5 * s / cam.fx;
+          if (debug_) std::fprintf(stderr, "notched: scan about %.5f\n", g_s);
+          const int rc_s = scan_and_pick(g_s);
+          clean = rc_s == 0 && d_w_luma > 0 && notch[0] <= kNotch && notch[1] <= kNotch;
+          if (notch[k] >= last) break;  // not the axis: the background's own structure
+          last = notch[k];
+        }
+        if (!clean) {
           limb[0] = first[0];
           limb[1] = first[1];
           gam = first[2];
