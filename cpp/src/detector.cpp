@@ -1383,6 +1383,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       const int nstep = std::clamp(static_cast<int>((3.0 + 0.25 * width_px) / 0.25), 8, 120);
       double* limb = luma_limb;
       double notch[2] = {0, 0};  // the notch of each limb's profile (below), 0 without one
+      // A step to a flat level inside each limb (NaN: none), the limb if the pair says so.
+      double alt_limb[2];
       // The scan's lines take their depth (and so their ring rows) from an axis: near a
       // limb the rows move fast with the surface depth, so an axis a few pixels off (a
       // colour zone merged with its background) bends the predicted rows away from the
@@ -1392,6 +1394,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       auto scan_limbs = [&](double g_axis) {
         limb[0] = limb[1] = std::numeric_limits<double>::quiet_NaN();
         notch[0] = notch[1] = 0;
+        alt_limb[0] = alt_limb[1] = std::numeric_limits<double>::quiet_NaN();
         for (int k = 0; k < 2; ++k) {
           const double out_sign = k == 0 ? -1.0 : 1.0;
           const double th0 = g_axis + out_sign * dd;
@@ -1445,6 +1448,40 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
               bj = j;
             }
           }
+          // A wider step down to a flat non-zero level, with its steepest 1-px drop in
+          // lines [j_lo, j_hi): the plateau 1.25-2.25 px before, the level 1.5-3.5 px
+          // after, flat to 15 % of the step from 2 px on, the step over half the plateau
+          // and its steepest drop over a quarter of it. Its line, or -1.
+          auto step_to_floor = [&](int j_lo, int j_hi, double* lv, double* fl) {
+            double best = 0;
+            int jb = -1;
+            for (int j = std::max(j_lo, 10); j < j_hi && j + 14 < ns; ++j) {
+              const double drop = gain[j - 2] - gain[j + 2];
+              if (drop <= best) continue;
+              double before = 0, after = 0, dev = 0;
+              for (int i = j - 9; i <= j - 5; ++i) before += gain[i] / 5;
+              for (int i = j + 6; i <= j + 14; ++i) after += gain[i] / 9;
+              for (int i = j + 8; i <= j + 14; ++i) dev = std::max(dev, std::abs(gain[i] - after));
+              const double stp = before - after;
+              if (before > 0.3 * g_mid && stp > 0.5 * before && dev < 0.15 * stp && drop > 0.25 * stp) {
+                best = drop;
+                jb = j;
+                *lv = before;
+                *fl = after;
+              }
+            }
+            return jb;
+          };
+          // The half crossing of level hf in lines [from, to], as a limb angle (NaN: none).
+          auto crossing = [&](int from, int to, double hf, int* jc) {
+            for (int j = std::max(from, 1); j <= to && j < ns; ++j)
+              if (gain[j] < hf) {
+                const double f = (gain[j - 1] - hf) / (gain[j - 1] - gain[j]);
+                *jc = j;
+                return th0 + out_sign * (j - 1 + f - nstep) * step;
+              }
+            return std::numeric_limits<double>::quiet_NaN();
+          };
           // Then the half crossing of the local level before the drop (unbiased for a
           // blurred step, as the steepest point is not under JPEG and noise).
           double level = 0, floor_level = 0;
@@ -1454,57 +1491,50 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             // floor below correlate with a code of white upper rings (a 2.2 m mark 171 fell
             // from 117 to a flat 37 over 2.5 px; both colour limbs lay 2-3 px inside, the
             // bearing 0.18 deg off). Then the limb is a wider step down to a flat non-zero
-            // level: the plateau 1.25-2.25 px before, the level 1.5-3.5 px after, flat to
-            // 15 % of the step from 2 px on, the step over half the plateau and its
-            // steepest 1-px drop over a quarter of it; the limb is its half crossing.
-            for (int j = 10; j + 14 < ns; ++j) {
-              const double drop = gain[j - 2] - gain[j + 2];
-              if (drop <= best_drop) continue;
-              double before = 0, after = 0, dev = 0;
-              for (int i = j - 9; i <= j - 5; ++i) before += gain[i] / 5;
-              for (int i = j + 6; i <= j + 14; ++i) after += gain[i] / 9;
-              for (int i = j + 8; i <= j + 14; ++i) dev = std::max(dev, std::abs(gain[i] - after));
-              const double stp = before - after;
-              if (before > 0.3 * g_mid && stp > 0.5 * before && dev < 0.15 * stp && drop > 0.25 * stp) {
-                best_drop = drop;
-                bj = j;
-                level = before;
-                floor_level = after;
-              }
-            }
+            // level (step_to_floor); the limb is its half crossing.
+            bj = step_to_floor(10, ns, &level, &floor_level);
             if (bj < 0) continue;
             from = bj - 6;
             to = bj + 8;
           } else {
             for (int i = bj - 7; i <= bj - 3; ++i) level += gain[i] / 5;
+            // The same step 2.5 px or more inside the drop: the limb may be there, with
+            // a background a few pixels wide beyond it that echoes the pattern before the
+            // drop (a 1.82 m mark: 57 down to a flat 22, 5 px on to 0). The luma pair
+            // decides (pick_limbs).
+            double lv = 0, fl = 0;
+            const int ja = step_to_floor(10, bj - 4, &lv, &fl);
+            int jc = 0;
+            if (ja >= 0) alt_limb[k] = crossing(ja - 6, ja + 8, 0.5 * (lv + fl), &jc);
           }
           const double half = 0.5 * (level + floor_level);
-          for (int j = from; j <= to; ++j)
-            if (gain[j] < half) {
-              const double f = (gain[j - 1] - half) / (gain[j - 1] - gain[j]);
-              limb[k] = th0 + out_sign * (j - 1 + f - nstep) * step;
-              // The notch: how far the gain comes back, within 2 px, from its lowest
-              // point in the 1.5 px past the crossing (or from the background's level
-              // 2.5-4.5 px past it, if that is lower), over the step. A blurred limb
-              // falls and stays down. The scan's own ring rows make a notch when its axis
-              // is off: each line's depth comes from the ray's hit on the cylinder about
-              // that axis, which changes like a square root near the predicted tangent, so
-              // with the axis a pixel or two away from this limb the predicted rows jump
-              // off the rings inside the true limb (a 0.70 m mark, axis 1.6 px off: 45,
-              // 38, 7, 15, 24, 29, then a flat 20), and the crossing lands there, 2 px
-              // inside. About the true axis that profile reads 50, 44, 28, 22, 21, 21.
-              if (j + 18 < ns) {
-                int jm = j;
-                for (int i = j + 1; i <= j + 6; ++i)
-                  if (gain[i] < gain[jm]) jm = i;
-                double back = gain[jm], floor_after = 0;
-                for (int i = jm + 1; i <= jm + 8 && i < ns; ++i) back = std::max(back, gain[i]);
-                for (int i = j + 10; i <= j + 18; ++i) floor_after += gain[i] / 9;
-                notch[k] = (back - std::min(gain[jm], floor_after)) / std::max(level - floor_after, 1e-9);
-                if (debug_) std::fprintf(stderr, "limb %d notch %.2f (low %.1f, back %.1f, floor %.1f, level %.1f)\n", k, notch[k], gain[jm], back, floor_after, level);
-              }
-              break;
+          int j = 0;
+          limb[k] = crossing(from, to, half, &j);
+          // (A step within 2.5 px of the limb is its own shading or part of its drop: taken
+          // for the limb, one 1.3 px inside moved a 2.35 m mark's bearing by 0.09 deg.)
+          if (!(std::abs(alt_limb[k] - limb[k]) >= 10 * step)) alt_limb[k] = std::numeric_limits<double>::quiet_NaN();
+          if (!std::isnan(limb[k])) {
+            // The notch: how far the gain comes back, within 2 px, from its lowest
+            // point in the 1.5 px past the crossing (or from the background's level
+            // 2.5-4.5 px past it, if that is lower), over the step. A blurred limb
+            // falls and stays down. The scan's own ring rows make a notch when its axis
+            // is off: each line's depth comes from the ray's hit on the cylinder about
+            // that axis, which changes like a square root near the predicted tangent, so
+            // with the axis a pixel or two away from this limb the predicted rows jump
+            // off the rings inside the true limb (a 0.70 m mark, axis 1.6 px off: 45,
+            // 38, 7, 15, 24, 29, then a flat 20), and the crossing lands there, 2 px
+            // inside. About the true axis that profile reads 50, 44, 28, 22, 21, 21.
+            if (j + 18 < ns) {
+              int jm = j;
+              for (int i = j + 1; i <= j + 6; ++i)
+                if (gain[i] < gain[jm]) jm = i;
+              double back = gain[jm], floor_after = 0;
+              for (int i = jm + 1; i <= jm + 8 && i < ns; ++i) back = std::max(back, gain[i]);
+              for (int i = j + 10; i <= j + 18; ++i) floor_after += gain[i] / 9;
+              notch[k] = (back - std::min(gain[jm], floor_after)) / std::max(level - floor_after, 1e-9);
+              if (debug_) std::fprintf(stderr, "limb %d notch %.2f (low %.1f, back %.1f, floor %.1f, level %.1f)\n", k, notch[k], gain[jm], back, floor_after, level);
             }
+          }
         }
       };
       // Which limbs to trust: sets gam (and d_w_luma when both agree with the width), or
@@ -1512,6 +1542,35 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       auto pick_limbs = [&]() -> int {
         bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
         if (hl && hr) {
+          // A pair that disagrees with d, but would agree with one side's inner step to a
+          // flat level (scan_limbs): that side's drop was a background echoing the pattern
+          // for a few pixels beyond the limb, and the step is the limb. (A 1.82 m mark on
+          // a fresh seed, 2031, read 0.154 deg off without it, on its colour axis.) On
+          // 30,000 cached frames (seeds 2025-2027): 17 more marks read within 4 m (pairs
+          // that contradicted d), no read lost, 31 bearings moved, 22 of them closer, the
+          // others by at most 0.027 deg.
+          const double tol = (0.5 + 0.01 * width_px) / cam.fx;
+          if (!(std::abs(0.5 * (limb[1] - limb[0]) - dd) < tol)) {
+            int ka = -1;
+            double ea = tol;
+            for (int k = 0; k < 2; ++k) {
+              if (std::isnan(alt_limb[k]) || forced || no_limbs || merged_seed_ || missing_side == k) continue;
+              // On its colour limb, as a lone luma limb must be (below): a scan about an
+              // axis far off makes steps of its own (a 2.0 m mark's inner step 7 px
+              // inside its colour limb paired with a background edge 10 px out).
+              const double out_px = (k == 0 ? th_side[0] - alt_limb[0] : alt_limb[1] - th_side[1]) * cam.fx;
+              if (!(out_px < 2.0 + 0.02 * width_px && -out_px < 3.0 + 0.05 * width_px)) continue;
+              const double e = std::abs(0.5 * (k == 1 ? alt_limb[1] - limb[0] : limb[1] - alt_limb[0]) - dd);
+              if (e < ea) {
+                ea = e;
+                ka = k;
+              }
+            }
+            if (ka >= 0) {
+              if (debug_) std::fprintf(stderr, "limb %d: the inner step %.5f, not %.5f\n", ka, alt_limb[ka], limb[ka]);
+              limb[ka] = alt_limb[ka];
+            }
+          }
           const double dl = 0.5 * (limb[1] - limb[0]);
           if (dl > 1e-3) d_w_luma = r / std::sin(dl);
           // Both ends of the ring pattern found, and its width says another distance: the
