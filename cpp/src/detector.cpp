@@ -27,6 +27,8 @@ constexpr size_t kMaxBlobs = 64;  // colour blobs per zone and frame
 // Red and blue chroma of a BGR pixel: the channel's lead over the larger of the others.
 int red_chroma(const uint8_t* p) { return std::max(0, p[2] - std::max(p[0], p[1])); }
 int blue_chroma(const uint8_t* p) { return std::max(0, p[0] - std::max(p[1], p[2])); }
+// Luma (0.299 R + 0.587 G + 0.114 B) of a BGR pixel.
+float luma_of(const uint8_t* p) { return 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2]; }
 
 double wrap2pi(double a) {
   a = std::fmod(a, kTau);
@@ -1472,12 +1474,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             }
             return jb;
           };
-          // The half crossing of level hf in lines [from, to], as a limb angle (NaN: none).
-          auto crossing = [&](int from, int to, double hf, int* jc) {
+          // The half crossing of level hf in lines [from, to], as a limb angle (NaN: none);
+          // its line to *jc if given.
+          auto crossing = [&](int from, int to, double hf, int* jc = nullptr) {
             for (int j = std::max(from, 1); j <= to && j < ns; ++j)
               if (gain[j] < hf) {
                 const double f = (gain[j - 1] - hf) / (gain[j - 1] - gain[j]);
-                *jc = j;
+                if (jc) *jc = j;
                 return th0 + out_sign * (j - 1 + f - nstep) * step;
               }
             return std::numeric_limits<double>::quiet_NaN();
@@ -1504,8 +1507,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             // decides (pick_limbs).
             double lv = 0, fl = 0;
             const int ja = step_to_floor(10, bj - 4, &lv, &fl);
-            int jc = 0;
-            if (ja >= 0) alt_limb[k] = crossing(ja - 6, ja + 8, 0.5 * (lv + fl), &jc);
+            if (ja >= 0) alt_limb[k] = crossing(ja - 6, ja + 8, 0.5 * (lv + fl));
           }
           const double half = 0.5 * (level + floor_level);
           int j = 0;
@@ -1537,6 +1539,19 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           }
         }
       };
+      // A luma pair's half width dl agrees with d: 0.5 px + 1 % of the width (the limbs
+      // are good to 0.1-0.2 px, d to 0.5 %; 0.75 px + 2 % let a shaded limb 2.5 px out
+      // through as agreeing: 0.14 deg of bearing, 4 deg of azimuth).
+      auto pair_agrees = [&](double dl) { return std::abs(dl - dd) * cam.fx < 0.5 + 0.01 * width_px; };
+      // A luma limb th on side k lies on its colour limb: within 3 px + 5 % of the width
+      // inside it or 2 px + 2 % outside. JPEG's half-resolution chroma widens the colour
+      // zones, so a good luma limb is on or inside its colour limb, and one well outside
+      // is a background edge (4 px out at 1.9 and 2.3 m moved the axis by 0.4-0.8 deg and
+      // the azimuth by 8-19 deg with one tolerance for both).
+      auto on_colour_limb = [&](int k, double th) {
+        const double out_px = (k == 0 ? th_side[0] - th : th - th_side[1]) * cam.fx;
+        return out_px < 2.0 + 0.02 * width_px && -out_px < 3.0 + 0.05 * width_px;
+      };
       // Which limbs to trust: sets gam (and d_w_luma when both agree with the width), or
       // returns the reject code.
       auto pick_limbs = [&]() -> int {
@@ -1549,19 +1564,17 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           // 30,000 cached frames (seeds 2025-2027): 17 more marks read within 4 m (pairs
           // that contradicted d), no read lost, 31 bearings moved, 22 of them closer, the
           // others by at most 0.027 deg.
-          const double tol = (0.5 + 0.01 * width_px) / cam.fx;
-          if (!(std::abs(0.5 * (limb[1] - limb[0]) - dd) < tol)) {
+          if (!pair_agrees(0.5 * (limb[1] - limb[0])) && !forced && !no_limbs && !merged_seed_) {
             int ka = -1;
-            double ea = tol;
+            double ea = 0;
             for (int k = 0; k < 2; ++k) {
-              if (std::isnan(alt_limb[k]) || forced || no_limbs || merged_seed_ || missing_side == k) continue;
               // On its colour limb, as a lone luma limb must be (below): a scan about an
               // axis far off makes steps of its own (a 2.0 m mark's inner step 7 px
               // inside its colour limb paired with a background edge 10 px out).
-              const double out_px = (k == 0 ? th_side[0] - alt_limb[0] : alt_limb[1] - th_side[1]) * cam.fx;
-              if (!(out_px < 2.0 + 0.02 * width_px && -out_px < 3.0 + 0.05 * width_px)) continue;
-              const double e = std::abs(0.5 * (k == 1 ? alt_limb[1] - limb[0] : limb[1] - alt_limb[0]) - dd);
-              if (e < ea) {
+              if (std::isnan(alt_limb[k]) || missing_side == k || !on_colour_limb(k, alt_limb[k])) continue;
+              const double dl_k = 0.5 * (k == 1 ? alt_limb[1] - limb[0] : limb[1] - alt_limb[0]);
+              const double e = std::abs(dl_k - dd);
+              if (pair_agrees(dl_k) && (ka < 0 || e < ea)) {
                 ea = e;
                 ka = k;
               }
@@ -1596,10 +1609,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f\n", limb[0], limb[1], th_l, th_r, d_w_luma, d);
             return 27;
           }
-          // Both limbs agree with the distance (0.5 px + 1 % of the width; the limbs are good
-          // to 0.1-0.2 px, d to 0.5 %): the axis is their middle. (0.75 px + 2 % let a
-          // shaded limb 2.5 px out through as agreeing: 0.14 deg of bearing, 4 deg of azimuth.)
-          if (d_w_luma > 0 && std::abs(dl - dd) * cam.fx < 0.5 + 0.01 * width_px) {
+          // Both limbs agree with the distance (pair_agrees): the axis is their middle.
+          if (d_w_luma > 0 && pair_agrees(dl)) {
             gam = 0.5 * (limb[0] + limb[1]);
           } else {
             // They disagree (a background edge next to one limb): keep the one closer to
@@ -1618,17 +1629,24 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           // One luma limb (the other side's background carries a pattern, or a dark
           // background hides a dark limb) on a sound colour silhouette: it and the width
           // d implies beat both colour limbs, if it agrees with its colour limb to a few
-          // pixels. (An unsound silhouette goes to the verified second pass below.)
-          // JPEG's half-resolution chroma widens the colour zones, so a good luma limb lies
-          // on or inside its colour limb; one well outside it is a background edge (4 px out
-          // at 1.9 and 2.3 m moved the axis by 0.4-0.8 deg, the azimuth by 8-19 deg).
+          // pixels (on_colour_limb). (An unsound silhouette goes to the verified second pass
+          // below.)
           const int k = hl ? 0 : 1;
-          const double g_k = k == 0 ? limb[0] + dd : limb[1] - dd;
-          const double out_px = (k == 0 ? th_side[0] - limb[0] : limb[1] - th_side[1]) * cam.fx;
-          if (out_px < 2.0 + 0.02 * width_px && -out_px < 3.0 + 0.05 * width_px) gam = g_k;
+          if (on_colour_limb(k, limb[k])) gam = k == 0 ? limb[0] + dd : limb[1] - dd;
         }
         if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
         return 0;
+      };
+      // The result of a scan and pick, to keep while another is tried.
+      struct Picked {
+        double limb[2], gam, d_w_luma;
+      };
+      auto picked = [&]() { return Picked{{limb[0], limb[1]}, gam, d_w_luma}; };
+      auto restore = [&](const Picked& p) {
+        limb[0] = p.limb[0];
+        limb[1] = p.limb[1];
+        gam = p.gam;
+        d_w_luma = p.d_w_luma;
       };
       // The limbs scanned about axis g, and which of them to trust (pick_limbs).
       auto scan_and_pick = [&](double g) {
@@ -1658,14 +1676,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (std::abs(gam - gamma) * cam.fx > 1.0) {
         // The limbs moved the axis: scan again about it, and keep the first result unless
         // the second also refines the axis.
-        const double first[4] = {limb[0], limb[1], gam, d_w_luma};
+        const Picked first = picked();
         if (debug_) std::fprintf(stderr, "scan again about %.5f\n", gam);
-        if (scan_and_pick(gam) != 0 || gam == gamma) {
-          limb[0] = first[0];
-          limb[1] = first[1];
-          gam = first[2];
-          d_w_luma = first[3];
-        }
+        if (scan_and_pick(gam) != 0 || gam == gamma) restore(first);
       }
       if (d_w_luma > 0 && width_px >= kNotchWidthPx && (notch[0] > kNotch) != (notch[1] > kNotch)) {
         // One limb notched (above): the scan's axis lies away from that limb, and the
@@ -1678,25 +1691,20 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         // moved 33 bearings within 3 m, 29 of them closer (0.137 -> 0.033 deg on that
         // mark; 0.044-0.078 -> 0.001-0.029 deg on 16 others within 1.6 m) and 4 by
         // 0.004-0.016 deg farther, for no measurable time.
-        const double first[4] = {limb[0], limb[1], gam, d_w_luma};
+        const Picked first = picked();
         const int k = notch[0] > kNotch ? 0 : 1;
         const double towards = k == 0 ? -1.0 : 1.0;
         double last = notch[k];
         bool clean = false;
         for (int s = 1; s <= 6 && !clean; ++s) {
-          const double g_s = first[2] + towards * 0.5 * s / cam.fx;
+          const double g_s = first.gam + towards * 0.5 * s / cam.fx;
           if (debug_) std::fprintf(stderr, "notched: scan about %.5f\n", g_s);
           const int rc_s = scan_and_pick(g_s);
           clean = rc_s == 0 && d_w_luma > 0 && notch[0] <= kNotch && notch[1] <= kNotch;
           if (notch[k] >= last) break;  // not the axis: the background's own structure
           last = notch[k];
         }
-        if (!clean) {
-          limb[0] = first[0];
-          limb[1] = first[1];
-          gam = first[2];
-          d_w_luma = first[3];
-        }
+        if (!clean) restore(first);
       }
     }
   }
@@ -1985,7 +1993,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     for (int i = 0; i < n; ++i) {
       const uint8_t* p = img->ptr<uint8_t>(v0 + i) + 3 * (u - 1);
       float y = 0;
-      for (int k = 0; k < 3; ++k, p += 3) y += 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2];
+      for (int k = 0; k < 3; ++k, p += 3) y += luma_of(p);
       L[i] = y / 3;
       lo = std::min(lo, L[i]);
       hi = std::max(hi, L[i]);
