@@ -1637,16 +1637,19 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
         return 0;
       };
-      // The result of a scan and pick, to keep while another is tried.
+      // The result of a scan and pick, to keep while another is tried (its limbs' notches
+      // too: the notch test below must see the limbs it acts on).
       struct Picked {
-        double limb[2], gam, d_w_luma;
+        double limb[2], gam, d_w_luma, notch[2];
       };
-      auto picked = [&]() { return Picked{{limb[0], limb[1]}, gam, d_w_luma}; };
+      auto picked = [&]() { return Picked{{limb[0], limb[1]}, gam, d_w_luma, {notch[0], notch[1]}}; };
       auto restore = [&](const Picked& p) {
         limb[0] = p.limb[0];
         limb[1] = p.limb[1];
         gam = p.gam;
         d_w_luma = p.d_w_luma;
+        notch[0] = p.notch[0];
+        notch[1] = p.notch[1];
       };
       // The limbs scanned about axis g, and which of them to trust (pick_limbs).
       auto scan_and_pick = [&](double g) {
