@@ -35,30 +35,6 @@ bool Camera::is_pinhole() const noexcept {
   return true;
 }
 
-void Camera::project_normalized(double x, double y, double* u, double* v) const noexcept {
-  if (pitch != 0.0) {
-    // Level ray (x, y, 1) into the real camera's frame (rotation about x by +pitch).
-    const double s = std::sin(pitch), c = std::cos(pitch);
-    const double yc = y * c - s, zc = y * s + c;
-    // Behind or grazing the real camera (or NaN): far outside the image, in the ray's
-    // direction. 1e-6: beyond 89.9999 deg off the axis, where no lens model holds.
-    if (!(zc > 1e-6 * (1.0 + std::abs(x) + std::abs(y)))) {
-      *u = cx + (x >= 0 ? kFarPixel : -kFarPixel);
-      *v = cy + (yc >= 0 ? kFarPixel : -kFarPixel);
-      return;
-    }
-    x /= zc;
-    y = yc / zc;
-  }
-  const double k1 = dist[0], k2 = dist[1], p1 = dist[2], p2 = dist[3], k3 = dist[4];
-  const double r2 = x * x + y * y;
-  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  const double xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-  const double yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-  *u = fx * xd + cx;
-  *v = fy * yd + cy;
-}
-
 void Camera::undistort_pixel(double u, double v, double* x, double* y) const noexcept {
   const double xd = (u - cx) / fx, yd = (v - cy) / fy;
   double xn = xd, yn = yd;

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "colour_blobs.hpp"
+#include "detector_kernel.hpp"
 #include "formation/types.hpp"
 
 namespace formation {
@@ -42,19 +43,7 @@ double wrappi(double a) {
   return a > kPi ? a - kTau : a;
 }
 
-// The codeword fit of both ring models (section 5): least squares v ~ g pred + o over the
-// 13 reads, given the sums of v, v^2, pred, pred^2 and v pred and the unbounded gain g.
-// Gain and offset are held near the levels the reads were normalised with (white +1,
-// black -1): a free fit lets a codeword with a few matching rings explain a clean read
-// almost as well as the right one (tiny gain, large offset), which collapses the margin.
-// The misfit is relative to the contrast; infinity when the gain is not positive.
-double bounded_fit_residual(double g, double sv, double svv, double sp, double spp, double svp) {
-  constexpr int n = MarkSpec::kRings;
-  if (g <= 0.05) return std::numeric_limits<double>::infinity();
-  g = std::clamp(g, 0.5, 1.5);
-  const double o = std::clamp((sv - g * sp) / n, -0.4, 0.4);
-  return (svv - 2 * g * svp - 2 * o * sv + g * g * spp + 2 * g * o * sp + n * o * o) / (g * g);
-}
+using kernel::bounded_fit_residual;  // detector_kernel.hpp: the codeword fit of both ring models
 
 struct Blob {
   int x0, y0, x1, y1;  // full-resolution, inclusive-exclusive
@@ -114,7 +103,13 @@ struct MarkDetector::Impl {
     double sp, spp, inv_den;
   };
   std::vector<Model> models_;
+  // The same sums per leak level over all codewords (kernel::CodeFitArgs), and the leak's
+  // coefficients 2 (1 - 2 alpha) and 2 alpha.
+  std::vector<double> fit_sp_, fit_spp_, fit_inv_den_;
+  double fit_cb_[kAlphas], fit_cn_[kAlphas];
   static constexpr int kLoRings = 7;  // decode tables: rings 0-6 and 7-12
+  static constexpr int kCodes = MarkSpec::kMaxId + 1;
+  static_assert(kCodes % kernel::kCodeBlock == 0, "the codeword tables need no padding");
   std::vector<uint16_t> code_mask_;  // bit k: ring k of the codeword is black
   // The far-mark ring model (section 5): a pixel row's response to the print above an
   // image row y is edge_cdf(row - y), the integral of a 1 px box (the pixel) blurred by
@@ -195,6 +190,20 @@ struct MarkDetector::Impl {
         const double den = MarkSpec::kRings * spp - sp * sp;
         m.inv_den = den > 1e-9 ? 1.0 / den : 0.0;
       }
+    fit_sp_.resize(kAlphas * kCodes);
+    fit_spp_.resize(kAlphas * kCodes);
+    fit_inv_den_.resize(kAlphas * kCodes);
+    for (int ai = 0; ai < kAlphas; ++ai) {
+      const double alpha = kAlphaStep * ai;
+      fit_cb_[ai] = 2.0 * (1.0 - 2.0 * alpha);
+      fit_cn_[ai] = 2.0 * alpha;
+      for (int id = 0; id < kCodes; ++id) {
+        const Model& m = models_[id * kAlphas + ai];
+        fit_sp_[ai * kCodes + id] = m.sp;
+        fit_spp_[ai * kCodes + id] = m.spp;
+        fit_inv_den_[ai * kCodes + id] = m.inv_den;
+      }
+    }
     // Box (-1/2, 1/2) * N(0, sigma): its CDF at x is sigma (psi((x + 1/2) / sigma) -
     // psi((x - 1/2) / sigma)), psi(z) = z Phi(z) + phi(z).
     for (int si = 0; si < kSigmas; ++si) {
@@ -236,6 +245,23 @@ struct MarkDetector::Impl {
     *lum = 0.114f * c[0] + 0.587f * c[1] + 0.299f * c[2];
     *red = c[2] - std::max(c[0], c[1]);
     *blue = c[0] - std::max(c[1], c[2]);
+    return true;
+  }
+  // The same pixel's luma alone (the limb scans read only luma: a tenth of the frame time).
+  bool sample_luma(double u, double v, float* lum) const {
+    const int W = img->cols, H = img->rows;
+    if (!(u >= 0 && v >= 0 && u <= W - 1.001 && v <= H - 1.001)) return false;
+    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+    const float fu = static_cast<float>(u - iu), fv = static_cast<float>(v - iv);
+    const uint8_t* p0 = img->ptr<uint8_t>(iv) + 3 * iu;
+    const uint8_t* p1 = img->ptr<uint8_t>(iv + 1) + 3 * iu;
+    float c[3];
+    for (int k = 0; k < 3; ++k) {
+      const float t = p0[k] + fu * (p0[k + 3] - p0[k]);
+      const float bt = p1[k] + fu * (p1[k + 3] - p1[k]);
+      c[k] = t + fv * (bt - t);
+    }
+    *lum = 0.114f * c[0] + 0.587f * c[1] + 0.299f * c[2];
     return true;
   }
 
@@ -810,32 +836,51 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       tb_hi[m] = tb_hi[m & (m - 1)] + vv[k];
       tn_hi[m] = tn_hi[m & (m - 1)] + w[k];
     }
-    double best = 1e18, second = 1e18;
-    int best_id = -1, best_alpha = 0;
-    for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
-      double id_best = 1e18;
-      int id_alpha = 0;
+    double sb[kCodes], sn[kCodes], id_best[kCodes];
+    for (int id = 0; id < kCodes; ++id) {
       const uint16_t mask = code_mask_[id];
       const int lo = mask & ((1 << kLoRings) - 1), hi = mask >> kLoRings;
-      const double sb = tb_lo[lo] + tb_hi[hi], sn = tn_lo[lo] + tn_hi[hi];
-      for (int ai = 0; ai < kAlphas; ++ai) {
-        const Model& mdl = models_[id * kAlphas + ai];
-        const double alpha = kAlphaStep * ai;
-        const double svp = sv - 2.0 * (1.0 - 2.0 * alpha) * sb - 2.0 * alpha * sn;
-        const double res =
-            bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, sv, svv, mdl.sp, mdl.spp, svp);
-        if (res < id_best) {
-          id_best = res;
-          id_alpha = ai;
-        }
-      }
-      if (id_best < best) {
+      sb[id] = tb_lo[lo] + tb_hi[hi];
+      sn[id] = tn_lo[lo] + tn_hi[hi];
+    }
+    kernel::CodeFitArgs fa;
+    fa.n_codes = kCodes;
+    fa.n_alphas = kAlphas;
+    fa.n = n;
+    fa.sp = fit_sp_.data();
+    fa.spp = fit_spp_.data();
+    fa.inv_den = fit_inv_den_.data();
+    fa.cb = fit_cb_;
+    fa.cn = fit_cn_;
+    fa.sb = sb;
+    fa.sn = sn;
+    fa.sv = sv;
+    fa.svv = svv;
+    fa.best = id_best;
+    kernel::fit_codes(fa);
+    double best = 1e18, second = 1e18;
+    int best_id = -1;
+    for (int id = 0; id < kCodes; ++id) {
+      if (id_best[id] < best) {
         second = best;
-        best = id_best;
+        best = id_best[id];
         best_id = id;
-        best_alpha = id_alpha;
-      } else if (id_best < second) {
-        second = id_best;
+      } else if (id_best[id] < second) {
+        second = id_best[id];
+      }
+    }
+    // The winner's leak level (the first that fits it best, as the fits were scanned).
+    int best_alpha = 0;
+    if (alpha_out && best_id >= 0) {
+      double b = 1e18;
+      for (int ai = 0; ai < kAlphas; ++ai) {
+        const double svp = sv - fit_cb_[ai] * sb[best_id] - fit_cn_[ai] * sn[best_id];
+        const Model& mdl = models_[best_id * kAlphas + ai];
+        const double res = bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, n, sv, svv, mdl.sp, mdl.spp, svp);
+        if (res < b) {
+          b = res;
+          best_alpha = ai;
+        }
       }
     }
     best = std::max(best, 0.0);
@@ -889,7 +934,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           for (int b = 0; b < kSigmas; ++b)
             for (int rr = 0; rr < 2; ++rr) {
               const double w = rr ? f : 1.0 - f, row = row0 + rr;
-              for (int j = j0; j <= j1; ++j) W[b][k][j] += w * (edge_cdf(b, row - edge[j]) - edge_cdf(b, row - edge[j + 1]));
+              // Each ring edge's response once (ring j's coverage is the difference of its
+              // two edges', and neighbouring rings share one).
+              double e_lo = edge_cdf(b, row - edge[j0]);
+              for (int j = j0; j <= j1; ++j) {
+                const double e_hi = edge_cdf(b, row - edge[j + 1]);
+                W[b][k][j] += w * (e_lo - e_hi);
+                e_lo = e_hi;
+              }
               W[b][k][n] += w * (1.0 - edge_cdf(b, row - va));
             }
         }
@@ -934,18 +986,25 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         };
         for (int m = 0; m < kLo; ++m) sums(L[m], &sL[m], &vL[m], &aL[m]);
         for (int m = 0; m < kHiN; ++m) sums(H[m], &sH[m], &vH[m], &aH[m]);
-        for (int cid = 0; cid <= MarkSpec::kMaxId; ++cid) {
+        double c_sp[kCodes], c_spp[kCodes], c_svp[kCodes];
+        for (int cid = 0; cid < kCodes; ++cid) {
           const int lo = code_mask_[cid] & (kLo - 1), hi = code_mask_[cid] >> kLoRings;
           double cross = 0;
           for (int k = kc0; k <= kc1; ++k) cross += L[lo][k] * H[hi][k];
-          const double sp = sb - sL[lo] - sH[hi];
-          const double svp = vb - vL[lo] - vH[hi];
-          const double spp = bb + aL[lo] + aH[hi] + 2.0 * cross;
-          const double den = n * spp - sp * sp;
-          if (den < 1e-9) continue;
-          const double res = bounded_fit_residual((n * svp - sp * sv) / den, sv, svv, sp, spp, svp);
-          id_best[cid] = std::min(id_best[cid], std::max(0.0, res));
+          c_sp[cid] = sb - sL[lo] - sH[hi];
+          c_svp[cid] = vb - vL[lo] - vH[hi];
+          c_spp[cid] = bb + aL[lo] + aH[hi] + 2.0 * cross;
         }
+        kernel::FarFitArgs fa;
+        fa.n_codes = kCodes;
+        fa.n = n;
+        fa.sp = c_sp;
+        fa.spp = c_spp;
+        fa.svp = c_svp;
+        fa.sv = sv;
+        fa.svv = svv;
+        fa.best = id_best;
+        kernel::fit_codes_far(fa);
       }
       RegFit rg{-1, 1e9, 1e9, sh, 1.0};
       for (int cid = 0; cid <= MarkSpec::kMaxId; ++cid) {
@@ -978,7 +1037,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       const Model& mdl = models_[cid * kAlphas + ai];
       double svp = 0;
       for (int k = 0; k < n; ++k) svp += vv[k] * mdl.pred[k];
-      bestr = std::min(bestr, bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, sv, svv, mdl.sp, mdl.spp, svp));
+      bestr = std::min(bestr, bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, n, sv, svv, mdl.sp, mdl.spp, svp));
     }
     return std::sqrt(std::max(0.0, bestr) / n);
   };
@@ -1418,8 +1477,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             for (int kk = 0; kk < MarkSpec::kRings && ok; ++kk) {
               double u, v;
               cam.project_normalized(xn, al + bl * (r0 + (kk + 0.5) * rh), &u, &v);
-              float L = 0, rr_, bb_;
-              ok = sample(u, v, &L, &rr_, &bb_);
+              float L = 0;
+              ok = sample_luma(u, v, &L);
               sv += L;
               svp += L * mdl.pred[kk];
             }
