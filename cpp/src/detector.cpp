@@ -85,6 +85,9 @@ struct MarkDetector::Impl {
   std::vector<Blob> tops, bottoms;
   std::vector<char> used_bottom;
   std::vector<char> pair_measured;  // [top * bottoms + bottom]: measured as a regular pair
+  // measure() with the columns' own vertical mappings on a far mark (joint_off_), and a
+  // far read of some pass of the candidate that failed on the joint mapping (far_retry_).
+  bool joint_off_ = false, far_retry_ = false;
   bool merged_seed_ = false;  // measure() of a seed from overlapping merged zones
   std::vector<Column> cols;
   // cols of a first pass, kept while measure() tries a second one with forced limbs (which
@@ -359,6 +362,25 @@ struct MarkDetector::Impl {
   // forced: limbs to lay the columns on (a second pass); limbs_verified: they are a luma
   // pair that agreed with the rings' distance, so the outer columns need not vouch for them.
   bool measure(const Blob& T, const Blob& B, Detection& det, const double* forced = nullptr, bool limbs_verified = false);
+  // measure() of a candidate, and once more without the joint vertical mapping of far
+  // marks (section 4) when a pass failed on the code with it. The joint mapping reads more
+  // far marks than the columns' own edges do, but not all of those: on 30,000 cached
+  // frames (seeds 2025-2027) it gained 71-118 reads and lost 36-43. The second try takes
+  // many of those back: on the six fresh seeds 2028-2033 (15,000 frames), 20 more marks
+  // within 4 m (3 / 3 / 4 / 4 / 2 / 4), none lost, no wrong ID and no false detection.
+  // The cost is a second measure of the far candidates that fail on the code, clutter
+  // mostly: 9.6 % more instructions per frame on bench_mark.py's rooms, paid for by the
+  // vectorised codeword fits and the inline projection (the build before: 13.69 M
+  // instructions per frame; this one 13.14 M).
+  bool measure_candidate(const Blob& T, const Blob& B, Detection& det) {
+    far_retry_ = false;
+    if (measure(T, B, det)) return true;
+    if (!far_retry_) return false;
+    joint_off_ = true;
+    const bool ok = measure(T, B, det);
+    joint_off_ = false;
+    return ok;
+  }
   void detect(const cv::Mat& bgr, std::vector<Detection>& out);
 };
 
@@ -677,7 +699,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // 2025-2027) +7 / +17 / +33 unoccluded marks read within 4 m (71-118 new reads, 36-43
   // lost), and fewer far azimuths over 20 deg off (27 -> 12); one wrong ID (a 4.7 m mark 13
   // read as 229), which the luma-pair test of section 6 now stops.
-  const bool joint = height_px * s.ring < kJointRingPx;
+  const bool joint = !joint_off_ && height_px * s.ring < kJointRingPx;
+  // A far read that fails on this mapping is measured once more on the columns' own
+  // edges (measure_candidate()).
+  auto far_reject = [&]() {
+    if (joint) far_retry_ = true;
+    return reject(10);
+  };
   if (joint) {
     double tmp_e[kMaxColumns];
     auto trimmed = [&](const double* e) {
@@ -1111,7 +1139,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // 0.07). On 20,000 cached frames (seeds 2025, 2026) 33 more marks read within 4 m.
     if (got == 0) got = far_search(-3, 3, 1, true);
     if (got == 0) got = far_search(4, 12, 4, true);
-    if (got < 0) return reject(10);
+    if (got < 0) return far_reject();
     if (got == 0 && loose.id >= 0) {
       // No registration reads with the full margin, but one came within half of it: on
       // far marks those are mostly right reads (1.2-1.5 px per ring, where the leak
@@ -1131,7 +1159,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       far_loose = true;
       read_rings(0.0, 1.0, v, 0, ncol);
       id = decode(v, &margin, &rms, &face_alpha);
-      if (id != loose.id) return reject(10);
+      if (id != loose.id) return far_reject();
       margin = std::min(margin, loose.r2 - loose.r1);
     }
   }
@@ -1156,12 +1184,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // the top colour right above the guard: the layouts with a coarse zone (zigzag,
     // triangle) have an azimuth edge there, and decode with the leak model alone (with
     // the model regardless, they read 209 and 208 instead of 211 of 233 random marks).
-    if (id < 0 || margin < 0.5 * cfg.min_id_margin || rms > cfg.max_id_rms) return reject(10);
+    if (id < 0 || margin < 0.5 * cfg.min_id_margin || rms > cfg.max_id_rms) return far_reject();
     int far_id = -1;
     decode_far(&far_id, &far_margin, &far_rms);
     if (debug_) std::fprintf(stderr, "far model id=%d margin=%.3f rms=%.3f\n", far_id, far_margin, far_rms);
-    if (far_id != id || far_margin < cfg.min_id_margin || far_rms > cfg.max_id_rms) return reject(10);
-    if (far_loose && (far_margin < kLooseFarMargin || far_rms > kLooseFarRms)) return reject(10);
+    if (far_id != id || far_margin < cfg.min_id_margin || far_rms > cfg.max_id_rms) return far_reject();
+    if (far_loose && (far_margin < kLooseFarMargin || far_rms > kLooseFarRms)) return far_reject();
     // The registration, and the margin the later checks use, stay the leak model's: the
     // far model's best registration is loosely held by long runs of one colour (a 2.7 m
     // mark 213 folded to it read 3.7 % near and 130 deg off in azimuth).
@@ -2103,7 +2131,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     if (debug_) std::fprintf(stderr, "lone %s: partner run at %d, %.2f times the width's height\n", top_zone ? "top" : "bottom", e, h2 / h);
     if (top_zone ? P.y1 > img->rows : P.y0 < 0) return false;
     Detection det;
-    if (!(top_zone ? measure(Z, P, det) : measure(P, Z, det))) return false;
+    if (!(top_zone ? measure_candidate(Z, P, det) : measure_candidate(P, Z, det))) return false;
     cand.push_back(det);
     return true;
   };
@@ -2131,7 +2159,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       // whose partner merged with the background often pairs with clutter first.
       Detection det;
       pair_measured[ti * bottoms.size() + j] = 1;
-      if (measure(T, B, det)) {
+      if (measure_candidate(T, B, det)) {
         cand.push_back(det);
         paired = true;
         used_bottom[j] = 1;
@@ -2149,7 +2177,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       B.y0 = static_cast<int>(B.y1 - s.bottom_colour * h);
       B.cy = 0.5 * (B.y0 + B.y1);
       Detection det;
-      if (measure(T, B, det)) cand.push_back(det);
+      if (measure_candidate(T, B, det)) cand.push_back(det);
     }
   }
   for (size_t j = 0; j < bottoms.size(); ++j) {
@@ -2164,7 +2192,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     T.cy = 0.5 * (T.y0 + T.y1);
     if (T.y0 < 0) continue;
     Detection det;
-    if (measure(T, B, det)) cand.push_back(det);
+    if (measure_candidate(T, B, det)) cand.push_back(det);
   }
   // Zones merged on both sides (the red zone with a red box behind, the blue one with a
   // blue floor; or with the zones of the next robot in the image): the blobs' shapes
