@@ -229,42 +229,38 @@ struct MarkDetector::Impl {
     cand.reserve(16);
   }
 
-  // Bilinear sample of pixel (u, v) -> lum, red, blue; false when outside the image.
-  bool sample(double u, double v, float* lum, float* red, float* blue) const {
+  // Bilinear sample of pixel (u, v) -> B, G, R; false when outside the image.
+  bool bilinear(double u, double v, float c[3]) const {
     const int W = img->cols, H = img->rows;
     if (!(u >= 0 && v >= 0 && u <= W - 1.001 && v <= H - 1.001)) return false;
     const int iu = static_cast<int>(u), iv = static_cast<int>(v);
     const float fu = static_cast<float>(u - iu), fv = static_cast<float>(v - iv);
     const uint8_t* p0 = img->ptr<uint8_t>(iv) + 3 * iu;
     const uint8_t* p1 = img->ptr<uint8_t>(iv + 1) + 3 * iu;
-    float c[3];
     for (int k = 0; k < 3; ++k) {
       const float t = p0[k] + fu * (p0[k + 3] - p0[k]);
       const float bt = p1[k] + fu * (p1[k + 3] - p1[k]);
       c[k] = t + fv * (bt - t);
     }
-    // Luma: the only full-resolution signal of a JPEG (4:2:0 halves the chroma, and a
-    // per-channel value bleeds red into the white below the coarse edge).
-    *lum = 0.114f * c[0] + 0.587f * c[1] + 0.299f * c[2];
+    return true;
+  }
+  // Luma: the only full-resolution signal of a JPEG (4:2:0 halves the chroma, and a
+  // per-channel value bleeds red into the white below the coarse edge).
+  static float luma(const float c[3]) { return 0.114f * c[0] + 0.587f * c[1] + 0.299f * c[2]; }
+  // The pixel's luma, red and blue chroma.
+  bool sample(double u, double v, float* lum, float* red, float* blue) const {
+    float c[3];
+    if (!bilinear(u, v, c)) return false;
+    *lum = luma(c);
     *red = c[2] - std::max(c[0], c[1]);
     *blue = c[0] - std::max(c[1], c[2]);
     return true;
   }
-  // The same pixel's luma alone (the limb scans read only luma: a tenth of the frame time).
+  // Its luma alone (the limb scans read only luma: a tenth of the frame time).
   bool sample_luma(double u, double v, float* lum) const {
-    const int W = img->cols, H = img->rows;
-    if (!(u >= 0 && v >= 0 && u <= W - 1.001 && v <= H - 1.001)) return false;
-    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
-    const float fu = static_cast<float>(u - iu), fv = static_cast<float>(v - iv);
-    const uint8_t* p0 = img->ptr<uint8_t>(iv) + 3 * iu;
-    const uint8_t* p1 = img->ptr<uint8_t>(iv + 1) + 3 * iu;
     float c[3];
-    for (int k = 0; k < 3; ++k) {
-      const float t = p0[k] + fu * (p0[k + 3] - p0[k]);
-      const float bt = p1[k] + fu * (p1[k + 3] - p1[k]);
-      c[k] = t + fv * (bt - t);
-    }
-    *lum = 0.114f * c[0] + 0.587f * c[1] + 0.299f * c[2];
+    if (!bilinear(u, v, c)) return false;
+    *lum = luma(c);
     return true;
   }
 

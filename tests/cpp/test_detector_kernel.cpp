@@ -45,6 +45,12 @@ double reference_residual(double g, double sv, double svv, double sp, double spp
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
+void expect_same_bits(const std::vector<double>& got, const std::vector<double>& want, const char* variant, int trial) {
+  for (size_t c = 0; c < want.size(); ++c)
+    ASSERT_TRUE(same_bits(got[c], want[c])) << variant << " trial " << trial << " code " << c << ": " << got[c]
+                                             << " against " << want[c];
+}
+
 }  // namespace
 
 TEST(CodeKernels, LeakFitsMatchTheScalarLoopBitForBit) {
@@ -93,9 +99,7 @@ TEST(CodeKernels, LeakFitsMatchTheScalarLoopBitForBit) {
       a.svv = svv;
       a.best = got.data();
       v.fit(a);
-      for (int c = 0; c < kCodes; ++c)
-        ASSERT_TRUE(same_bits(got[c], want[c])) << v.name << " trial " << trial << " code " << c << ": " << got[c]
-                                                 << " against " << want[c];
+      expect_same_bits(got, want, v.name, trial);
     }
   }
 }
@@ -132,9 +136,7 @@ TEST(CodeKernels, FarFitsMatchTheScalarLoopBitForBit) {
       a.svv = svv;
       a.best = got.data();
       v.far(a);
-      for (int c = 0; c < kCodes; ++c)
-        ASSERT_TRUE(same_bits(got[c], want[c])) << v.name << " trial " << trial << " code " << c << ": " << got[c]
-                                                 << " against " << want[c];
+      expect_same_bits(got, want, v.name, trial);
     }
   }
 }
