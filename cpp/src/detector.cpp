@@ -106,6 +106,13 @@ struct MarkDetector::Impl {
     double sp, spp, inv_den;
   };
   std::vector<Model> models_;
+  // The leak model's fit of codeword cid at leak level ai, given the reads' sums sv, svv
+  // and their product svp with its prediction.
+  double leak_residual(int cid, int ai, double svp, double sv, double svv) const {
+    constexpr double n = MarkSpec::kRings;
+    const Model& mdl = models_[cid * kAlphas + ai];
+    return bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, n, sv, svv, mdl.sp, mdl.spp, svp);
+  }
   // The same sums per leak level over all codewords (kernel::CodeFitArgs), and the leak's
   // coefficients 2 (1 - 2 alpha) and 2 alpha.
   std::vector<double> fit_sp_, fit_spp_, fit_inv_den_;
@@ -899,8 +906,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       double b = 1e18;
       for (int ai = 0; ai < kAlphas; ++ai) {
         const double svp = sv - fit_cb_[ai] * sb[best_id] - fit_cn_[ai] * sn[best_id];
-        const Model& mdl = models_[best_id * kAlphas + ai];
-        const double res = bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, n, sv, svv, mdl.sp, mdl.spp, svp);
+        const double res = leak_residual(best_id, ai, svp, sv, svv);
         if (res < b) {
           b = res;
           best_alpha = ai;
@@ -1058,10 +1064,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
     double bestr = 1e18;
     for (int ai = 0; ai < kAlphas; ++ai) {
-      const Model& mdl = models_[cid * kAlphas + ai];
+      const double* pred = models_[cid * kAlphas + ai].pred;
       double svp = 0;
-      for (int k = 0; k < n; ++k) svp += vv[k] * mdl.pred[k];
-      bestr = std::min(bestr, bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, n, sv, svv, mdl.sp, mdl.spp, svp));
+      for (int k = 0; k < n; ++k) svp += vv[k] * pred[k];
+      bestr = std::min(bestr, leak_residual(cid, ai, svp, sv, svv));
     }
     return std::sqrt(std::max(0.0, bestr) / n);
   };

@@ -1,5 +1,5 @@
-// Body of the codeword fits; included by detector_kernel_{generic,avx2,avx512}.cpp, each
-// compiled with its own instruction set. FORMATION_KERNEL_SUFFIX names the variant.
+// Body of the codeword fits; included by detector_kernel_{generic,avx2}.cpp, each compiled
+// with its own instruction set. FORMATION_KERNEL_SUFFIX names the variant.
 #include "detector_kernel.hpp"
 
 #define FORMATION_CAT2(a, b) a##b
