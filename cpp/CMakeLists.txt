@@ -15,7 +15,7 @@ add_library(formation::core ALIAS formation_core)
 # at run time, so one binary runs everywhere and uses AVX2+FMA or AVX-512 where present.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   target_sources(formation_core PRIVATE src/controller_kernel_avx2.cpp src/controller_kernel_avx512.cpp
-    src/detector_kernel_avx2.cpp)
+    src/detector_kernel_avx2.cpp src/colour_blobs_avx2.cpp)
   set_source_files_properties(src/controller_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS
     "-mavx2;-mfma;-fvect-cost-model=unlimited")
   set_source_files_properties(src/controller_kernel_avx512.cpp PROPERTIES COMPILE_OPTIONS
@@ -25,6 +25,8 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   # (detector_kernel.hpp).
   set_source_files_properties(src/detector_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS
     "-mavx2;-ffp-contract=off")
+  # The colour classification straight from BGR pixels (integers only).
+  set_source_files_properties(src/colour_blobs_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
 endif()
 set_source_files_properties(src/detector_kernel_generic.cpp PROPERTIES COMPILE_OPTIONS
   "-ffp-contract=off")

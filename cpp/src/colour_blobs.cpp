@@ -7,25 +7,26 @@ namespace formation::detail {
 
 void classify_row(const uint8_t* __restrict pb, const uint8_t* __restrict pg, const uint8_t* __restrict pr,
                   uint8_t* __restrict mt, uint8_t* __restrict mb, int n, uint16_t minc, uint16_t dom) {
-  // Branch-free so that the compiler vectorises it (about 4x the per-pixel branches): max
-  // and min in 8 bits (SSE2 has them for bytes only), products in 16, all-ones 16-bit
-  // masks combined bitwise (the vectoriser takes no mixed-width conditionals).
-  for (int x = 0; x < n; ++x) {
-    const uint8_t b = pb[2 * x], g = pg[2 * x], r = pr[2 * x];
-    const uint8_t gb = std::max(g, b), gr = std::max(g, r);
-    const uint8_t mx = std::max(r, gb), mn = std::min(b, std::min(g, r));
-    const uint16_t chroma = static_cast<uint16_t>(mx - mn);
-    const uint16_t lim = static_cast<uint16_t>(dom * chroma);
-    const uint16_t m16 = mx, r16 = r, b16 = b;
-    const uint16_t sat = static_cast<uint16_t>(-static_cast<uint16_t>(chroma >= minc) &
-                                               -static_cast<uint16_t>(static_cast<uint16_t>(2 * chroma) >= m16));
-    const uint16_t is_r = static_cast<uint16_t>(-static_cast<uint16_t>(r16 == m16));
-    const uint16_t is_b = static_cast<uint16_t>(~is_r & -static_cast<uint16_t>(b16 == m16));
-    const uint16_t dom_r = static_cast<uint16_t>(-static_cast<uint16_t>(static_cast<uint16_t>((r16 - gb) << 8) >= lim));
-    const uint16_t dom_b = static_cast<uint16_t>(-static_cast<uint16_t>(static_cast<uint16_t>((b16 - gr) << 8) >= lim));
-    mt[x] = static_cast<uint8_t>(sat & is_r & dom_r);
-    mb[x] = static_cast<uint8_t>(sat & is_b & dom_b);
-  }
+  for (int x = 0; x < n; ++x) classify_pixel(pb[2 * x], pg[2 * x], pr[2 * x], minc, dom, mt + x, mb + x);
+}
+
+namespace {
+using BgrRowFn = void (*)(const uint8_t*, uint8_t*, uint8_t*, int, uint16_t, uint16_t);
+BgrRowFn resolve_bgr_row() noexcept {
+#if defined(FORMATION_HAVE_X86_BGR_ROW)
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2")) return classify_bgr_row_avx2;
+#endif
+  return nullptr;
+}
+const BgrRowFn chosen_bgr_row = resolve_bgr_row();
+}  // namespace
+
+bool classify_bgr_row(const uint8_t* __restrict bgr, uint8_t* __restrict mt, uint8_t* __restrict mb, int n,
+                      uint16_t minc, uint16_t dom) {
+  if (!chosen_bgr_row) return false;
+  chosen_bgr_row(bgr, mt, mb, n, minc, dom);
+  return true;
 }
 
 int BlobLabeller::find_root(int i) {

@@ -304,11 +304,17 @@ struct MarkDetector::Impl {
     const int min_chroma = cfg.min_chroma;
     const int dom = static_cast<int>(cfg.min_dominance * 256);
     // A pixel is a colour zone's when saturated (chroma >= min_chroma and >= 50 % of its
-    // max) and its channel dominates: detail::classify_row, branch-free on the channel
-    // planes (cv::split is SIMD) so that it vectorises; validate() keeps both thresholds
-    // in its 16-bit range.
-    cv::split(bgr, planes_);
+    // max) and its channel dominates (detail::classify_pixel): straight from the BGR rows
+    // where the CPU has a kernel for that, else on the channel planes (cv::split is SIMD),
+    // where the branch-free rule vectorises. validate() keeps both thresholds in its
+    // 16-bit range.
     const uint16_t minc = static_cast<uint16_t>(min_chroma), dm = static_cast<uint16_t>(dom);
+    if (detail::classify_bgr_row(bgr.ptr<uint8_t>(0), mask_top.ptr<uint8_t>(0), mask_bottom.ptr<uint8_t>(0), W2, minc, dm)) {
+      for (int y = 1; y < H; ++y)
+        detail::classify_bgr_row(bgr.ptr<uint8_t>(y), mask_top.ptr<uint8_t>(y), mask_bottom.ptr<uint8_t>(y), W2, minc, dm);
+      return;
+    }
+    cv::split(bgr, planes_);
     for (int y = 0; y < H; ++y) {
       detail::classify_row(planes_[0].ptr<uint8_t>(y), planes_[1].ptr<uint8_t>(y), planes_[2].ptr<uint8_t>(y),
                            mask_top.ptr<uint8_t>(y), mask_bottom.ptr<uint8_t>(y), W2, minc, dm);

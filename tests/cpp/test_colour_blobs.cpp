@@ -13,6 +13,7 @@
 
 using formation::detail::BlobLabeller;
 using formation::detail::BlobStats;
+using formation::detail::classify_bgr_row;
 using formation::detail::classify_row;
 
 namespace {
@@ -56,6 +57,36 @@ TEST(ClassifyRow, MatchesThePerPixelRule) {
     classify_reference(row.ptr<uint8_t>(0), n, minc, dom, rt.data(), rb.data());
     ASSERT_EQ(mt, rt) << "trial " << trial << " minc " << minc << " dom " << dom;
     ASSERT_EQ(mb, rb) << "trial " << trial << " minc " << minc << " dom " << dom;
+    // The kernel straight from the interleaved row, where this CPU has one.
+    std::fill(mt.begin(), mt.end(), 7);
+    std::fill(mb.begin(), mb.end(), 7);
+    if (classify_bgr_row(row.ptr<uint8_t>(0), mt.data(), mb.data(), n, static_cast<uint16_t>(minc),
+                         static_cast<uint16_t>(dom))) {
+      ASSERT_EQ(mt, rt) << "bgr trial " << trial << " minc " << minc << " dom " << dom;
+      ASSERT_EQ(mb, rb) << "bgr trial " << trial << " minc " << minc << " dom " << dom;
+    }
+  }
+}
+
+// Every byte triple the rule can see, through both paths: 2^24 pixels in rows of 4096.
+TEST(ClassifyRow, BgrKernelMatchesOnEveryColour) {
+  const int n = 2048;
+  cv::Mat row(1, 2 * n, CV_8UC3, cv::Scalar(0, 0, 0));
+  std::vector<uint8_t> mt(n), mb(n), rt(n), rb(n);
+  uint8_t probe_t, probe_b;
+  if (!classify_bgr_row(row.ptr<uint8_t>(0), &probe_t, &probe_b, 0, 40, 60)) GTEST_SKIP() << "no BGR kernel on this CPU";
+  for (const auto& [minc, dom] : {std::pair<int, int>{40, 64}, {0, 0}, {256, 256}, {1, 255}}) {
+    for (int base = 0; base < (1 << 24); base += n) {
+      for (int i = 0; i < n; ++i) {
+        const int c = base + i;
+        uint8_t* px = row.ptr<uint8_t>(0) + 6 * i;
+        px[0] = static_cast<uint8_t>(c), px[1] = static_cast<uint8_t>(c >> 8), px[2] = static_cast<uint8_t>(c >> 16);
+      }
+      classify_bgr_row(row.ptr<uint8_t>(0), mt.data(), mb.data(), n, static_cast<uint16_t>(minc), static_cast<uint16_t>(dom));
+      classify_reference(row.ptr<uint8_t>(0), n, minc, dom, rt.data(), rb.data());
+      ASSERT_EQ(mt, rt) << "colours from " << base << " minc " << minc << " dom " << dom;
+      ASSERT_EQ(mb, rb) << "colours from " << base << " minc " << minc << " dom " << dom;
+    }
   }
 }
 
