@@ -1,6 +1,7 @@
 // The detector's single-threaded kernels against references: the vectorised row
-// classification against the per-pixel rule, and the run-length labelling against
-// OpenCV's connectedComponentsWithStats (SAUF, whose labels are in raster order too).
+// classification (on planes, and straight from BGR rows where the CPU has AVX2) against
+// the per-pixel rule, and the run-length labelling against OpenCV's
+// connectedComponentsWithStats (SAUF, whose labels are in raster order too).
 #include <gtest/gtest.h>
 
 #include <algorithm>
