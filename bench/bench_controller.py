@@ -161,6 +161,8 @@ def main(argv=None) -> int:
           f"numpy {np.__version__}")
     if fc is None:
         print(f"formation_cpp not importable ({_FC_ERROR}): numpy columns only")
+    else:
+        print(f"controller kernel: {fc.kernel_variants()['controller']}")
     inputs = nc.random_inputs(np.random.default_rng(args.seed), n)
 
     results = [bench_config(name, ov, inputs, reps) for name, ov in CONFIGS]

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "formation/controller.hpp"
+#include "formation/kernels.hpp"
 
 using namespace formation;
 
@@ -64,6 +65,7 @@ int main(int argc, char** argv) {
       {"refined 21x21 m=1 ", Method::Refined, 1, 21},  {"refined 21x21 m=3 ", Method::Refined, 3, 21},
       {"refined 21x21 m=20", Method::Refined, 20, 21}, {"paper   11x11 m=10", Method::Paper, 10, 11},
   };
+  std::printf("kernels: %s\n", formation::kernel_variants_line().c_str());
   std::printf("%-20s %10s %12s\n", "config", "us/step", "evaluations");
   for (const Case& k : cases) {
     ControllerConfig cfg;

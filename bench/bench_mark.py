@@ -31,7 +31,9 @@ def main():
         cpu = E.pin_one_cpu(args.cpu)
     except ValueError as e:
         raise SystemExit(f"bench_mark: --cpu: {e}")
-    print(f"pinned to CPU {cpu}")
+    kv = fc.kernel_variants()
+    print(f"pinned to CPU {cpu}; kernels: ring decoder {kv['ring_decoder']}, "
+          f"colour classification {kv['colour_classification']}")
     spec = fc.MarkSpec()
     rng = np.random.default_rng(args.seed)
     cam = R.CameraModel()

@@ -9,6 +9,7 @@ add_library(formation_core STATIC
   src/controller_kernel_generic.cpp
   src/camera.cpp src/mark.cpp src/detector.cpp src/colour_blobs.cpp
   src/detector_kernel_generic.cpp
+  src/kernels.cpp
 )
 add_library(formation::core ALIAS formation_core)
 # The controller's candidate loop is built for three instruction sets on x86-64 and chosen

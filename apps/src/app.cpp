@@ -13,6 +13,7 @@
 
 #include <formation/controller.hpp>
 #include <formation/geometry.hpp>
+#include <formation/kernels.hpp>
 #include <formation/predictor.hpp>
 
 #include "robot/dds_link.hpp"
@@ -151,7 +152,8 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   const double period = cfg.period;
   event(0.0, "start",
         std::string(to_string(cfg.role)) + " " + cfg.ns + ", driver " + driver->name() +
-            (dds ? ", velocity on " + dds->velocity_topic() : ", DDS off"));
+            (dds ? ", velocity on " + dds->velocity_topic() : ", DDS off") + "; kernels: " +
+            formation::kernel_variants_line());
 
   // Driver state: faults are handled here, never by exiting at once.
   bool driver_ok = false;

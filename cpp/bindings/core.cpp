@@ -9,6 +9,7 @@
 
 #include "formation/controller.hpp"
 #include "formation/geometry.hpp"
+#include "formation/kernels.hpp"
 #include "formation/predictor.hpp"
 #include "formation/types.hpp"
 
@@ -124,6 +125,20 @@ void bind_core(py::module_& m) {
         return "MarkMeasurement(distance=" + fmt(mm.distance) + ", bearing=" + fmt(mm.bearing) +
                ", azimuth=" + fmt(mm.azimuth) + ")";
       });
+
+  m.def(
+      "kernel_variants",
+      []() {
+        const KernelVariants k = kernel_variants();
+        py::dict d;
+        d["controller"] = k.controller;
+        d["ring_decoder"] = k.ring_decoder;
+        d["colour_classification"] = k.colour_classification;
+        return d;
+      },
+      "The instruction-set variant of each hot loop chosen on this CPU: {'controller': "
+      "'avx512' | 'avx2+fma' | 'generic', 'ring_decoder': 'avx2' | 'generic', "
+      "'colour_classification': 'avx2' | 'split'}. All variants give the same results.");
 
   // Predictor and geometry: pure functions.
   m.def("predict", &predict, py::arg("pose"), py::arg("twist"), py::arg("dt"),

@@ -22,6 +22,8 @@ BgrRowFn resolve_bgr_row() noexcept {
 const BgrRowFn chosen_bgr_row = resolve_bgr_row();
 }  // namespace
 
+const char* classify_kernel_name() noexcept { return chosen_bgr_row ? "avx2" : "split"; }
+
 bool classify_bgr_row(const uint8_t* __restrict bgr, uint8_t* __restrict mt, uint8_t* __restrict mb, int n,
                       uint16_t minc, uint16_t dom) {
   if (!chosen_bgr_row) return false;

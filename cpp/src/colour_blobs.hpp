@@ -45,6 +45,8 @@ void classify_row(const uint8_t* __restrict pb, const uint8_t* __restrict pg, co
 //! classify_row.
 bool classify_bgr_row(const uint8_t* __restrict bgr, uint8_t* __restrict mt, uint8_t* __restrict mb, int n,
                       uint16_t minc, uint16_t dom);
+//! "avx2" where classify_bgr_row has a kernel on this CPU, else "split".
+const char* classify_kernel_name() noexcept;
 #if defined(__x86_64__) && defined(__GNUC__)
 #define FORMATION_HAVE_X86_BGR_ROW 1
 //! The AVX2 kernel behind it (call it only when the CPU has AVX2).

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "detector_kernel.hpp"
+#include "formation/kernels.hpp"
 
 namespace fk = formation::kernel;
 
@@ -144,4 +145,14 @@ TEST(CodeKernels, FarFitsMatchTheScalarLoopBitForBit) {
 TEST(CodeKernels, DispatchNamesAVariant) {
   const std::string name = fk::code_kernel_name();
   EXPECT_TRUE(name == "generic" || name == "avx2") << name;
+}
+
+TEST(CodeKernels, PublicVariantsNameTheDispatchedOnes) {
+  const formation::KernelVariants k = formation::kernel_variants();
+  EXPECT_EQ(k.ring_decoder, fk::code_kernel_name());
+  EXPECT_TRUE(k.colour_classification == "avx2" || k.colour_classification == "split") << k.colour_classification;
+  EXPECT_EQ(k.colour_classification == "avx2", k.ring_decoder == "avx2");  // both need AVX2 alone
+  const std::string line = formation::kernel_variants_line();
+  EXPECT_NE(line.find("ring decoder " + k.ring_decoder), std::string::npos) << line;
+  EXPECT_NE(line.find("controller " + k.controller), std::string::npos) << line;
 }

@@ -2,6 +2,7 @@
 an outside user would call it: names, keywords, attributes, errors, and behaviour."""
 
 import math
+import platform
 import threading
 
 import numpy as np
@@ -196,3 +197,30 @@ def test_velocity_sequence_and_plan_cost_exposed():
     c = ctrl.plan_cost(fc.Pose2(0.8, 0, 0), fc.Twist2(0.3, 0), fc.Twist2(0.3, 0),
                        fc.Slot(0.8, math.pi), 0.0, 0.0)
     assert c == pytest.approx(0.0, abs=1e-20)
+
+
+def _cpu_flags():
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return set(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return None
+
+
+def test_kernel_variants_name_what_this_cpu_runs():
+    kv = fc.kernel_variants()
+    assert set(kv) == {"controller", "ring_decoder", "colour_classification"}
+    assert kv["controller"] in {"avx512", "avx2+fma", "generic"}
+    assert kv["ring_decoder"] in {"avx2", "generic"}
+    assert kv["colour_classification"] in {"avx2", "split"}
+    flags = _cpu_flags()
+    if flags is not None and platform.machine() in ("x86_64", "AMD64"):
+        # One binary for every x86-64: the AVX2 variants wherever the CPU has AVX2.
+        want = "avx2" if "avx2" in flags else None
+        assert kv["ring_decoder"] == (want or "generic")
+        assert kv["colour_classification"] == (want or "split")
+        if "avx2" not in flags:
+            assert kv["controller"] == "generic"

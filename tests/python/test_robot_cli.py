@@ -5,6 +5,8 @@ import subprocess
 
 import pytest
 
+import formation_cpp
+
 from robot_helpers import (EXAMPLE_CONFIG_DIR, Robot, leader_config, read_log, robot_binary,
                            run_check, write_config)
 
@@ -68,6 +70,12 @@ def test_signal_gives_zero_command_and_exit_0(tmp_path, sig):
         rc = robot.stop(sig)
     assert rc == 0, robot.stderr
     periods, events = read_log(log)
+    # The start event names the instruction-set variants, so logs of two robots compare.
+    start = events[0]
+    assert start["event"] == "start"
+    kv = formation_cpp.kernel_variants()
+    assert (f"kernels: controller {kv['controller']}, ring decoder {kv['ring_decoder']}, "
+            f"colour classification {kv['colour_classification']}") in start["detail"]
     stop = events[-1]
     assert stop["event"] == "stop" and stop["detail"] == "signal"
     assert stop["cmd"] == {"v": 0, "omega": 0}
