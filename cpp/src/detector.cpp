@@ -1198,11 +1198,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     decode_far(&far_id, &far_margin, &far_rms);
     if (debug_) std::fprintf(stderr, "far model id=%d margin=%.3f rms=%.3f\n", far_id, far_margin, far_rms);
     if (far_id != id || far_margin < cfg.min_id_margin || far_rms > cfg.max_id_rms) return far_reject();
-    if (far_loose && (far_margin < kLooseFarMargin || far_rms > kLooseFarRms)) return far_reject();
-    // At the smallest rings (under 1.2 px, 4 m and beyond) the far model must be clearer
-    // too: a 4.22 m mark 58 (rings 1100100001011, 1.10 px) read as 138 (1001000001011) at
-    // far margin 0.132 (seed 2035, frame 1514), its first rings one ring off.
-    if (height_px * s.ring < kTightPitchPx && far_margin < kLooseFarMargin) return far_reject();
+    // The far model must be clearer for a near miss (far_loose), and at the smallest rings
+    // (under 1.2 px, 4 m and beyond) whatever the path: a 4.22 m mark 58 (rings
+    // 1100100001011, 1.10 px) read as 138 (1001000001011) at far margin 0.132 (seed 2035,
+    // frame 1514), its first rings one ring off.
+    const bool far_clear = far_loose || height_px * s.ring < kTightPitchPx;
+    if (far_clear && far_margin < kLooseFarMargin) return far_reject();
+    if (far_loose && far_rms > kLooseFarRms) return far_reject();
     // The registration, and the margin the later checks use, stay the leak model's: the
     // far model's best registration is loosely held by long runs of one colour (a 2.7 m
     // mark 213 folded to it read 3.7 % near and 130 deg off in azimuth).
