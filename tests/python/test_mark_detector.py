@@ -350,3 +350,19 @@ def test_far_marks_whose_single_white_rings_blur_are_read():
     read, seen = read_far_marks(51, 24, (3.1, 3.7), ids=(15, 192, 254, 133))
     assert seen >= 50
     assert read >= 0.85 * seen
+
+
+def test_far_clutter_with_coloured_stripes_is_turned_down_before_the_search():
+    """A red-and-black striped box over a bluish floor (seed 2030, frame 143 of
+    bench/bench_mark_false.py, cropped to the box: x 170-355, y 250-480 of the frame)
+    seeds a far candidate 40 px tall. Its bright stripes are red, not the print's
+    neutral white, so it is turned down (the neutral-white test, reject 29) before the
+    far registration search (docs/mark.md, section 5), which before this check decoded
+    all 210 registrations on it, twice. Nothing is reported."""
+    img = cv2.imread(str(ROOT / "tests/python/data/far_clutter/seed2030_frame143.png"))
+    assert img is not None and img.shape == (230, 185, 3)
+    cam = dict(fx=525.0, fy=525.0, cx=149.5, cy=-10.5, width=185, height=230, dist=[0, 0, 0, 0, 0])
+    d = fc.MarkDetector(fc.Camera(**cam), fc.MarkSpec())
+    assert d.detect(img) == []
+    rejects = d.reject_counts
+    assert rejects[29] >= 1, f"the striped far candidate was not turned down as coloured: {rejects}"
