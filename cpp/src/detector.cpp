@@ -89,6 +89,17 @@ struct MarkDetector::Impl {
   // far read of some pass of the candidate that failed on the joint mapping (far_retry_).
   bool joint_off_ = false, far_retry_ = false;
   bool merged_seed_ = false;  // measure() of a seed from overlapping merged zones
+  // Extents that failed in this frame. A mark's red and blue blobs seed up to three
+  // candidates (the pair, and each blob alone with its partner placed), and the extent
+  // along the central column is the same for all whose centres round to one column:
+  // everything measure() does after the extent depends on that column, the two colour
+  // edges and the pass (merged seed, joint mapping), so such a candidate fails again.
+  struct FailedExtent {
+    int uc;
+    double v_rb, v_bt;
+    bool merged, joint_off, far_retry;
+  };
+  std::vector<FailedExtent> failed_extents_;
   std::vector<Column> cols;
   // cols of a first pass, kept while measure() tries a second one with forced limbs (which
   // lays its own columns): the first pass goes on with them if the second fails.
@@ -399,8 +410,15 @@ struct MarkDetector::Impl {
 bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, const double* forced, bool limbs_verified) {
   const MarkSpec& s = spec;
   const double r = s.radius_m, Hm = s.height_m;
+  // The extent (section 4) of a first pass, once measured: a failure is kept for the
+  // candidates after it (failed_extents_).
+  FailedExtent extent{-1, 0.0, 0.0, merged_seed_, joint_off_, false};
   auto reject = [&](int why) {
     ++rejects[std::min(why, 31)];
+    if (extent.uc >= 0 && why != 31) {
+      extent.far_retry = far_retry_;
+      failed_extents_.push_back(extent);
+    }
     if (debug_)
       std::fprintf(stderr, "reject %d: top [%d,%d]x[%d,%d] bottom [%d,%d]x[%d,%d]%s\n", why, T.x0, T.x1, T.y0, T.y1, B.x0,
                    B.x1, B.y0, B.y1, forced ? " (second pass)" : "");
@@ -488,6 +506,20 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const double yn_top = yn_rb - Yr * yscale, yn_bot = yn_rb + (1.0 - Yr) * yscale;
   const double height_px = (yn_bot - yn_top) * cam.fy;
   if (debug_) std::fprintf(stderr, "extent uc %d red bottom %.2f blue top %.2f height %.2f px\n", uc, v_rb, v_bt, height_px);
+  if (!forced) {
+    // The same extent as a candidate that failed: the same failure (and the same retry
+    // on the columns' own edges, which finds its own failure here). The edges are equal
+    // to rounding: each is its crossing's row plus the window's first row.
+    for (const FailedExtent& f : failed_extents_)
+      if (f.uc == uc && std::abs(f.v_rb - v_rb) < 1e-9 && std::abs(f.v_bt - v_bt) < 1e-9 && f.merged == merged_seed_ &&
+          f.joint_off == joint_off_) {
+        far_retry_ = f.far_retry;
+        return reject(31);
+      }
+    extent.uc = uc;
+    extent.v_rb = v_rb;
+    extent.v_bt = v_bt;
+  }
   if (height_px < cfg.min_height_px || height_px * s.ring < cfg.min_ring_px) return reject(5);
   // The mark's top and bottom rows at the seed's column, through the lens: extrapolating
   // the two edges linearly in distorted pixels put a 0.59 m mark's top 1.7 px above the
@@ -2080,6 +2112,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   out.clear();
   if (bgr.empty() || bgr.rows < 8 || bgr.cols < 8) return;
   img = &bgr;
+  failed_extents_.clear();
   classify(bgr);
   find_blobs(mask_top, tops);
   find_blobs(mask_bottom, bottoms);

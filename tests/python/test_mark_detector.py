@@ -359,10 +359,26 @@ def test_far_clutter_with_coloured_stripes_is_turned_down_before_the_search():
     neutral white, so it is turned down (the neutral-white test, reject 29) before the
     far registration search (docs/mark.md, section 5), which before this check decoded
     all 210 registrations on it, twice. Nothing is reported."""
-    img = cv2.imread(str(ROOT / "tests/python/data/far_clutter/seed2030_frame143.png"))
+    img = cv2.imread(str(ROOT / "tests/python/data/far_candidates/seed2030_frame143.png"))
     assert img is not None and img.shape == (230, 185, 3)
     cam = dict(fx=525.0, fy=525.0, cx=149.5, cy=-10.5, width=185, height=230, dist=[0, 0, 0, 0, 0])
     d = fc.MarkDetector(fc.Camera(**cam), fc.MarkSpec())
     assert d.detect(img) == []
     rejects = d.reject_counts
     assert rejects[29] >= 1, f"the striped far candidate was not turned down as coloured: {rejects}"
+
+
+def test_a_failed_extent_is_not_measured_again():
+    """A 3.93 m mark 191 (seed 2028, frame 224, cropped to x 153-262, y 163-272) fails
+    the code. Its red and blue blobs seed three candidates: the pair, and each blob alone
+    with its partner placed from its width. The lone blue blob's candidate has the pair's
+    extent along the same central column, so it would fail in the same way: it is turned
+    down at once (reject 31), and so is its retry on the columns' own edges, instead of
+    running the far registration search twice more. No mark is reported under another ID."""
+    img = cv2.imread(str(ROOT / "tests/python/data/far_candidates/seed2028_frame224.png"))
+    assert img is not None and img.shape == (109, 109, 3)
+    cam = dict(fx=525.0, fy=525.0, cx=166.5, cy=76.5, width=109, height=109, dist=[0, 0, 0, 0, 0])
+    d = fc.MarkDetector(fc.Camera(**cam), fc.MarkSpec())
+    assert all(x.id == 191 for x in d.detect(img))
+    rejects = d.reject_counts
+    assert rejects[31] >= 1, f"the repeated extent was measured again: {rejects}"
