@@ -1598,17 +1598,23 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           // The limb is the sharp drop (about a pixel wide: blur and pixel coverage) from the
           // pattern to the background; shading towards the limb only makes a slow slope.
           // The steepest 1-px drop with the pattern before it and next to nothing after.
-          double best_drop = 0;
-          int bj = -1;
+          double best_drop = 0, echo_drop = 0;
+          int bj = -1, bj_echo = -1;
           for (int j = 8; j + 10 < ns; ++j) {
             const double drop = gain[j - 2] - gain[j + 2];
-            if (drop <= best_drop) continue;
+            if (drop <= best_drop && drop <= echo_drop) continue;
             double before = 0, after = 0;
             for (int i = j - 7; i <= j - 3; ++i) before += gain[i] / 5;
             for (int i = j + 3; i <= j + 10; ++i) after = std::max(after, std::abs(gain[i]));
-            if (before > 0.3 * g_mid && after < 0.4 * before && drop > 0.3 * before) {
+            if (drop > best_drop && before > 0.3 * g_mid && after < 0.4 * before && drop > 0.3 * before) {
               best_drop = drop;
               bj = j;
+            }
+            // The same from the face's level (0.6 of its median gain) down to an echo of up
+            // to 0.65 of it, with a looser slope (below).
+            if (drop > echo_drop && before > 0.6 * g_mid && after < 0.65 * before && drop > 0.2 * before) {
+              echo_drop = drop;
+              bj_echo = j;
             }
           }
           // A wider step down to a flat non-zero level, with its steepest 1-px drop in
@@ -1673,6 +1679,31 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           const double half = 0.5 * (level + floor_level);
           int j = 0;
           limb[k] = crossing(from, to, half, &j);
+          // A drop from the face's level to an echo of it, and the drop found above 3 px or
+          // more further out, from under half the face's level: the rings of another mark
+          // behind, showing past this limb, echo the pattern. When the drop found lies over
+          // 3 px outside the colour limb and the inner one within 1.5 px of it, the inner
+          // one is the limb (a 0.73 m mark 15 beside a 1.84 m mark 54 that showed 3.6 px
+          // past its limb: the limb 4.2 px out, the bearing 0.19 deg off; 0.02 now, seed
+          // 2036 frames 1060-1063). On the nine fresh seeds 2028-2036: 39 bearings within
+          // 3 m moved, all but those four by at most 0.018 deg; the max within 3 m 0.191 ->
+          // 0.070 deg; one more read, none lost.
+          if (!std::isnan(limb[k]) && !forced && !no_limbs && missing_side != k && level < 0.5 * g_mid && bj_echo >= 0 && bj_echo <= bj - 12) {
+            const double out_px = out_sign * (limb[k] - th_side[k]) * cam.fx;
+            double lv = 0, fl = 0;
+            for (int i = bj_echo - 7; i <= bj_echo - 3; ++i) lv += gain[i] / 5;
+            for (int i = bj_echo + 3; i <= bj_echo + 6; ++i) fl += gain[i] / 4;
+            int je = 0;
+            const double le = crossing(bj_echo - 3, bj_echo + 6, 0.5 * (lv + fl), &je);
+            const double in_px = out_sign * (le - th_side[k]) * cam.fx;
+            if (debug_) std::fprintf(stderr, "limb %d: echo? out %.2f px, inner drop %.2f px (level %.1f echo %.1f)\n", k, out_px, in_px, lv, fl);
+            if (out_px > 3.0 && std::abs(in_px) < 1.5) {
+              limb[k] = le;
+              j = je;
+              level = lv;
+              floor_level = fl;
+            }
+          }
           // (A step within 2.5 px of the limb is its own shading or part of its drop: taken
           // for the limb, one 1.3 px inside moved a 2.35 m mark's bearing by 0.09 deg.)
           if (!(std::abs(alt_limb[k] - limb[k]) >= 10 * step)) alt_limb[k] = std::numeric_limits<double>::quiet_NaN();
