@@ -142,6 +142,8 @@ struct MarkDetector::Impl {
   // model fit this clear (its usual bar: min_id_margin and max_id_rms).
   static constexpr double kLooseFarMargin = 0.15;
   static constexpr double kLooseFarRms = 0.12;
+  static constexpr double kFrameWhite = 0.3;   // a frame ring this white: the registration is off
+  static constexpr double kGuardDark = -0.8;   // a guard this dark: the rings are a ring off
   static constexpr double kMaxWhiteChroma = 0.45;  // chroma / luma of the print's white rings (section 5)
   static constexpr double kTightPitchPx = 1.2;  // [px] rings this small need kLooseFarMargin
   // One vertical mapping for the columns of a far mark (section 4): rings under this many
@@ -1149,11 +1151,22 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   int id = decode(v, &margin, &rms, &face_alpha);
   bool far_folded = false;  // the far search below chose the registration
   bool far_loose = false;   // ... from a fit short of the margin (the far model must be clearer)
-  if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) && height_px * s.ring < 2.5) {
+  // A frame ring (black in every codeword) that reads white: the rings lie half a ring or
+  // more off, where a codeword one ring off can fit (below).
+  const bool frame_white = std::max(v[0], v[MarkSpec::kRings - 1]) > kFrameWhite;
+  if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms || frame_white) && height_px * s.ring < 2.5) {
     // Far marks (rings under 2.5 px): the colour edges register the rings to a few per
     // cent only, and the largest contrast can pick a wrong registration. Decode at every
     // registration of the grid and keep the best fit; its margin is to the best other
     // codeword at any registration, so the search cannot buy a read with a weaker margin.
+    // A read whose frame ring reads white (over kFrameWhite) goes here too, whatever its
+    // margin: that margin is to the other codewords at one registration only. A 3.91 m
+    // mark 157 (1001101111101) read as 197 (1011011111101) at the largest contrast, with
+    // margin 0.212 and rms 0.198, its start ring at +0.86, and the far model agreed
+    // (margin 0.257, rms 0.200; seed 2038 frame 1454). The search reads it as 157 at
+    // scale +9.6 % (far model 0.259, rms 0.087). On the 12 fresh seeds 2028-2039 (30,000
+    // frames): 32 more marks read within 5 m, 12 of them within 4 m, one lost (at 4.28 m);
+    // with 0.5 for the bar, 16 more (8 within 4 m).
     RegFit regs[10 * 21];
     // Far clutter is turned down before the search when the rings that read bright here
     // are not the print's neutral white (the test of the decoded white rings below, on the
@@ -1282,6 +1295,25 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     const bool far_clear = far_loose || height_px * s.ring < kTightPitchPx;
     if (far_clear && far_margin < kLooseFarMargin) return far_reject();
     if (far_loose && far_rms > kLooseFarRms) return far_reject();
+    // The guards either side of the rings are white and 0.64 ring tall: the rings read a
+    // ring further out (read_rings at a shift of -1 and +1) sample them at their middle,
+    // blurred with the first or last ring and the colour zone beyond. When one reads as
+    // black as a black ring, the rings lie a ring off, and the far model must explain the
+    // read tightly (its bar for a near miss).
+    // A 3.48 m mark 58 (1100100001011), whose dim red zone bled a ring into its black first
+    // rings in the half-resolution chroma, read as 138 (1001000001011) with margin 0.309,
+    // the far model agreeing with margin 0.195 but rms 0.154; the pitch above its first
+    // ring read -0.92 (seed 2040 frame 70). On right far reads of the fresh seeds
+    // 2028-2040 that pitch reads a median of +0.11 (the one below the last ring +0.59),
+    // and under -0.8 on 0.2 % of them, none within 4 m outside the bar. With both rules,
+    // on those 13 seeds (33,000 frames): 33 more marks read within 5 m, 13 of them within
+    // 4 m; 6 lost, one within 4 m (3.68 m); no wrong ID (2 before).
+    if (!(far_margin >= kLooseFarMargin && far_rms <= kLooseFarRms)) {
+      double up[MarkSpec::kRings], dn[MarkSpec::kRings];
+      const bool up_ok = read_rings(-1.0, 1.0, up, 0, ncol) > 0, dn_ok = read_rings(1.0, 1.0, dn, 0, ncol) > 0;
+      if (debug_) std::fprintf(stderr, "guards: %.2f above, %.2f below\n", up_ok ? up[0] : 0.0, dn_ok ? dn[MarkSpec::kRings - 1] : 0.0);
+      if ((up_ok && up[0] < kGuardDark) || (dn_ok && dn[MarkSpec::kRings - 1] < kGuardDark)) return far_reject();
+    }
     // The registration, and the margin the later checks use, stay the leak model's: the
     // far model's best registration is loosely held by long runs of one colour (a 2.7 m
     // mark 213 folded to it read 3.7 % near and 130 deg off in azimuth).
@@ -1595,6 +1627,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             for (int j = 0; j < ns; j += 2) std::fprintf(stderr, " %.0f", gain[j]);
             std::fprintf(stderr, "\n");
           }
+          // The pattern's level before a drop at line j: the mean gain 0.75-1.75 px before it.
+          auto level_before = [&](int j) {
+            double lv = 0;
+            for (int i = j - 7; i <= j - 3; ++i) lv += gain[i] / 5;
+            return lv;
+          };
           // The limb is the sharp drop (about a pixel wide: blur and pixel coverage) from the
           // pattern to the background; shading towards the limb only makes a slow slope.
           // The steepest 1-px drop with the pattern before it and next to nothing after.
@@ -1603,8 +1641,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           for (int j = 8; j + 10 < ns; ++j) {
             const double drop = gain[j - 2] - gain[j + 2];
             if (drop <= best_drop && drop <= echo_drop) continue;
-            double before = 0, after = 0;
-            for (int i = j - 7; i <= j - 3; ++i) before += gain[i] / 5;
+            const double before = level_before(j);
+            double after = 0;
             for (int i = j + 3; i <= j + 10; ++i) after = std::max(after, std::abs(gain[i]));
             if (drop > best_drop && before > 0.3 * g_mid && after < 0.4 * before && drop > 0.3 * before) {
               best_drop = drop;
@@ -1667,7 +1705,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             from = bj - 6;
             to = bj + 8;
           } else {
-            for (int i = bj - 7; i <= bj - 3; ++i) level += gain[i] / 5;
+            level = level_before(bj);
             // The same step 2.5 px or more inside the drop: the limb may be there, with
             // a background a few pixels wide beyond it that echoes the pattern before the
             // drop (a 1.82 m mark: 57 down to a flat 22, 5 px on to 0). The luma pair
@@ -1690,8 +1728,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           // 0.070 deg; one more read, none lost.
           if (!std::isnan(limb[k]) && !forced && !no_limbs && missing_side != k && level < 0.5 * g_mid && bj_echo >= 0 && bj_echo <= bj - 12) {
             const double out_px = out_sign * (limb[k] - th_side[k]) * cam.fx;
-            double lv = 0, fl = 0;
-            for (int i = bj_echo - 7; i <= bj_echo - 3; ++i) lv += gain[i] / 5;
+            const double lv = level_before(bj_echo);
+            double fl = 0;
             for (int i = bj_echo + 3; i <= bj_echo + 6; ++i) fl += gain[i] / 4;
             int je = 0;
             const double le = crossing(bj_echo - 3, bj_echo + 6, 0.5 * (lv + fl), &je);
