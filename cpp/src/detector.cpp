@@ -1450,21 +1450,24 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // on the left, 0 of 5 on the right). Such a candidate is not rejected here but measured
   // again on its luma limbs, if both agree with the rings' distance (below); so is a
   // second pass whose trusted limb was off.
-  bool outer_unsound = false;
-  if ((forced && !limbs_verified) || no_limbs) {
-    for (int side = 0; side < 2; ++side) {
-      int n = 0, good = 0;
-      for (int c = 0; c < ncol; ++c) {
-        const Column& col = cols[c];
-        if ((side == 0 ? col.psi > -0.6 * psi_max : col.psi < 0.6 * psi_max)) continue;
-        ++n;
-        good += col.valid && col.fit_rms < 0.3;
-        if (debug_) std::fprintf(stderr, "  side %d col %d psi %.2f valid %d fit %.3f\n", side, c, col.psi, col.valid, col.fit_rms);
-      }
-      if (debug_) std::fprintf(stderr, "forced side %d: %d/%d outer columns fit\n", side, good, n);
-      if (n == 0 || good * 4 < n * 3) outer_unsound = true;  // decided on the luma limbs (below)
-    }
+  // Per side, the outer columns (|psi| >= 0.6 psi_max) and how many show the codeword.
+  int outer_n[2] = {0, 0}, outer_good[2] = {0, 0};
+  for (int c = 0; c < ncol; ++c) {
+    const Column& col = cols[c];
+    const int side = col.psi <= -0.6 * psi_max ? 0 : col.psi >= 0.6 * psi_max ? 1 : -1;
+    if (side < 0) continue;
+    ++outer_n[side];
+    outer_good[side] += col.valid && col.fit_rms < 0.3;
   }
+  auto outer_missed = [&](int side) { return outer_n[side] == 0 || outer_good[side] * 4 < outer_n[side] * 3; };
+  if (debug_)
+    std::fprintf(stderr, "outer columns fit: %d/%d left, %d/%d right\n", outer_good[0], outer_n[0], outer_good[1], outer_n[1]);
+  bool outer_unsound = false;
+  if ((forced && !limbs_verified) || no_limbs) outer_unsound = outer_missed(0) || outer_missed(1);  // decided on the luma limbs (below)
+  // On a first pass laid on its colour limbs: a side whose outer columns miss the
+  // codeword needs a luma limb (the limb scan below), or nothing shows that its colour
+  // limb is the mark's.
+  const bool outer_bad[2] = {!forced && !no_limbs && outer_missed(0), !forced && !no_limbs && outer_missed(1)};
 
   // --- Refined vertical mapping from the ring edges (section 6). ---
   // Known luminance transitions: guard->start, between rings of different colour, stop->guard.
@@ -1786,6 +1789,22 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       // returns the reject code.
       auto pick_limbs = [&]() -> int {
         bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
+        // No luma limb at all, and the outer columns of a side missed the codeword
+        // (outer_bad): nothing verifies that side's colour limb, nor the axis and the
+        // bearing, and no luma limb can lay a second pass on. A 2.73 m mark 154 whose red
+        // zone merged with a red box behind it had both colour limbs 15 px left (all six
+        // outer columns on the left on the background) and no luma limb: it read 1.5 deg
+        // off in bearing, a detection matching no mark (seed 2040, frame 1760). Now
+        // another candidate of the mark reads it 0.001 deg off. (With one luma limb the
+        // verified second pass below takes over: a 0.80 m mark whose blue zone merged
+        // with a blue wall, its right colour limb 30 px out, reads 0.02 deg off there.)
+        // On the 13 fresh seeds 2028-2040 (33,000 frames): no false detection (1 before),
+        // 2 reads lost within 4 m (a 3.06 m read 1.4 deg off in bearing, and a 2.98 m one
+        // 0.025 deg off), 4 moved, by at most 0.11 deg of azimuth.
+        if (!hl && !hr && (outer_bad[0] || outer_bad[1])) {
+          if (debug_) std::fprintf(stderr, "no luma limb where the outer columns miss: %d %d\n", (int)outer_bad[0], (int)outer_bad[1]);
+          return 27;
+        }
         if (hl && hr) {
           // A pair that disagrees with d, but would agree with one side's inner step to a
           // flat level (scan_limbs): that side's drop was a background echoing the pattern
