@@ -128,9 +128,14 @@ class Robot:
 
 
 def read_log(path: Path) -> tuple[list[dict], list[dict]]:
-    """(period lines, event lines) of a JSON-lines log."""
+    """(period lines, event lines) of a JSON-lines log. A last line without its newline is
+    one the robot is still writing (the tests poll the log of a running binary) and is left
+    for the next read; every complete line must parse."""
     periods, events = [], []
-    for line in path.read_text().splitlines():
+    text = path.read_text()
+    lines = text.split("\n")
+    lines.pop()  # "" after the last newline, or the line still being written
+    for line in lines:
         if not line.strip():
             continue
         rec = json.loads(line)
