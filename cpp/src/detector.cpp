@@ -1268,6 +1268,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     std::fprintf(stderr, "\n");
   }
   double far_margin = -1, far_rms = 1;  // the far model's fit (far marks only)
+  bool far_tight = false;  // ... within the bar of a near miss (kLooseFarMargin, kLooseFarRms)
   if (height_px * s.ring < 2.5 && s.coarse_zone == 0) {
     // Far marks: a second model must agree. Under 2.5 px a ring's read depends on where
     // it falls on the pixel rows (centred on a row it keeps its contrast, across two it
@@ -1286,6 +1287,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (id < 0 || margin < 0.5 * cfg.min_id_margin || rms > cfg.max_id_rms) return far_reject();
     int far_id = -1;
     decode_far(&far_id, &far_margin, &far_rms);
+    far_tight = far_margin >= kLooseFarMargin && far_rms <= kLooseFarRms;
     if (debug_) std::fprintf(stderr, "far model id=%d margin=%.3f rms=%.3f\n", far_id, far_margin, far_rms);
     if (far_id != id || far_margin < cfg.min_id_margin || far_rms > cfg.max_id_rms) return far_reject();
     // The far model must be clearer for a near miss (far_loose), and at the smallest rings
@@ -1308,7 +1310,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // and under -0.8 on 0.2 % of them, none within 4 m outside the bar. With both rules,
     // on those 13 seeds (33,000 frames): 33 more marks read within 5 m, 13 of them within
     // 4 m; 6 lost, one within 4 m (3.68 m); no wrong ID (2 before).
-    if (!(far_margin >= kLooseFarMargin && far_rms <= kLooseFarRms)) {
+    if (!far_tight) {
       double up[MarkSpec::kRings], dn[MarkSpec::kRings];
       const bool up_ok = read_rings(-1.0, 1.0, up, 0, ncol) > 0, dn_ok = read_rings(1.0, 1.0, dn, 0, ncol) > 0;
       if (debug_) std::fprintf(stderr, "guards: %.2f above, %.2f below\n", up_ok ? up[0] : 0.0, dn_ok ? dn[MarkSpec::kRings - 1] : 0.0);
@@ -1359,7 +1361,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // 2026: 50 more marks within 4 m, no wrong ID (none either at margin 0.12, rms 0.14).
     // The bar is that of a far read registered short of the margin (0.15, 0.12; it was
     // 0.2, 0.1): 11 more on those frames.
-    const bool far_tight = far_margin >= kLooseFarMargin && far_rms <= kLooseFarRms;
     if ((w < 0.3 || w - k < 0.9) && !blurred_ok && !far_tight) return reject(25);
     // And neutral: the print's white rings are grey under any light, while a striped box
     // or poster has coloured 'white' stripes (a blue box with black stripes read as ID
@@ -1464,10 +1465,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     std::fprintf(stderr, "outer columns fit: %d/%d left, %d/%d right\n", outer_good[0], outer_n[0], outer_good[1], outer_n[1]);
   bool outer_unsound = false;
   if ((forced && !limbs_verified) || no_limbs) outer_unsound = outer_missed(0) || outer_missed(1);  // decided on the luma limbs (below)
-  // On a first pass laid on its colour limbs: a side whose outer columns miss the
-  // codeword needs a luma limb (the limb scan below), or nothing shows that its colour
-  // limb is the mark's.
-  const bool outer_bad[2] = {!forced && !no_limbs && outer_missed(0), !forced && !no_limbs && outer_missed(1)};
 
   // --- Refined vertical mapping from the ring edges (section 6). ---
   // Known luminance transitions: guard->start, between rings of different colour, stop->guard.
@@ -1789,8 +1786,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       // returns the reject code.
       auto pick_limbs = [&]() -> int {
         bool hl = !std::isnan(limb[0]), hr = !std::isnan(limb[1]);
-        // No luma limb at all, and the outer columns of a side missed the codeword
-        // (outer_bad): nothing verifies that side's colour limb, nor the axis and the
+        // A first pass on colour limbs with no luma limb at all, and the outer columns of a
+        // side missed the codeword (outer_missed): nothing verifies that side's colour limb, nor the axis and the
         // bearing, and no luma limb can lay a second pass on. A 2.73 m mark 154 whose red
         // zone merged with a red box behind it had both colour limbs 15 px left (all six
         // outer columns on the left on the background) and no luma limb: it read 1.5 deg
@@ -1801,8 +1798,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         // On the 13 fresh seeds 2028-2040 (33,000 frames): no false detection (1 before),
         // 2 reads lost within 4 m (a 3.06 m read 1.4 deg off in bearing, and a 2.98 m one
         // 0.025 deg off), 4 moved, by at most 0.11 deg of azimuth.
-        if (!hl && !hr && (outer_bad[0] || outer_bad[1])) {
-          if (debug_) std::fprintf(stderr, "no luma limb where the outer columns miss: %d %d\n", (int)outer_bad[0], (int)outer_bad[1]);
+        if (!forced && !no_limbs && !hl && !hr && (outer_missed(0) || outer_missed(1))) {
+          if (debug_) std::fprintf(stderr, "no luma limb, and outer columns that miss the code\n");
           return 27;
         }
         if (hl && hr) {
