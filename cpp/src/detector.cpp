@@ -438,17 +438,19 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const int v_from = std::max(1, static_cast<int>(T.y0 - 0.25 * h_seed) - 2);
   const int v_to = std::min(Hh - 2, static_cast<int>(T.y0 + 1.35 * h_seed) + 2);
   if (v_to - v_from < 8) return reject(18);
-  float rs[4096], bs[4096];
+  float rs[4096], bs[4096], ls[4096];
   const int nv = std::min(4096, v_to - v_from + 1);
   for (int i = 0; i < nv; ++i) {
     const uint8_t* p = img->ptr<uint8_t>(v_from + i) + 3 * (uc - 1);
-    float ra = 0, ba = 0;
+    float ra = 0, ba = 0, la = 0;
     for (int k = 0; k < 3; ++k, p += 3) {
       ra += red_chroma(p);
       ba += blue_chroma(p);
+      la += luma_of(p);
     }
     rs[i] = ra / 3;
     bs[i] = ba / 3;
+    ls[i] = la / 3;
   }
   // A colour plateau: at least the dominance share of the minimum chroma.
   const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
@@ -482,9 +484,47 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const int red_pad = static_cast<int>(0.06 * h_seed) + 1;
   const int ir = plateau_run(rs, std::max(0, T.y0 - red_pad - v_from), std::min(nv - 1, T.y1 + red_pad - v_from), true, &pr);
   if (ir < 0) return reject(19);
-  double v_rb = -1;
-  for (int i = ir + 1; i < nv; ++i)
-    if (rs[i] < 0.5f * pr) { v_rb = i - 1 + (rs[i - 1] - 0.5 * pr) / (rs[i - 1] - rs[i]); break; }
+  // The half crossing from a zone's peak towards the rings (dir +1: down from the red
+  // peak, -1: up from the blue one), in samples; -1: none before `stop`.
+  // A zone merged with a brighter background of its colour (a light blue box right below
+  // the mark, a red one behind it): the run's peak is the background's, its half level
+  // falls where background meets zone, and the zone's own plateau lies past it (a 1.21 m
+  // mark's blue top 7 px low, its code unreadable). The samples right past that
+  // crossing that read a quarter of the peak or more, as saturated as print (chroma half
+  // the luma or more: white print under coloured light reads a fifth), are the zone when
+  // their median is a zone's chroma (cfg.min_chroma) and 4 of them or more, and half the
+  // zone's thickness, lie within 25 % of it: a plateau, where the black print next to a
+  // zone holds up to 3 px of its chroma (JPEG's half resolution and the blur; on a
+  // 2.16 m mark 16-20 grey levels against the zone's 60, flat). The edge is then the
+  // half crossing of that median. A zone with a background no brighter than itself reads
+  // as before.
+  auto zone_edge = [&](const float* x, int peak_i, float peak, int dir, int stop, auto&& zone_of) {
+    int i = peak_i + dir;
+    auto cross = [&](float level) {  // on from i: the crossing before the first sample under half
+      for (; i != stop; i += dir)
+        if (x[i] < 0.5f * level)
+          return dir > 0 ? i - 1 + (x[i - 1] - 0.5 * level) / (x[i - 1] - x[i]) : i + (0.5 * level - x[i]) / (x[i + 1] - x[i]);
+      return -1.0;
+    };
+    const double e = cross(peak);
+    if (e < 0) return e;
+    float run[256];
+    int k = 0;
+    for (int q = i; q != stop && k < 256 && x[q] >= 0.25f * peak && x[q] >= 0.5f * ls[q]; q += dir) run[k++] = x[q];
+    if (k < 4) return e;
+    std::nth_element(run, run + k / 2, run + k);
+    const float level = run[k / 2];  // the median: the sample next to the crossing is part of the step
+    int flat = 0;  // a plateau, not the chroma JPEG bleeds into the black print next to a zone
+    for (int n = 0; n < k; ++n) flat += std::abs(run[n] - level) <= 0.25f * level;
+    if (flat < 4 || flat < 0.5 * zone_of(e) || level < cfg.min_chroma) return e;
+    const double e2 = cross(level);
+    if (debug_) std::fprintf(stderr, "zone merged with a brighter background: edge %.2f -> %.2f\n", e + v_from, e2 + v_from);
+    return e2 < 0 ? e : e2;
+  };
+  // The red zone's thickness: from the seed's height, or from the blue zone's width when
+  // that is less (a red zone merged with a red box has a tall seed).
+  const double h_from_width = (B.x1 - B.x0) * Hm / (2.0 * r);
+  double v_rb = zone_edge(rs, ir, pr, +1, nv, [&](double) { return s.top_colour * std::min(h_seed, h_from_width); });
   // The red zone's top edge is not a reference: a red background continues above the
   // mark often. Only its bottom edge (red -> white guard) is.
   if (v_rb < 0) return reject(20);
@@ -494,9 +534,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   float pb = 0;
   const int ib = plateau_run(bs, std::max(0, ib0), ib1, false, &pb);
   if (ib < 0) return reject(21);
-  double v_bt = -1;
-  for (int i = ib - 1; i > static_cast<int>(v_rb); --i)
-    if (bs[i] < 0.5f * pb) { v_bt = i + (0.5 * pb - bs[i]) / (bs[i + 1] - bs[i]); break; }
+  // Its thickness from the red edge to the blue one: the blue blob may have merged with
+  // what lies below, the seed's height with it.
+  double v_bt = zone_edge(bs, ib, pb, -1, static_cast<int>(v_rb), [&](double e) { return s.bottom_colour / (Yb - Yr) * (e - v_rb); });
   if (v_bt < 0) return reject(22);
   v_rb += v_from;
   v_bt += v_from;
@@ -2386,15 +2426,25 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
         const int uc = (x0 + x1) / 2;
         const double h = w * h_per_w;
         if (h < cfg.min_height_px || uc < 2 || uc > img->cols - 3) continue;
-        // Red-run ends (red -> not red going down) in the column, lowest first.
+        // Red-run ends (red -> not red going down) in the column, lowest first. A run
+        // counts when it has a sample as saturated as print (chroma half the luma or
+        // more): white print under coloured light reaches the plateau chroma, and each
+        // white ring ended a run (a 1.52 m mark on an orange wall had its red zone's edge
+        // sixth, past the three tried).
         int ends[3], ne = 0;
         const int ya = std::max(1, T.y0), yb = std::min(img->rows - 2, T.y1 + 1);
-        bool in_run = false;
-        for (int v = yb; v >= ya && ne < 3; --v) {
+        int run_end = -1;
+        bool run_print = false;
+        for (int v = yb; v >= ya - 1 && ne < 3; --v) {
           const uint8_t* px = img->ptr<uint8_t>(v) + 3 * uc;
-          const bool red = px[2] - std::max(px[0], px[1]) >= min_plateau;
-          if (red && !in_run) ends[ne++] = v + 1;
-          in_run = red;
+          const int c = v >= ya ? red_chroma(px) : 0;
+          if (c >= min_plateau) {
+            if (run_end < 0) run_end = v + 1, run_print = false;
+            run_print = run_print || c >= 0.5f * luma_of(px);
+            continue;
+          }
+          if (run_end >= 0 && run_print) ends[ne++] = run_end;
+          run_end = -1;
         }
         for (int e = 0; e < ne && ntried < kMergedSeeds; ++e) {
           Blob Tm = T, Bm = B;
