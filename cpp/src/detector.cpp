@@ -2406,6 +2406,56 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     // Seeds already tried: the same top blob over several bottom blobs (a striped box
     // is one blue blob per stripe) gives the same overlap and red-run end again.
     int tried[kMergedSeeds][3], ntried = 0;
+    // Red-run ends (red -> not red going down) in column u over T's rows, lowest first,
+    // up to 3. A run counts when it has a sample as saturated as print (chroma half the
+    // luma or more): white print under coloured light reaches the plateau chroma, and
+    // each white ring ended a run (a 1.52 m mark on an orange wall had its red zone's
+    // edge sixth, past the three tried).
+    auto red_run_ends = [&](const Blob& T, int u, int* ends) {
+      int ne = 0;
+      const int ya = std::max(1, T.y0), yb = std::min(img->rows - 2, T.y1 + 1);
+      int run_end = -1;
+      bool run_print = false;
+      for (int v = yb; v >= ya - 1 && ne < 3; --v) {
+        const uint8_t* px = img->ptr<uint8_t>(v) + 3 * u;
+        const int c = v >= ya ? red_chroma(px) : 0;
+        if (c >= min_plateau) {
+          if (run_end < 0) run_end = v + 1, run_print = false;
+          run_print = run_print || c >= 0.5f * luma_of(px);
+          continue;
+        }
+        if (run_end >= 0 && run_print) ends[ne++] = run_end;
+        run_end = -1;
+      }
+      return ne;
+    };
+    // One seed: the stretch [x0, x1] of blobs T and B, its red zone ending at row `end`,
+    // height h. kSeedFound: measured and kept; kSeedStop: a detection already covers it,
+    // or no seeds are left; kSeedNext: outside the image, tried before, or failed.
+    enum { kSeedNext, kSeedFound, kSeedStop };
+    auto merged_seed = [&](const Blob& T, const Blob& B, int x0, int x1, int end, double h) {
+      if (ntried >= kMergedSeeds) return kSeedStop;
+      Blob Tm = T, Bm = B;
+      Tm.x0 = Bm.x0 = x0;
+      Tm.x1 = Bm.x1 = x1;
+      Tm.cx = Bm.cx = 0.5 * (x0 + x1);
+      Tm.y1 = end;
+      Tm.y0 = static_cast<int>(end - s.top_colour * h);
+      Bm.y1 = static_cast<int>(Tm.y0 + h);
+      Bm.y0 = static_cast<int>(Bm.y1 - s.bottom_colour * h);
+      if (Tm.y0 < 0 || Bm.y1 > img->rows) return kSeedNext;
+      Tm.cy = 0.5 * (Tm.y0 + Tm.y1);
+      Bm.cy = 0.5 * (Bm.y0 + Bm.y1);
+      if (covered(Tm.cx, 0.5 * (Tm.cy + Bm.cy))) return kSeedStop;
+      for (int q = 0; q < ntried; ++q)
+        if (std::abs(tried[q][0] - x0) <= 2 && std::abs(tried[q][1] - x1) <= 2 && std::abs(tried[q][2] - end) <= 2) return kSeedNext;
+      tried[ntried][0] = x0, tried[ntried][1] = x1, tried[ntried][2] = end;
+      ++ntried;
+      Detection det;
+      if (!measure(Tm, Bm, det)) return kSeedNext;
+      cand.push_back(det);
+      return kSeedFound;
+    };
     for (size_t ti = 0; ti < tops.size(); ++ti) {
       const Blob& T = tops[ti];
       for (size_t j = 0; j < bottoms.size(); ++j) {
@@ -2426,48 +2476,40 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
         const int uc = (x0 + x1) / 2;
         const double h = w * h_per_w;
         if (h < cfg.min_height_px || uc < 2 || uc > img->cols - 3) continue;
-        // Red-run ends (red -> not red going down) in the column, lowest first. A run
-        // counts when it has a sample as saturated as print (chroma half the luma or
-        // more): white print under coloured light reaches the plateau chroma, and each
-        // white ring ended a run (a 1.52 m mark on an orange wall had its red zone's edge
-        // sixth, past the three tried).
-        int ends[3], ne = 0;
-        const int ya = std::max(1, T.y0), yb = std::min(img->rows - 2, T.y1 + 1);
-        int run_end = -1;
-        bool run_print = false;
-        for (int v = yb; v >= ya - 1 && ne < 3; --v) {
-          const uint8_t* px = img->ptr<uint8_t>(v) + 3 * uc;
-          const int c = v >= ya ? red_chroma(px) : 0;
-          if (c >= min_plateau) {
-            if (run_end < 0) run_end = v + 1, run_print = false;
-            run_print = run_print || c >= 0.5f * luma_of(px);
-            continue;
-          }
-          if (run_end >= 0 && run_print) ends[ne++] = run_end;
-          run_end = -1;
-        }
-        for (int e = 0; e < ne && ntried < kMergedSeeds; ++e) {
-          Blob Tm = T, Bm = B;
-          Tm.x0 = Bm.x0 = x0;
-          Tm.x1 = Bm.x1 = x1;
-          Tm.cx = Bm.cx = 0.5 * (x0 + x1);
-          Tm.y1 = ends[e];
-          Tm.y0 = static_cast<int>(ends[e] - s.top_colour * h);
-          Bm.y1 = static_cast<int>(Tm.y0 + h);
-          Bm.y0 = static_cast<int>(Bm.y1 - s.bottom_colour * h);
-          if (Tm.y0 < 0 || Bm.y1 > img->rows) continue;
-          Tm.cy = 0.5 * (Tm.y0 + Tm.y1);
-          Bm.cy = 0.5 * (Bm.y0 + Bm.y1);
-          if (covered(Tm.cx, 0.5 * (Tm.cy + Bm.cy))) break;
-          bool seen = false;
-          for (int q = 0; q < ntried && !seen; ++q)
-            seen = std::abs(tried[q][0] - x0) <= 2 && std::abs(tried[q][1] - x1) <= 2 && std::abs(tried[q][2] - ends[e]) <= 2;
-          if (seen) continue;
-          tried[ntried][0] = x0, tried[ntried][1] = x1, tried[ntried][2] = ends[e];
-          ++ntried;
-          Detection det;
-          if (measure(Tm, Bm, det)) {
-            cand.push_back(det);
+        int ends[3];
+        const int ne = red_run_ends(T, uc, ends);
+        int got = kSeedNext;
+        for (int e = 0; e < ne && ntried < kMergedSeeds && got == kSeedNext; ++e) got = merged_seed(T, B, x0, x1, ends[e], h);
+        if (got != kSeedNext || ntried >= kMergedSeeds) continue;
+        // A zone merged sideways with a box of its colour as well (a 1.67 m mark's blue
+        // zone with a blue stripe of the box beside it): the stretch is both, and the
+        // height its width implies is the two together. The blue blob's top row jumps
+        // where the mark ends (8 px there), so each piece of the stretch between jumps
+        // of over 2 px, 8 px wide or more, seeds once more: at the first red-run end of
+        // its central column that lies, from the piece's top row, the height its width
+        // implies to 20 %, with that height.
+        std::vector<int> top_row(w + 1, -1);
+        for (int u = x0; u <= x1; ++u)
+          for (int v = std::max(0, B.y0); v <= std::min(img->rows - 1, B.y1); ++v)
+            if (blue_chroma(img->ptr<uint8_t>(v) + 3 * u) >= min_plateau) {
+              top_row[u - x0] = v;
+              break;
+            }
+        for (int p0 = 0; p0 <= w && ntried < kMergedSeeds;) {
+          int p1 = p0;
+          if (top_row[p0] >= 0)
+            while (p1 < w && top_row[p1 + 1] >= 0 && std::abs(top_row[p1 + 1] - top_row[p1]) <= 2) ++p1;
+          const int pw = p1 - p0, q0 = p0;
+          p0 = p1 + 1;
+          if (top_row[q0] < 0 || pw < 8 || pw >= w - 4) continue;  // no blue, too narrow, or the whole stretch
+          const int pu = x0 + (q0 + p1) / 2, t_row = top_row[(q0 + p1) / 2];
+          const double hw = pw * h_per_w;
+          int pends[3];
+          const int pne = red_run_ends(T, pu, pends);
+          for (int e = 0; e < pne; ++e) {
+            const double hv = (t_row - pends[e]) / (1.0 - s.top_colour - s.bottom_colour);
+            if (!(hv >= 0.8 * hw && hv <= 1.25 * hw) || hv < cfg.min_height_px) continue;
+            merged_seed(T, B, x0 + q0, x0 + p1, pends[e], hv);
             break;
           }
         }
