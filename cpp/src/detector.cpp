@@ -145,6 +145,9 @@ struct MarkDetector::Impl {
   static constexpr double kFrameWhite = 0.3;   // a frame ring this white: the registration is off
   static constexpr double kGuardDark = -0.8;   // a guard this dark: the rings are a ring off
   static constexpr double kMaxWhiteChroma = 0.45;  // chroma / luma of the print's white rings (section 5)
+  // Chroma / luma of colour print at least (section 3): white print under coloured light
+  // reads 0.1-0.2, a colour zone 1 or more.
+  static constexpr float kPrintSaturation = 0.5f;
   static constexpr double kTightPitchPx = 1.2;  // [px] rings this small need kLooseFarMargin
   // One vertical mapping for the columns of a far mark (section 4): rings under this many
   // pixels, and the colour edges' mean within this many samples of their median.
@@ -490,8 +493,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // the mark, a red one behind it): the run's peak is the background's, its half level
   // falls where background meets zone, and the zone's own plateau lies past it (a 1.21 m
   // mark's blue top 7 px low, its code unreadable). The samples right past that
-  // crossing that read a quarter of the peak or more, as saturated as print (chroma half
-  // the luma or more: white print under coloured light reads a fifth), are the zone when
+  // crossing that read a quarter of the peak or more, as saturated as print
+  // (kPrintSaturation: white print under coloured light is not), are the zone when
   // their median is a zone's chroma (cfg.min_chroma) and 4 of them or more, and half the
   // zone's thickness, lie within 25 % of it: a plateau, where the black print next to a
   // zone holds up to 3 px of its chroma (JPEG's half resolution and the blur; on a
@@ -510,7 +513,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (e < 0) return e;
     float run[256];
     int k = 0;
-    for (int q = i; q != stop && k < 256 && x[q] >= 0.25f * peak && x[q] >= 0.5f * ls[q]; q += dir) run[k++] = x[q];
+    for (int q = i; q != stop && k < 256 && x[q] >= 0.25f * peak && x[q] >= kPrintSaturation * ls[q]; q += dir) run[k++] = x[q];
     if (k < 4) return e;
     std::nth_element(run, run + k / 2, run + k);
     const float level = run[k / 2];  // the median: the sample next to the crossing is part of the step
@@ -2407,10 +2410,10 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
     // is one blue blob per stripe) gives the same overlap and red-run end again.
     int tried[kMergedSeeds][3], ntried = 0;
     // Red-run ends (red -> not red going down) in column u over T's rows, lowest first,
-    // up to 3. A run counts when it has a sample as saturated as print (chroma half the
-    // luma or more): white print under coloured light reaches the plateau chroma, and
-    // each white ring ended a run (a 1.52 m mark on an orange wall had its red zone's
-    // edge sixth, past the three tried).
+    // up to 3. A run counts when it has a sample as saturated as print (kPrintSaturation):
+    // white print under coloured light reaches the plateau chroma, and each white ring
+    // ended a run (a 1.52 m mark on an orange wall had its red zone's edge sixth, past the
+    // three tried).
     auto red_run_ends = [&](const Blob& T, int u, int* ends) {
       int ne = 0;
       const int ya = std::max(1, T.y0), yb = std::min(img->rows - 2, T.y1 + 1);
@@ -2421,7 +2424,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
         const int c = v >= ya ? red_chroma(px) : 0;
         if (c >= min_plateau) {
           if (run_end < 0) run_end = v + 1, run_print = false;
-          run_print = run_print || c >= 0.5f * luma_of(px);
+          run_print = run_print || c >= kPrintSaturation * luma_of(px);
           continue;
         }
         if (run_end >= 0 && run_print) ends[ne++] = run_end;
