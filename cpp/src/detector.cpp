@@ -2134,9 +2134,17 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   if (nfit < std::max(5, static_cast<int>(cfg.min_azimuth_inliers * ncol))) return reject(15);
   // Residuals in units of a cap: 1 px, or 5 % of the zone on near marks (where the
   // edges are many pixels long and a pixel is a small error); truncated at 1.
+  // The grid below steps 2 deg, and the coded pattern's steepest slope (15 deg) moves the
+  // edge by 5 % of the zone per degree: with the fit's cap a near mark's true azimuth,
+  // up to 1 deg from the nearest grid point, has its columns at the truncation there, and
+  // a wrong azimuth where a third of them fit by chance costs less (a 0.71 m mark at
+  // 317 deg: the grid's best 75 deg off with 16 of 36 inliers, 0.2 of its cost at the
+  // truth after refinement). The grid therefore scores with twice the cap, under which
+  // every column within 1 deg of the truth costs at most a quarter.
   const double trunc2 = 1.0;
-  auto scaled = [](double frac_err, double zone_h_px) { return frac_err * zone_h_px / std::max(1.0, 0.05 * zone_h_px); };
-  auto cost = [&](double alpha, int* inl) {
+  constexpr double kFitCap = 0.05, kGridCap = 0.10;
+  auto scaled = [](double frac_err, double zone_h_px, double cap) { return frac_err * zone_h_px / std::max(1.0, cap * zone_h_px); };
+  auto cost = [&](double alpha, int* inl, double cap) {
     double acc = 0;
     int in = 0;
     for (int c = 0; c < ncol; ++c) {
@@ -2144,13 +2152,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (!col.valid) continue;
       const double a = alpha + col.psi;
       if (col.f_coarse >= 0) {
-        const double e = scaled(col.f_coarse - coarse_fraction(s, a), s.coarse_zone * col.zone_px);
+        const double e = scaled(col.f_coarse - coarse_fraction(s, a), s.coarse_zone * col.zone_px, cap);
         const double e2 = std::min(e * e, trunc2);
         acc += e2;
         in += e2 < trunc2 ? 1 : 0;
       }
       if (col.f_fine >= 0) {
-        const double e = scaled(col.f_fine - fine_at(a), s.fine_zone * col.zone_px);
+        const double e = scaled(col.f_fine - fine_at(a), s.fine_zone * col.zone_px, cap);
         const double e2 = std::min(e * e, trunc2);
         acc += e2;
         in += e2 < trunc2 ? 1 : 0;
@@ -2161,13 +2169,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   };
   // Coarse grid (2 deg: well inside one zigzag tooth), then two local refinements.
   double grid_cost[180];
-  for (int k = 0; k < 180; ++k) grid_cost[k] = cost(kTau * k / 180.0, nullptr);
+  for (int k = 0; k < 180; ++k) grid_cost[k] = cost(kTau * k / 180.0, nullptr, kGridCap);
   auto refine = [&](double* a_best, double* c_best) {
     for (double step : {0.25 * kPi / 180, 0.03 * kPi / 180}) {
       const double centre = *a_best;
       for (int k = -8; k <= 8; ++k) {
         const double a = centre + k * step;
-        const double cst = cost(a, nullptr);
+        const double cst = cost(a, nullptr, kFitCap);
         if (cst < *c_best) {
           *c_best = cst;
           *a_best = a;
@@ -2176,7 +2184,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
   };
   const int k1 = static_cast<int>(std::min_element(grid_cost, grid_cost + 180) - grid_cost);
-  double best_a = kTau * k1 / 180.0, best_c = grid_cost[k1];
+  double best_a = kTau * k1 / 180.0, best_c = cost(best_a, nullptr, kFitCap);  // the fit's cap from here on
   refine(&best_a, &best_c);
   // The azimuth's margin: how much worse the best fit 20 deg or more away is. Far marks'
   // fine zones are 3-4 px tall, where the coded pattern's smallest spread under a shift
@@ -2189,9 +2197,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       second_c = grid_cost[k];
       second_a = kTau * k / 180.0;
     }
-  if (second_c < 1e17) refine(&second_a, &second_c);
+  if (second_c < 1e17) {
+    second_c = cost(second_a, nullptr, kFitCap);
+    refine(&second_a, &second_c);
+  }
   int inliers = 0;
-  cost(best_a, &inliers);
+  cost(best_a, &inliers, kFitCap);
   if (debug_) for (int c = 0; c < ncol; ++c) if (cols[c].valid) std::fprintf(stderr, "col %d psi=%.4f fc=%.4f ff=%.4f zpx=%.2f\n", c, cols[c].psi, cols[c].f_coarse, cols[c].f_fine, cols[c].zone_px);
   int nmeas = 0;
   for (int c = 0; c < ncol; ++c)
