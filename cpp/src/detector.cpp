@@ -2475,6 +2475,26 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       cand.push_back(det);
       return kSeedFound;
     };
+    // Seeds the part of the stretch of blobs T and B that existing detections leave free
+    // (trimmed on either side; [*x0, *x1]) at its central column's red-run ends, with the
+    // height its width implies. kSeedStop too when that part is too narrow or too low.
+    auto seed_stretch = [&](const Blob& T, const Blob& B, bool rest, int* x0, int* x1) -> int {
+      *x0 = std::max(T.x0, B.x0), *x1 = std::min(T.x1, B.x1);
+      for (const Detection& d : cand) {
+        const int d0 = d.box.x, d1 = d.box.x + d.box.width;
+        if (d1 <= *x0 || d0 >= *x1) continue;
+        if (d0 - *x0 >= *x1 - d1) *x1 = std::min(*x1, d0);
+        else *x0 = std::max(*x0, d1);
+      }
+      const int uc = (*x0 + *x1) / 2;
+      const double h = (*x1 - *x0) * h_per_w;
+      if (*x1 - *x0 < 8 || h < cfg.min_height_px || uc < 2 || uc > img->cols - 3) return kSeedStop;
+      int ends[3];
+      const int ne = red_run_ends(T, uc, ends);
+      int got = kSeedNext;
+      for (int e = 0; e < ne && got == kSeedNext; ++e) got = merged_seed(T, B, *x0, *x1, ends[e], h, rest);
+      return got;
+    };
     for (size_t ti = 0; ti < tops.size(); ++ti) {
       const Blob& T = tops[ti];
       for (size_t j = 0; j < bottoms.size(); ++j) {
@@ -2482,63 +2502,48 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
         if (!seeds_left()) break;
         if (pair_measured[ti * bottoms.size() + j]) continue;  // a regular pair, measured above
         if (std::min(T.x1, B.x1) - std::max(T.x0, B.x0) < 8 || B.y1 <= T.y0 + 8) continue;
-        // The stretch, and once a mark is found in it, what that mark leaves free: two
-        // robots side by side make one stretch (their zones merged, and with a red box
-        // behind both), whose first seed finds one of them (a 2.06 m mark beside a 1.52 m
-        // one, four frames of one scene).
-        for (int rest = 0; rest < 2; ++rest) {
-          int x0 = std::max(T.x0, B.x0), x1 = std::min(T.x1, B.x1);
-          // Trim the stretch to what existing detections leave free (on either side).
-          for (const Detection& d : cand) {
-            const int d0 = d.box.x, d1 = d.box.x + d.box.width;
-            if (d1 <= x0 || d0 >= x1) continue;
-            if (d0 - x0 >= x1 - d1) x1 = std::min(x1, d0);
-            else x0 = std::max(x0, d1);
-          }
-          const int w = x1 - x0;
-          if (w < 8) break;
-          const int uc = (x0 + x1) / 2;
-          const double h = w * h_per_w;
-          if (h < cfg.min_height_px || uc < 2 || uc > img->cols - 3) break;
-          int ends[3];
-          const int ne = red_run_ends(T, uc, ends);
-          int got = kSeedNext;
-          for (int e = 0; e < ne && got == kSeedNext; ++e) got = merged_seed(T, B, x0, x1, ends[e], h, rest > 0);
-          if (got == kSeedFound) continue;
-          if (got == kSeedStop || !seeds_left() || rest > 0) break;
-          // A zone merged sideways with a box of its colour as well (a 1.67 m mark's blue
-          // zone with a blue stripe of the box beside it): the stretch is both, and the
-          // height its width implies is the two together. The blue blob's top row jumps
-          // where the mark ends (8 px there), so each piece of the stretch between jumps
-          // of over 2 px, 8 px wide or more, seeds once more: at the first red-run end of
-          // its central column that lies, from the piece's top row, the height its width
-          // implies to 20 %, with that height.
-          std::vector<int> top_row(w + 1, -1);
-          for (int u = x0; u <= x1; ++u)
-            for (int v = std::max(0, B.y0); v <= std::min(img->rows - 1, B.y1); ++v)
-              if (blue_chroma(img->ptr<uint8_t>(v) + 3 * u) >= min_plateau) {
-                top_row[u - x0] = v;
-                break;
-              }
-          for (int p0 = 0; p0 <= w && seeds_left();) {
-            int p1 = p0;
-            if (top_row[p0] >= 0)
-              while (p1 < w && top_row[p1 + 1] >= 0 && std::abs(top_row[p1 + 1] - top_row[p1]) <= 2) ++p1;
-            const int pw = p1 - p0, q0 = p0;
-            p0 = p1 + 1;
-            if (top_row[q0] < 0 || pw < 8 || pw >= w - 4) continue;  // no blue, too narrow, or the whole stretch
-            const int pu = x0 + (q0 + p1) / 2, t_row = top_row[(q0 + p1) / 2];
-            const double hw = pw * h_per_w;
-            int pends[3];
-            const int pne = red_run_ends(T, pu, pends);
-            for (int e = 0; e < pne; ++e) {
-              const double hv = (t_row - pends[e]) / (1.0 - s.top_colour - s.bottom_colour);
-              if (!(hv >= 0.8 * hw && hv <= 1.25 * hw) || hv < cfg.min_height_px) continue;
-              merged_seed(T, B, x0 + q0, x0 + p1, pends[e], hv, false);
+        int x0, x1;
+        const int got = seed_stretch(T, B, false, &x0, &x1);
+        if (got == kSeedFound) {
+          // Two robots side by side make one stretch (their zones merged, and with a red
+          // box behind both), whose seed finds one of them (a 2.06 m mark beside a 1.52 m
+          // one, four frames of one scene): what that mark leaves free seeds once more.
+          seed_stretch(T, B, true, &x0, &x1);
+          continue;
+        }
+        if (got == kSeedStop || !seeds_left()) continue;
+        const int w = x1 - x0;
+        // A zone merged sideways with a box of its colour as well (a 1.67 m mark's blue
+        // zone with a blue stripe of the box beside it): the stretch is both, and the
+        // height its width implies is the two together. The blue blob's top row jumps
+        // where the mark ends (8 px there), so each piece of the stretch between jumps
+        // of over 2 px, 8 px wide or more, seeds once more: at the first red-run end of
+        // its central column that lies, from the piece's top row, the height its width
+        // implies to 20 %, with that height.
+        std::vector<int> top_row(w + 1, -1);
+        for (int u = x0; u <= x1; ++u)
+          for (int v = std::max(0, B.y0); v <= std::min(img->rows - 1, B.y1); ++v)
+            if (blue_chroma(img->ptr<uint8_t>(v) + 3 * u) >= min_plateau) {
+              top_row[u - x0] = v;
               break;
             }
+        for (int p0 = 0; p0 <= w && seeds_left();) {
+          int p1 = p0;
+          if (top_row[p0] >= 0)
+            while (p1 < w && top_row[p1 + 1] >= 0 && std::abs(top_row[p1 + 1] - top_row[p1]) <= 2) ++p1;
+          const int pw = p1 - p0, q0 = p0;
+          p0 = p1 + 1;
+          if (top_row[q0] < 0 || pw < 8 || pw >= w - 4) continue;  // no blue, too narrow, or the whole stretch
+          const int pu = x0 + (q0 + p1) / 2, t_row = top_row[(q0 + p1) / 2];
+          const double hw = pw * h_per_w;
+          int pends[3];
+          const int pne = red_run_ends(T, pu, pends);
+          for (int e = 0; e < pne; ++e) {
+            const double hv = (t_row - pends[e]) / (1.0 - s.top_colour - s.bottom_colour);
+            if (!(hv >= 0.8 * hw && hv <= 1.25 * hw) || hv < cfg.min_height_px) continue;
+            merged_seed(T, B, x0 + q0, x0 + p1, pends[e], hv, false);
+            break;
           }
-          break;
         }
       }
     }
