@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <mutex>
 #include <sstream>
 
 #include "formation/camera.hpp"
@@ -40,6 +41,17 @@ cv::Mat view_bgr(const py::array& a) {
 }
 
 std::string design_name(AzimuthDesign d) { return azimuth_design_name(d); }
+
+// What Python holds as a MarkDetector. A detector owns its scratch buffers (masks, blob
+// labels, columns: MarkDetector::Impl in detector.cpp), so two detect() calls on one
+// detector must not overlap; detect() runs without the GIL, so two Python threads could
+// overlap them, and did (a segfault in BlobLabeller::label). The lock makes them take
+// turns; separate detectors still run in parallel. The lock is uncontended in the usual
+// one-thread case (tens of ns against a detect() of 0.5 ms and more).
+struct LockedDetector {
+  MarkDetector det;
+  std::mutex mu;
+};
 
 }  // namespace
 
@@ -223,27 +235,57 @@ void bind_vision(py::module_& m) {
       .def_readwrite("max_width_mismatch", &DetectorConfig::max_width_mismatch)
       .def_readwrite("min_azimuth_inliers", &DetectorConfig::min_azimuth_inliers);
 
-  py::class_<MarkDetector>(m, "MarkDetector", "Finds identity marks in raw BGR images.")
+  py::class_<LockedDetector>(m, "MarkDetector",
+                             "Finds identity marks in raw BGR images. Safe to share between threads:\n"
+                             "detect() calls on one detector run one at a time (each detector has one\n"
+                             "set of scratch buffers); use one detector per thread to run in parallel.")
       .def(py::init([](const Camera& c, const MarkSpec& s, py::object cfg) {
              DetectorConfig k;
              if (!cfg.is_none()) k = cfg.cast<DetectorConfig>();
-             return std::make_unique<MarkDetector>(c, s, k);
+             return std::unique_ptr<LockedDetector>(new LockedDetector{MarkDetector(c, s, k), {}});
            }),
            py::arg("camera"), py::arg("spec"), py::arg("config") = py::none())
       .def("detect",
-           [](MarkDetector& d, const py::array& image) {
+           [](LockedDetector& d, const py::array& image) {
              cv::Mat view = view_bgr(image);
              std::vector<Detection> out;
              {
                py::gil_scoped_release release;
-               d.detect(view, out);
+               // Released before the GIL is taken back: a thread that holds the GIL never
+               // waits for a thread that waits for the GIL.
+               std::lock_guard<std::mutex> lock(d.mu);
+               d.det.detect(view, out);
              }
              return out;
            },
            py::arg("image"),
-           "Detections in an H x W x 3 uint8 BGR image (C-contiguous; not copied).")
-      .def_property_readonly("last_time", &MarkDetector::last_time, "[s] time of the last detect()")
-      .def_property_readonly("reject_counts", [](const MarkDetector& d) { auto& r = d.reject_counts(); return std::vector<int>(r.begin(), r.end()); })
-      .def_property_readonly("camera", &MarkDetector::camera)
-      .def_property_readonly("spec", &MarkDetector::spec);
+           "Detections in an H x W x 3 uint8 BGR image (C-contiguous; not copied: do not\n"
+           "write to it while detect() runs).")
+      // The getters take the lock too (they read what a running detect() writes) and
+      // return copies, so that Python cannot change the camera or the spec a detector
+      // sized its buffers for (a `det.camera.width = ...` would have written into it).
+      .def_property_readonly("last_time", [](LockedDetector& d) {
+             py::gil_scoped_release release;
+             std::lock_guard<std::mutex> lock(d.mu);
+             return d.det.last_time();
+           }, "[s] time of the last detect()")
+      .def_property_readonly("reject_counts", [](LockedDetector& d) {
+             std::array<int, 32> r;
+             {
+               py::gil_scoped_release release;
+               std::lock_guard<std::mutex> lock(d.mu);
+               r = d.det.reject_counts();
+             }
+             return std::vector<int>(r.begin(), r.end());
+           })
+      .def_property_readonly("camera", [](LockedDetector& d) {
+             py::gil_scoped_release release;
+             std::lock_guard<std::mutex> lock(d.mu);
+             return d.det.camera();
+           }, "A copy of the detector's camera (changing it does not change the detector).")
+      .def_property_readonly("spec", [](LockedDetector& d) {
+             py::gil_scoped_release release;
+             std::lock_guard<std::mutex> lock(d.mu);
+             return d.det.spec();
+           }, "A copy of the detector's mark spec.");
 }

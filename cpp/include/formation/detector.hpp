@@ -60,6 +60,9 @@ struct DetectorConfig {
   void validate() const;
 };
 
+//! One detector holds one set of scratch buffers (sized in the constructor), so calls on
+//! one detector must not overlap: use one detector per thread, or take turns (the Python
+//! binding holds a per-detector lock across detect(), which runs without the GIL).
 class MarkDetector {
  public:
   //! Validates all three (formation::Error) and sizes all buffers for camera.width x height.
