@@ -25,6 +25,7 @@ add_library(formation_robot_objs OBJECT
   src/dds_link.cpp
   src/vision.cpp
   src/app.cpp
+  src/signals.cpp
   ${FORMATION_ROBOT_DRIVERS}
 )
 target_include_directories(formation_robot_objs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -20,6 +20,7 @@
 #include "robot/driver.hpp"
 #include "robot/json_line.hpp"
 #include "robot/safety.hpp"
+#include "robot/signals.hpp"
 #include "robot/vision.hpp"
 
 namespace robot {
@@ -471,6 +472,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   j.num("t", t_end);
   j.str("event", "stop");
   j.str("detail", end_reason);
+  if (end_reason == "signal" && stop_signal() != 0) j.str("signal", signal_name(stop_signal()));
   j.integer("periods", static_cast<long long>(k));
   j.integer("overruns", static_cast<long long>(overruns));
   j.open_object("cmd");

@@ -9,6 +9,7 @@
 #include "robot/app.hpp"
 #include "robot/config.hpp"
 #include "robot/driver.hpp"
+#include "robot/signals.hpp"
 
 #ifndef FORMATION_VERSION
 #define FORMATION_VERSION "0.0.0"
@@ -17,8 +18,6 @@
 namespace {
 
 std::atomic<bool> g_stop{false};
-
-extern "C" void on_signal(int) { g_stop.store(true); }
 
 void usage(FILE* out) {
   std::fprintf(out,
@@ -38,7 +37,9 @@ void usage(FILE* out) {
                "  --version       print the version\n"
                "\n"
                "Exit codes: 0 stopped by SIGINT/SIGTERM or duration, 1 runtime failure,\n"
-               "2 configuration error (names the key), 3 driver failed for drive.error_exit_s.\n");
+               "2 configuration error (names the key), 3 driver failed for drive.error_exit_s.\n"
+               "Any other catchable signal also stops the motors first, then ends the process\n"
+               "the way that signal does (SIGTSTP: exit 148; the robot cannot be paused).\n");
 }
 
 }  // namespace
@@ -111,15 +112,16 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  std::signal(SIGPIPE, SIG_IGN);  // a vanished serial peer is an error code, not a death
+  robot::install_signal_handlers(g_stop);
 
   try {
-    return robot::run(cfg, g_stop);
+    const int code = robot::run(cfg, g_stop);
+    // The motors are stopped and the log closed: now end as the signal asked.
+    if (code == robot::kExitOk && robot::stop_signal() != 0) {
+      const int by_signal = robot::finish_after_stop(robot::stop_signal());
+      if (by_signal != 0) return by_signal;
+    }
+    return code;
   } catch (const robot::ConfigError& e) {
     std::fprintf(stderr, "formation-robot: %s: %s\n", config_path.c_str(), e.what());
     return robot::kExitConfig;
