@@ -8,8 +8,14 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(Threads REQUIRED)
 
 # C types for the ROS 2 messages (geometry_msgs::msg::dds_::TwistStamped_ and Twist_).
+# NO_TYPE_INFO (idlc -t): the topic descriptors carry no XTypes type information, so the
+# robot's endpoints announce none and match peers by type name alone, as ROS 2 does.
+# Without it, a peer announcing the same type name with another definition made
+# Debian's libddsc 0.10.2 ask for that peer's type and crash on the reply
+# (ddsi_tl_handle_reply -> ddsi_xt_type_init_impl); docs/deployment.md, "DDS and
+# hostile peers", says which paths remain and what closes them.
 idlc_generate(TARGET formation_robot_msgs FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/RosMsgs.idl
-              WARNINGS no-implicit-extensibility)
+              WARNINGS no-implicit-extensibility NO_TYPE_INFO)
 
 # Motor drivers register themselves: a new driver is one new file in src/drivers/.
 file(GLOB FORMATION_ROBOT_DRIVERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/drivers/*.cpp)
@@ -23,6 +29,7 @@ add_library(formation_robot_objs OBJECT
   src/can_bus.cpp
   src/safety.cpp
   src/dds_link.cpp
+  src/dds_type_lookup_guard.c
   src/vision.cpp
   src/app.cpp
   src/signals.cpp

@@ -9,6 +9,8 @@
 
 #include "RosMsgs.h"
 
+extern "C" uint64_t formation_dds_type_replies_dropped(void);  // dds_type_lookup_guard.c
+
 namespace robot {
 
 struct DdsLink::Impl {
@@ -167,6 +169,11 @@ bool DdsLink::take_cmd_vel(formation::Twist2& out) {
     if (n < kMax) break;
   }
   return got;
+}
+
+const DdsCounters& DdsLink::counters() const noexcept {
+  counters_.type_replies_dropped = formation_dds_type_replies_dropped();
+  return counters_;
 }
 
 bool DdsLink::leader_alive() {

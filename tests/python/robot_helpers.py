@@ -219,3 +219,50 @@ class PtyBridge:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class NetNamespace:
+    """A network namespace of its own (`ip netns add`, lo up): what runs in it with
+    `exec_args()` reaches nothing outside, and nothing outside reaches it. Root only;
+    `NetNamespace.unavailable()` says why not, for a skip."""
+
+    def __init__(self, tag: str):
+        self.name = f"formation-{tag}-{os.getpid()}"
+
+    @staticmethod
+    def unavailable() -> str | None:
+        if os.geteuid() != 0:
+            return "network namespaces need root (ip netns add)"
+        probe = f"formation-probe-{os.getpid()}"
+        r = subprocess.run(["ip", "netns", "add", probe], capture_output=True, text=True)
+        if r.returncode != 0:
+            return f"ip netns add failed: {r.stderr.strip() or r.returncode}"
+        subprocess.run(["ip", "netns", "delete", probe], capture_output=True)
+        return None
+
+    def exec_args(self, *args: str) -> list[str]:
+        return ["ip", "netns", "exec", self.name, *args]
+
+    def __enter__(self):
+        subprocess.run(["ip", "netns", "delete", self.name], capture_output=True)
+        subprocess.run(["ip", "netns", "add", self.name], check=True)
+        subprocess.run(self.exec_args("ip", "link", "set", "lo", "up"), check=True)
+        return self
+
+    def __exit__(self, *exc):
+        subprocess.run(["ip", "netns", "delete", self.name], capture_output=True)
+
+
+class NetnsRobot(Robot):
+    """Robot, started inside a NetNamespace (`ip netns exec` execs the binary: the
+    process is the robot itself, so signals reach it)."""
+
+    def __init__(self, netns: NetNamespace, config: Path, *args: str, env: dict | None = None):
+        self.config = config
+        self.args = netns.exec_args(str(robot_binary()), "--config", str(config), *args)
+        full_env = dict(os.environ)
+        full_env.update(env or {})
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     env=full_env, text=True)
+        self.stdout = ""
+        self.stderr = ""

@@ -26,6 +26,9 @@ struct DdsCounters {
   uint64_t received = 0;        //!< valid samples taken (velocity or cmd_vel)
   uint64_t dropped = 0;         //!< incoming samples rejected (non-finite / out of range)
   uint64_t liveliness_lost = 0; //!< times the leader's writer lost liveliness
+  //! XTypes type lookup replies dropped unread (dds_type_lookup_guard.c): each is a peer's
+  //! type that this process never asked for and must not parse.
+  uint64_t type_replies_dropped = 0;
 };
 
 class DdsLink {
@@ -52,7 +55,7 @@ class DdsLink {
   //! one); true before any writer was seen (staleness covers that case).
   bool leader_alive();
 
-  const DdsCounters& counters() const noexcept { return counters_; }
+  const DdsCounters& counters() const noexcept;
   std::string velocity_topic() const { return velocity_topic_; }
 
  private:
@@ -61,7 +64,7 @@ class DdsLink {
   std::unique_ptr<Impl> impl_;
   CommConfig cfg_;
   std::string ns_, velocity_topic_;
-  DdsCounters counters_;
+  mutable DdsCounters counters_;  // type_replies_dropped is refreshed by counters()
   formation::Twist2 last_published_;
   double last_publish_time_ = -1e9;
   bool published_once_ = false;
