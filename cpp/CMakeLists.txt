@@ -8,6 +8,7 @@ add_library(formation_core STATIC
   src/controller.cpp
   src/controller_kernel_generic.cpp
   src/camera.cpp src/mark.cpp src/detector.cpp src/colour_blobs.cpp
+  src/text_file.cpp src/file_storage.cpp
   src/detector_kernel_generic.cpp
   src/kernels.cpp
 )

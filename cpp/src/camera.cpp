@@ -2,12 +2,12 @@
 #include "formation/camera.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <sstream>
 
 #include <opencv2/core.hpp>
 
+#include "file_storage.hpp"
 #include "formation/types.hpp"
 
 namespace formation {
@@ -119,20 +119,7 @@ int read_int(const cv::FileStorage& fs, const char* key, const std::string& path
 }  // namespace
 
 Camera Camera::from_yaml(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) fail(path, "cannot open");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string text = ss.str();
-  // ROS camera_info files have no %YAML directive; OpenCV's parser wants one.
-  if (text.rfind("%YAML", 0) != 0) text = "%YAML:1.0\n---\n" + text;
-  cv::FileStorage fs;
-  try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    fail(path, std::string("not a readable YAML file: ") + e.err);
-  }
-  if (!fs.isOpened()) fail(path, "not a readable YAML file");
+  const cv::FileStorage fs = detail::open_file_storage(path, detail::StorageFormat::Yaml);
   Camera c;
   c.width = read_int(fs, "image_width", path);
   c.height = read_int(fs, "image_height", path);

@@ -7,6 +7,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "file_storage.hpp"
 #include "formation/types.hpp"
 
 namespace formation {
@@ -90,13 +91,7 @@ void MarkSpec::validate() const {
 }
 
 MarkSpec MarkSpec::from_json(const std::string& path) {
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_JSON))
-      fail(path, "cannot open");
-  } catch (const cv::Exception& e) {
-    fail(path, std::string("not a JSON file: ") + e.err);
-  }
+  const cv::FileStorage fs = detail::open_file_storage(path, detail::StorageFormat::Json);
   MarkSpec s;
   // The design first: it sets the default layout, which "zones" may then override.
   cv::FileNode design = fs["azimuth_design"];
