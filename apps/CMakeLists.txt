@@ -42,6 +42,16 @@ target_link_libraries(formation_robot_objs PRIVATE formation_robot_msgs)
 target_link_libraries(formation_robot_objs PUBLIC
   formation::core CycloneDDS::ddsc yaml-cpp
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
+# DDS Security plugins (libdds_security_{auth,ac,crypto}.so): the default of
+# communication.security.plugin_dir. Debian keeps them out of the library path.
+find_path(FORMATION_DDS_SECURITY_DIR libdds_security_auth.so
+          PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/libddsc0debian /usr/lib /usr/local/lib
+          PATH_SUFFIXES libddsc0debian NO_DEFAULT_PATH)
+if(NOT FORMATION_DDS_SECURITY_DIR)
+  set(FORMATION_DDS_SECURITY_DIR "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/libddsc0debian")
+endif()
+target_compile_definitions(formation_robot_objs PRIVATE
+  FORMATION_DDS_SECURITY_DIR="${FORMATION_DDS_SECURITY_DIR}")
 target_compile_options(formation_robot_objs PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 

@@ -433,6 +433,8 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       j.integer("n_dropped", static_cast<long long>(c.dropped));
       j.integer("n_liveliness_lost", static_cast<long long>(c.liveliness_lost));
       j.integer("n_type_replies_dropped", static_cast<long long>(c.type_replies_dropped));
+      j.integer("n_stamp_rejected", static_cast<long long>(c.stamp_rejected));
+      j.integer("n_foreign", static_cast<long long>(c.foreign));
       j.close_object();
     }
     j.integer("overruns", static_cast<long long>(overruns));

@@ -455,6 +455,32 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     cc.liveliness_lease = s.number("liveliness_lease_s", cc.liveliness_lease, 0.0, 600.0, true);
     cc.max_incoming_v = s.number("max_incoming_v", cc.max_incoming_v, 0.0, 100.0, true);
     cc.max_incoming_omega = s.number("max_incoming_omega", cc.max_incoming_omega, 0.0, 100.0, true);
+    // --- H3 (DDS): stamp tolerance and DDS Security ---
+    cc.max_stamp_skew = s.number("max_stamp_skew_s", cc.max_stamp_skew, 0.0, 60.0, true);
+    {
+      Section ss = s.sub("security");
+      auto& sec = cc.security;
+      sec.enabled = ss.boolean("enabled", sec.enabled);
+      auto file = [&](const char* k, std::string& out) {
+        out = resolve(base_dir, ss.string(k, ""));
+        if (!sec.enabled) return;
+        if (out.empty())
+          throw ConfigError(ss.key(k), "", "is required when communication.security.enabled");
+        if (!file_exists(out)) throw ConfigError(ss.key(k), out, "file not found");
+      };
+      file("identity_ca", sec.identity_ca);
+      file("identity_certificate", sec.identity_certificate);
+      file("private_key", sec.private_key);
+      file("permissions_ca", sec.permissions_ca);
+      file("governance", sec.governance);
+      file("permissions", sec.permissions);
+      sec.plugin_dir = resolve(base_dir, ss.string("plugin_dir", FORMATION_DDS_SECURITY_DIR));
+      if (sec.enabled && !file_exists(sec.plugin_dir + "/libdds_security_auth.so"))
+        throw ConfigError(ss.key("plugin_dir"), sec.plugin_dir,
+                          "has no libdds_security_auth.so (Debian: libddsc0debian ships them)");
+      ss.done();
+    }
+    // --- end H3 ---
     s.done();
     if (cc.lifespan <= cc.republish_interval)
       throw ConfigError("communication.lifespan_s", Section::fmt(cc.lifespan),
@@ -578,7 +604,14 @@ std::string to_yaml(const RobotConfig& c) {
     << m.threshold_omega << Key << "republish_interval_s" << Value << m.republish_interval << Key
     << "lifespan_s" << Value << m.lifespan << Key << "liveliness_lease_s" << Value
     << m.liveliness_lease << Key << "max_incoming_v" << Value << m.max_incoming_v << Key
-    << "max_incoming_omega" << Value << m.max_incoming_omega << EndMap;
+    << "max_incoming_omega" << Value << m.max_incoming_omega << Key << "max_stamp_skew_s"
+    << Value << m.max_stamp_skew << Key << "security" << Value << BeginMap << Key << "enabled"
+    << Value << m.security.enabled << Key << "identity_ca" << Value << m.security.identity_ca
+    << Key << "identity_certificate" << Value << m.security.identity_certificate << Key
+    << "private_key" << Value << m.security.private_key << Key << "permissions_ca" << Value
+    << m.security.permissions_ca << Key << "governance" << Value << m.security.governance << Key
+    << "permissions" << Value << m.security.permissions << Key << "plugin_dir" << Value
+    << m.security.plugin_dir << EndMap << EndMap;
   e << Key << "log" << Value << BeginMap << Key << "path" << Value << c.log.path << Key
     << "flush_interval_s" << Value << c.log.flush_interval << EndMap;
   e << EndMap;

@@ -2,54 +2,244 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
+#include <mutex>
 #include <stdexcept>
 
 #include <dds/dds.h>
 
 #include "RosMsgs.h"
+#include "robot/safety.hpp"
 
 extern "C" uint64_t formation_dds_type_replies_dropped(void);  // dds_type_lookup_guard.c
 
 namespace robot {
 
-struct DdsLink::Impl {
-  dds_entity_t participant = 0;
-  dds_entity_t velocity_topic = 0, velocity_writer = 0;
-  dds_entity_t leader_topic = 0, leader_reader = 0;
-  dds_entity_t cmd_topic = 0, cmd_reader = 0;
-  std::string frame_id;
-};
-
 namespace {
+
 dds_duration_t seconds(double s) { return static_cast<dds_duration_t>(s * 1e9); }
+
 void check(dds_entity_t e, const char* what) {
   if (e < 0) throw std::runtime_error(std::string("DDS: ") + what + ": " + dds_strretcode(e));
 }
+
+double realtime_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+//! What a robot's writers carry in their user_data QoS: the namespace they speak for.
+std::string claim_of(const std::string& ns) { return "formation:ns=" + ns; }
+
+//! The QoS of every per-robot state topic (velocity, and what comes next to it): reliable,
+//! transient-local, keep-last 1 (a late joiner gets the last sample at once).
+dds_qos_t* state_qos() {
+  dds_qos_t* q = dds_create_qos();
+  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, seconds(0.05));
+  dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
+  return q;
+}
+
+//! One published per-robot state topic: the state QoS, automatic liveliness, a lifespan,
+//! and the robot's claim in user_data.
+class Outbox {
+ public:
+  void open(dds_entity_t participant, const dds_topic_descriptor_t* desc, const std::string& name,
+            const CommConfig& cfg, const std::string& ns) {
+    topic_ = dds_create_topic(participant, desc, name.c_str(), nullptr, nullptr);
+    check(topic_, ("create topic " + name).c_str());
+    dds_qos_t* q = state_qos();
+    dds_qset_lifespan(q, seconds(cfg.lifespan));
+    dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, seconds(cfg.liveliness_lease));
+    const std::string claim = claim_of(ns);
+    dds_qset_userdata(q, claim.data(), claim.size());
+    writer_ = dds_create_writer(participant, topic_, q, nullptr);
+    dds_delete_qos(q);
+    check(writer_, ("create writer on " + name).c_str());
+  }
+  bool write(const void* sample) { return writer_ > 0 && dds_write(writer_, sample) >= 0; }
+
+ private:
+  dds_entity_t topic_ = 0, writer_ = 0;
+};
+
+//! One subscribed topic, read from ONE writer at a time. The first writer whose sample
+//! arrives, and whose user_data carries `claim` if one is required, is accepted; every
+//! other writer's samples are refused (`foreign`) until the accepted one loses liveliness
+//! or is unmatched (listener callbacks, on a DDS thread: hence the mutex). So a second
+//! writer can neither override the accepted one nor keep a dead one alive.
+class Inbox {
+ public:
+  enum class Kind { State, Command };
+
+  void open(dds_entity_t participant, const dds_topic_descriptor_t* desc, const std::string& name,
+            Kind kind, std::string claim) {
+    claim_ = std::move(claim);
+    topic_ = dds_create_topic(participant, desc, name.c_str(), nullptr, nullptr);
+    check(topic_, ("create topic " + name).c_str());
+    dds_qos_t* q;
+    if (kind == Kind::State) {
+      q = state_qos();
+      // Requested lease infinite: matches any offered lease; the writer's own lease decides
+      // when its liveliness is lost.
+      dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
+    } else {
+      q = dds_create_qos();
+      dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
+      dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
+      // A few samples deep: every sample of a period is checked (and a bad one counted),
+      // the newest valid one is used.
+      dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 8);
+    }
+    dds_listener_t* l = dds_create_listener(this);
+    dds_lset_liveliness_changed(l, &Inbox::on_liveliness);
+    dds_lset_subscription_matched(l, &Inbox::on_matched);
+    reader_ = dds_create_reader(participant, topic_, q, l);
+    dds_delete_listener(l);
+    dds_delete_qos(q);
+    check(reader_, ("create reader on " + name).c_str());
+  }
+  bool is_open() const { return reader_ > 0; }
+
+  //! Takes every waiting sample; calls `visit(sample, newest_stamp)` for each valid one of
+  //! the accepted writer (`newest_stamp` [s]: the newest stamp taken from it, -1 none).
+  template <class Visit>
+  void take(DdsCounters& c, Visit&& visit) {
+    if (reader_ <= 0) return;
+    constexpr int kMax = 8;
+    void* samples[kMax] = {nullptr};
+    dds_sample_info_t infos[kMax];
+    for (;;) {
+      const dds_return_t n = dds_take(reader_, samples, infos, kMax, kMax);
+      if (n <= 0) break;
+      for (int i = 0; i < n; ++i) {
+        if (!infos[i].valid_data) continue;
+        if (!from_accepted(infos[i].publication_handle)) {
+          ++c.foreign;
+          continue;
+        }
+        visit(samples[i], newest_stamp_);
+      }
+      dds_return_loan(reader_, samples, n);
+      if (n < kMax) break;
+    }
+  }
+
+  //! True while a writer is accepted and alive, or before any was; false after it was lost.
+  bool alive(uint64_t& lost_count) {
+    std::lock_guard<std::mutex> g(m_);
+    lost_count += lost_;
+    lost_ = 0;
+    return accepted_ != 0 || !had_writer_;
+  }
+
+ private:
+  bool from_accepted(dds_instance_handle_t h) {
+    {
+      std::lock_guard<std::mutex> g(m_);
+      if (accepted_ != 0) return h == accepted_;
+      if (h == refused_) return false;  // checked once per writer, not per sample
+    }
+    const bool ok = claim_.empty() || claims(h);
+    std::lock_guard<std::mutex> g(m_);
+    if (!ok) {
+      refused_ = h;
+      return false;
+    }
+    if (accepted_ == 0) {
+      accepted_ = h;
+      had_writer_ = true;
+      newest_stamp_ = -1.0;
+    }
+    return h == accepted_;
+  }
+  //! The writer's user_data is exactly the claim required.
+  bool claims(dds_instance_handle_t h) const {
+    dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader_, h);
+    if (!ep) return false;
+    void* ud = nullptr;
+    size_t sz = 0;
+    const bool ok = ep->qos && dds_qget_userdata(ep->qos, &ud, &sz) && sz == claim_.size() &&
+                    std::memcmp(ud, claim_.data(), sz) == 0;
+    dds_free(ud);
+    dds_builtintopic_free_endpoint(ep);
+    return ok;
+  }
+  void release(dds_instance_handle_t h) {
+    std::lock_guard<std::mutex> g(m_);
+    if (h == 0 || h != accepted_) return;
+    accepted_ = 0;
+    ++lost_;
+  }
+  static void on_liveliness(dds_entity_t, const dds_liveliness_changed_status_t st, void* arg) {
+    if (st.alive_count_change < 0) static_cast<Inbox*>(arg)->release(st.last_publication_handle);
+  }
+  static void on_matched(dds_entity_t, const dds_subscription_matched_status_t st, void* arg) {
+    if (st.current_count_change < 0) static_cast<Inbox*>(arg)->release(st.last_publication_handle);
+  }
+
+  dds_entity_t topic_ = 0, reader_ = 0;
+  std::string claim_;  // required user_data of the writer ("": any writer)
+  std::mutex m_;
+  dds_instance_handle_t accepted_ = 0;  // the one writer read from; 0: none
+  dds_instance_handle_t refused_ = 0;   // the last writer whose claim did not hold
+  bool had_writer_ = false;
+  uint64_t lost_ = 0;                   // releases not yet counted
+ public:
+  double newest_stamp_ = -1.0;          // [s] of the accepted writer (take() thread only)
+};
+
+//! DDS Security plugins and documents as participant QoS properties (the DDS Security
+//! specification's names, which Cyclone reads at participant creation).
+void set_security(dds_qos_t* q, const CommConfig::Security& s) {
+  auto file = [](const std::string& p) { return "file:" + p; };
+  const std::string dir = s.plugin_dir + "/";
+  dds_qset_prop(q, "dds.sec.auth.library.path", (dir + "libdds_security_auth.so").c_str());
+  dds_qset_prop(q, "dds.sec.auth.library.init", "init_authentication");
+  dds_qset_prop(q, "dds.sec.auth.library.finalize", "finalize_authentication");
+  dds_qset_prop(q, "dds.sec.crypto.library.path", (dir + "libdds_security_crypto.so").c_str());
+  dds_qset_prop(q, "dds.sec.crypto.library.init", "init_crypto");
+  dds_qset_prop(q, "dds.sec.crypto.library.finalize", "finalize_crypto");
+  dds_qset_prop(q, "dds.sec.access.library.path", (dir + "libdds_security_ac.so").c_str());
+  dds_qset_prop(q, "dds.sec.access.library.init", "init_access_control");
+  dds_qset_prop(q, "dds.sec.access.library.finalize", "finalize_access_control");
+  dds_qset_prop(q, "dds.sec.auth.identity_ca", file(s.identity_ca).c_str());
+  dds_qset_prop(q, "dds.sec.auth.identity_certificate", file(s.identity_certificate).c_str());
+  dds_qset_prop(q, "dds.sec.auth.private_key", file(s.private_key).c_str());
+  dds_qset_prop(q, "dds.sec.access.permissions_ca", file(s.permissions_ca).c_str());
+  dds_qset_prop(q, "dds.sec.access.governance", file(s.governance).c_str());
+  dds_qset_prop(q, "dds.sec.access.permissions", file(s.permissions).c_str());
+}
+
 }  // namespace
+
+struct DdsLink::Impl {
+  dds_entity_t participant = 0;
+  Outbox velocity;
+  Inbox leader_velocity, cmd_vel;
+  std::string frame_id;
+};
 
 DdsLink::DdsLink(const CommConfig& cfg, const std::string& ns)
     : impl_(std::make_unique<Impl>()), cfg_(cfg), ns_(ns) {
   if (!cfg_.cyclone_config.empty())
     ::setenv("CYCLONEDDS_URI", ("file://" + cfg_.cyclone_config).c_str(), 1);
-  impl_->participant = dds_create_participant(static_cast<dds_domainid_t>(cfg_.domain), nullptr,
+  dds_qos_t* pq = dds_create_qos();
+  if (cfg_.security.enabled) set_security(pq, cfg_.security);
+  impl_->participant = dds_create_participant(static_cast<dds_domainid_t>(cfg_.domain), pq,
                                               nullptr);
-  check(impl_->participant, "create participant");
+  dds_delete_qos(pq);
+  check(impl_->participant, cfg_.security.enabled
+                                ? "create participant (DDS Security: check the communication."
+                                  "security files, and the Cyclone log for the reason)"
+                                : "create participant");
   velocity_topic_ = "rt/" + ns_ + "/formation/velocity";
   impl_->frame_id = ns_ + "/base_link";
-  impl_->velocity_topic = dds_create_topic(impl_->participant,
-                                           &geometry_msgs_msg_dds__TwistStamped__desc,
-                                           velocity_topic_.c_str(), nullptr, nullptr);
-  check(impl_->velocity_topic, "create velocity topic");
-  dds_qos_t* q = dds_create_qos();
-  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, seconds(0.05));
-  dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
-  dds_qset_lifespan(q, seconds(cfg_.lifespan));
-  dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, seconds(cfg_.liveliness_lease));
-  impl_->velocity_writer = dds_create_writer(impl_->participant, impl_->velocity_topic, q, nullptr);
-  dds_delete_qos(q);
-  check(impl_->velocity_writer, "create velocity writer");
+  impl_->velocity.open(impl_->participant, &geometry_msgs_msg_dds__TwistStamped__desc,
+                       velocity_topic_, cfg_, ns_);
 }
 
 DdsLink::~DdsLink() {
@@ -57,37 +247,15 @@ DdsLink::~DdsLink() {
 }
 
 void DdsLink::subscribe_leader_velocity(const std::string& leader_ns) {
-  std::string name = "rt/" + leader_ns + "/formation/velocity";
-  impl_->leader_topic = dds_create_topic(impl_->participant,
-                                         &geometry_msgs_msg_dds__TwistStamped__desc, name.c_str(),
-                                         nullptr, nullptr);
-  check(impl_->leader_topic, "create leader velocity topic");
-  dds_qos_t* q = dds_create_qos();
-  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, seconds(0.05));
-  dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
-  // Requested lease infinite: matches any offered lease; the writer's own lease decides
-  // when its liveliness is lost.
-  dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
-  impl_->leader_reader = dds_create_reader(impl_->participant, impl_->leader_topic, q, nullptr);
-  dds_delete_qos(q);
-  check(impl_->leader_reader, "create leader velocity reader");
+  impl_->leader_velocity.open(impl_->participant, &geometry_msgs_msg_dds__TwistStamped__desc,
+                              "rt/" + leader_ns + "/formation/velocity", Inbox::Kind::State,
+                              claim_of(leader_ns));
 }
 
 void DdsLink::subscribe_cmd_vel(const std::string& ns) {
-  std::string name = "rt/" + ns + "/cmd_vel";
-  impl_->cmd_topic = dds_create_topic(impl_->participant, &geometry_msgs_msg_dds__Twist__desc,
-                                      name.c_str(), nullptr, nullptr);
-  check(impl_->cmd_topic, "create cmd_vel topic");
-  dds_qos_t* q = dds_create_qos();
-  dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
-  dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
-  // A few samples deep: every sample of a period is checked (and a bad one counted), the
-  // newest valid one is used.
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 8);
-  impl_->cmd_reader = dds_create_reader(impl_->participant, impl_->cmd_topic, q, nullptr);
-  dds_delete_qos(q);
-  check(impl_->cmd_reader, "create cmd_vel reader");
+  // Any writer may be the operator (a ROS 2 teleop carries no claim); the first one holds.
+  impl_->cmd_vel.open(impl_->participant, &geometry_msgs_msg_dds__Twist__desc,
+                      "rt/" + ns + "/cmd_vel", Inbox::Kind::Command, "");
 }
 
 bool DdsLink::publish(const formation::Twist2& t, double now) {
@@ -104,7 +272,7 @@ bool DdsLink::publish(const formation::Twist2& t, double now) {
   m.header.frame_id = const_cast<char*>(impl_->frame_id.c_str());
   m.twist.linear.x = t.v;
   m.twist.angular.z = t.omega;
-  if (dds_write(impl_->velocity_writer, &m) < 0) return false;
+  if (!impl_->velocity.write(&m)) return false;
   last_published_ = t;
   last_publish_time_ = now;
   published_once_ = true;
@@ -121,52 +289,43 @@ bool DdsLink::accept(double v, double omega, const double* others, int n) {
 }
 
 bool DdsLink::take_leader_velocity(formation::Twist2& out) {
-  if (impl_->leader_reader <= 0) return false;
-  constexpr int kMax = 8;
-  void* samples[kMax] = {nullptr};
-  dds_sample_info_t infos[kMax];
   bool got = false;
-  for (;;) {
-    dds_return_t n = dds_take(impl_->leader_reader, samples, infos, kMax, kMax);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i) {
-      if (!infos[i].valid_data) continue;
-      const auto* m = static_cast<const geometry_msgs_msg_dds__TwistStamped_*>(samples[i]);
-      const auto& tw = m->twist;
-      const double others[4] = {tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y};
-      if (!accept(tw.linear.x, tw.angular.z, others, 4)) continue;
-      out.v = tw.linear.x;
-      out.omega = tw.angular.z;
-      got = true;
-      ++counters_.received;
+  const double now = realtime_now();
+  impl_->leader_velocity.take(counters_, [&](const void* s, double& newest) {
+    const auto* m = static_cast<const geometry_msgs_msg_dds__TwistStamped_*>(s);
+    const auto& st = m->header.stamp;
+    if (check_stamp(st.sec, st.nanosec, now, cfg_.lifespan, cfg_.max_stamp_skew, newest) !=
+        StampCheck::Ok) {
+      ++counters_.stamp_rejected;
+      return;
     }
-    dds_return_loan(impl_->leader_reader, samples, n);
-    if (n < kMax) break;
-  }
+    const auto& tw = m->twist;
+    const double others[4] = {tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y};
+    if (!accept(tw.linear.x, tw.angular.z, others, 4)) return;
+    newest = stamp_seconds(st.sec, st.nanosec);
+    out.v = tw.linear.x;
+    out.omega = tw.angular.z;
+    got = true;
+    ++counters_.received;
+  });
   return got;
 }
 
 bool DdsLink::take_cmd_vel(formation::Twist2& out) {
-  if (impl_->cmd_reader <= 0) return false;
-  constexpr int kMax = 8;
-  void* samples[kMax] = {nullptr};
-  dds_sample_info_t infos[kMax];
   bool got = false;
-  for (;;) {
-    dds_return_t n = dds_take(impl_->cmd_reader, samples, infos, kMax, kMax);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i) {
-      if (!infos[i].valid_data) continue;
-      const auto* m = static_cast<const geometry_msgs_msg_dds__Twist_*>(samples[i]);
-      const double others[4] = {m->linear.y, m->linear.z, m->angular.x, m->angular.y};
-      if (!accept(m->linear.x, m->angular.z, others, 4)) continue;
-      out.v = m->linear.x;
-      out.omega = m->angular.z;
-      got = true;
-      ++counters_.received;
-    }
-    dds_return_loan(impl_->cmd_reader, samples, n);
-    if (n < kMax) break;
+  impl_->cmd_vel.take(counters_, [&](const void* s, double&) {
+    const auto* m = static_cast<const geometry_msgs_msg_dds__Twist_*>(s);
+    const double others[4] = {m->linear.y, m->linear.z, m->angular.x, m->angular.y};
+    if (!accept(m->linear.x, m->angular.z, others, 4)) return;
+    out.v = m->linear.x;
+    out.omega = m->angular.z;
+    got = true;
+    ++counters_.received;
+  });
+  if (impl_->cmd_vel.is_open()) {
+    uint64_t lost = 0;
+    (void)impl_->cmd_vel.alive(lost);  // the operator's loss frees the seat; counted
+    counters_.liveliness_lost += lost;
   }
   return got;
 }
@@ -177,13 +336,8 @@ const DdsCounters& DdsLink::counters() const noexcept {
 }
 
 bool DdsLink::leader_alive() {
-  if (impl_->leader_reader <= 0) return true;
-  dds_liveliness_changed_status_t st{};
-  if (dds_get_liveliness_changed_status(impl_->leader_reader, &st) < 0) return alive_;
-  if (st.alive_count > 0) had_writer_ = true;
-  bool alive = !had_writer_ || st.alive_count > 0;
-  if (alive_ && !alive) ++counters_.liveliness_lost;
-  alive_ = alive;
+  if (!impl_->leader_velocity.is_open()) return true;
+  alive_ = impl_->leader_velocity.alive(counters_.liveliness_lost);
   return alive_;
 }
 

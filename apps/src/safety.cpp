@@ -22,6 +22,33 @@ const char* to_string(SafetyMode m) noexcept {
   return "?";
 }
 
+const char* to_string(StampCheck c) noexcept {
+  switch (c) {
+    case StampCheck::Ok: return "ok";
+    case StampCheck::Zero: return "zero";
+    case StampCheck::BadNanosec: return "bad_nanosec";
+    case StampCheck::Future: return "future";
+    case StampCheck::TooOld: return "too_old";
+    case StampCheck::Reordered: return "reordered";
+  }
+  return "?";
+}
+
+double stamp_seconds(int32_t sec, uint32_t nanosec) noexcept {
+  return static_cast<double>(sec) + 1e-9 * static_cast<double>(nanosec);
+}
+
+StampCheck check_stamp(int32_t sec, uint32_t nanosec, double now, double max_age, double skew,
+                       double newest) noexcept {
+  if (sec == 0 && nanosec == 0) return StampCheck::Zero;
+  if (nanosec >= 1000000000u) return StampCheck::BadNanosec;
+  const double t = stamp_seconds(sec, nanosec);
+  if (t > now + skew) return StampCheck::Future;
+  if (t < now - max_age - skew) return StampCheck::TooOld;
+  if (newest >= 0.0 && t < newest) return StampCheck::Reordered;
+  return StampCheck::Ok;
+}
+
 bool is_stopping(SafetyMode m) noexcept {
   return m != SafetyMode::Ok && m != SafetyMode::Coasting;
 }

@@ -120,3 +120,28 @@ TEST(Safety, GateNeverPassesNonFiniteOrOutOfRange) {
     last = c;
   }
 }
+
+// header.stamp against the robot's clock: the outside probe's sec 0 and 2^31-1 were both
+// taken as fresh; now only stamps within the lifespan and the skew tolerance pass.
+TEST(Safety, StampsOutsideTheWindowAreRefused) {
+  using robot::StampCheck;
+  const double now = 1.8e9 + 0.25, max_age = 2.0, skew = 0.5;
+  auto check = [&](int32_t sec, uint32_t ns, double newest = -1.0) {
+    return robot::check_stamp(sec, ns, now, max_age, skew, newest);
+  };
+  EXPECT_EQ(check(1800000000, 0), StampCheck::Ok);                   // 0.25 s old
+  EXPECT_EQ(check(1800000000, 700000000), StampCheck::Ok);           // 0.45 s ahead
+  EXPECT_EQ(check(0, 0), StampCheck::Zero);
+  EXPECT_EQ(check(0, 1), StampCheck::TooOld);
+  EXPECT_EQ(check(2147483647, 0), StampCheck::Future);
+  EXPECT_EQ(check(2147483647, 999999999), StampCheck::Future);
+  EXPECT_EQ(check(1800000000, 1000000000), StampCheck::BadNanosec);
+  EXPECT_EQ(check(1800000001, 0), StampCheck::Future);               // 0.75 s ahead
+  EXPECT_EQ(check(1799999997, 800000000), StampCheck::Ok);           // 2.45 s old: within
+  EXPECT_EQ(check(1799999997, 700000000), StampCheck::TooOld);       // 2.55 s old
+  EXPECT_EQ(check(-5, 0), StampCheck::TooOld);
+  // Older than what that writer already sent: a replay of a recorded sample.
+  EXPECT_EQ(check(1800000000, 0, 1800000000.1), StampCheck::Reordered);
+  EXPECT_EQ(check(1800000000, 100000000, 1800000000.1), StampCheck::Ok);  // equal: a republish
+  EXPECT_STREQ(robot::to_string(StampCheck::Future), "future");
+}

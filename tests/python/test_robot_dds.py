@@ -150,3 +150,135 @@ def test_cmd_vel_drives_a_leader_and_bad_samples_are_dropped(tmp_path, participa
                for e in events[2:])
     # What the robot did is on its velocity topic too.
     assert any(abs(s.twist.linear.x - 0.2) < 1e-9 for s in seen)
+
+
+# --- Writer identity, stamps and liveliness per writer (issue 22) ---
+
+def test_a_second_cmd_vel_writer_cannot_override_the_operator(tmp_path, participant):
+    """The first cmd_vel writer is the operator until it goes: a second writer's samples
+    (here at v_max and omega_max) are refused, also while the operator commands a stop."""
+    dp, xml = participant
+    cfg = write_config(tmp_path / "leader.yaml", dds_leader(
+        tmp_path, xml, leader={"source": "cmd_vel"}, safety={"cmd_vel_timeout_s": 0.5}))
+    topic = Topic(dp, "rt/robot1/cmd_vel", Twist_)
+    qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    operator = DataWriter(dp, topic, qos=qos)
+    intruder_dp = DomainParticipant(dds_domain())
+    intruder = DataWriter(intruder_dp, Topic(intruder_dp, "rt/robot1/cmd_vel", Twist_), qos=qos)
+    log = tmp_path / "robot.jsonl"
+
+    def last():
+        periods = read_log(log)[0] if log.exists() else []
+        return periods[-1] if periods else None
+
+    def send(w, v, omega):
+        w.write(Twist_(linear=Vector3_(x=v), angular=Vector3_(z=omega)))
+
+    with Robot(cfg, "--dry-run") as robot:
+        assert wait_for(lambda: send(operator, 0.2, 0.0) or (
+            last() and abs(last()["cmd"]["v"] - 0.2) < 1e-9), 15.0), robot.stderr
+        # The operator stops; the intruder keeps asking for full speed.
+        for _ in range(40):
+            send(operator, 0.0, 0.0)
+            send(intruder, 0.5, 1.0)
+            time.sleep(0.05)
+        p = last()
+        rc = robot.stop()
+    assert rc == 0, robot.stderr
+    periods, _ = read_log(log)
+    assert p["cmd"]["v"] == 0.0 and p["cmd"]["omega"] == 0.0, p["cmd"]
+    assert max(q["cmd"]["v"] for q in periods) <= 0.2 + 1e-9
+    assert max(abs(q["cmd"]["omega"]) for q in periods) < 1e-9
+    assert periods[-1]["dds"]["n_foreign"] >= 30, periods[-1]["dds"]
+
+
+def blank_camera(tmp_path):
+    import cv2
+    import numpy as np
+    cv2.imwrite(str(tmp_path / "blank.png"), np.full((480, 640, 3), 128, np.uint8))
+    info = tmp_path / "camera.yaml"
+    info.write_text("""image_width: 640
+image_height: 480
+camera_name: test
+camera_matrix: {rows: 3, cols: 3, data: [525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1]}
+distortion_model: plumb_bob
+distortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}
+""")
+    return {"name": "front", "source": str(tmp_path / "blank.png"), "camera_info": str(info),
+            "mount": {"x_m": 0.1, "y_m": 0.0, "yaw_deg": 0.0}}
+
+
+def follower_cfg(tmp_path, xml, **comm):
+    from robot_helpers import EXAMPLE_CONFIG_DIR
+    cfg = leader_config(tmp_path, communication={
+        "enabled": True, "domain": dds_domain(), "cyclone_config": str(xml),
+        "liveliness_lease_s": 1.0, **comm}, log={"path": str(tmp_path / "follower.jsonl"),
+                                                 "flush_interval_s": 0.2})
+    cfg["robot"] = {"id": 2, "role": "follower", "period_s": 0.05}
+    del cfg["leader"]
+    cfg["follower"] = {"leader_id": 1, "slot": {"l_m": 0.8, "phi_deg": 180},
+                       "mark_spec": str(EXAMPLE_CONFIG_DIR / "mark.json")}
+    cfg["cameras"] = [blank_camera(tmp_path)]
+    return write_config(tmp_path / "follower.yaml", cfg)
+
+
+def stamped(v, sec, nanosec=0):
+    from ros2_types import Header_, Time_
+    return TwistStamped_(header=Header_(stamp=Time_(sec=sec, nanosec=nanosec)),
+                         twist=Twist_(linear=Vector3_(x=v)))
+
+
+def test_follower_takes_the_leaders_writer_only_and_checks_stamps(tmp_path, participant):
+    """A writer on the leader's topic without the leader's claim is refused (a fake leader
+    velocity is not followed), the leader's stamps must be within the window (sec 0 and
+    2^31-1 are refused), and when the leader's writer dies another writer on the topic does
+    not keep it alive: liveliness_lost within about the lease."""
+    dp, xml = participant
+    log = tmp_path / "follower.jsonl"
+    topic = Topic(dp, "rt/robot1/formation/velocity", TwistStamped_)
+    lease = Policy.Liveliness.Automatic(duration(seconds=1))
+    fake = DataWriter(dp, topic, qos=Qos(*VELOCITY_QOS, lease))  # no claim in user_data
+    claim_dp = DomainParticipant(dds_domain())
+    leader = DataWriter(claim_dp, Topic(claim_dp, "rt/robot1/formation/velocity", TwistStamped_),
+                        qos=Qos(*VELOCITY_QOS, lease, Policy.Userdata(data=b"formation:ns=robot1")))
+
+    def last():
+        periods = read_log(log)[0] if log.exists() else []
+        return periods[-1] if periods else None
+
+    with Robot(follower_cfg(tmp_path, xml), "--dry-run") as robot:
+        assert wait_for(lambda: last() is not None, 15.0), robot.stderr
+        now = int(time.time())
+        # The fake first: refused, however fresh its stamp.
+        wait_for(lambda: fake.write(stamped(0.45, now)) or (
+            last()["dds"].get("n_foreign", 0) >= 3), 10.0)
+        assert last()["leader"]["v"] != 0.45, last()["leader"]
+        assert last()["dds"]["n_foreign"] >= 3, last()["dds"]
+        # The leader's writer: bad stamps refused, a good one taken.
+        for sec in (0, 2**31 - 1, now - 3600):
+            leader.write(stamped(0.3, sec))
+            time.sleep(0.15)
+        assert wait_for(lambda: last()["dds"]["n_stamp_rejected"] >= 3, 5.0), last()["dds"]
+        assert last()["dds"]["n_received"] == 0
+        assert wait_for(lambda: leader.write(stamped(0.2, int(time.time()))) or (
+            last()["leader"]["v"] == 0.2), 5.0), last()
+        assert last()["leader"]["alive"]
+        # The leader's writer goes (its participant deleted, as by a crash); the fake keeps
+        # writing: the follower must see the leader lost.
+        claim_dp = leader = None
+        import gc
+        gc.collect()
+        t0 = time.monotonic()
+        assert wait_for(lambda: fake.write(stamped(0.45, int(time.time()))) or (
+            not last()["leader"]["alive"]), 5.0), last()
+        lost_after = time.monotonic() - t0
+        time.sleep(0.5)
+        fake.write(stamped(0.45, int(time.time())))
+        p = last()
+        rc = robot.stop()
+    assert rc == 0, robot.stderr
+    periods, _ = read_log(log)
+    assert all(q["leader"]["v"] != 0.45 for q in periods)  # never followed the fake
+    assert not p["leader"]["alive"] and p["mode"] != "ok"
+    assert p["dds"]["n_liveliness_lost"] >= 1
+    assert lost_after < 4.0

@@ -106,6 +106,23 @@ struct CommConfig {
   double liveliness_lease = 1.0;     //!< [s] automatic liveliness lease
   double max_incoming_v = 3.0;       //!< [m/s] incoming |v| beyond this is dropped
   double max_incoming_omega = 6.0;   //!< [rad/s] incoming |omega| beyond this is dropped
+  // --- H3 (DDS): stamps and DDS Security (docs/deployment.md, "DDS security") ---
+  //! [s] tolerance between the robots' clocks: an incoming header.stamp more than this
+  //! ahead of CLOCK_REALTIME, or older than lifespan_s plus this, is dropped.
+  double max_stamp_skew = 0.5;
+  //! DDS Security (communication.security.*): authentication, access control, encryption.
+  //! Files as `formation security init` writes them; all paths absolute after loading.
+  struct Security {
+    bool enabled = false;
+    std::string identity_ca;           //!< CA certificate (PEM) that signed every identity
+    std::string identity_certificate;  //!< this robot's certificate (PEM)
+    std::string private_key;           //!< this robot's private key (PEM)
+    std::string permissions_ca;        //!< CA certificate that signed governance/permissions
+    std::string governance;            //!< signed governance document (S/MIME, .p7s)
+    std::string permissions;           //!< this robot's signed permissions (S/MIME, .p7s)
+    std::string plugin_dir;            //!< where libdds_security_{auth,ac,crypto}.so are
+  } security;
+  // --- end H3 ---
 };
 
 struct LogConfig {

@@ -5,11 +5,18 @@
 //!    rt/<ns>/formation/velocity: reliable, transient-local, keep-last 1, automatic
 //!    liveliness, a lifespan; written only when it changed beyond a threshold, or when
 //!    republish_interval_s has passed (so that a late joiner within the lifespan gets it);
-//!  - a follower reads its leader's velocity topic and watches the writer's liveliness;
-//!  - a leader in cmd_vel mode reads geometry_msgs/msg/Twist on rt/<ns>/cmd_vel
-//!    (best effort, so that it matches both reliable and best-effort publishers).
-//! Incoming samples that are non-finite or beyond communication.max_incoming_* are dropped
-//! and counted. Nothing here blocks: take() is called once per control period.
+//!    its writer's user_data says `formation:ns=<ns>`;
+//!  - a follower reads its leader's velocity topic, from ONE writer: the first whose
+//!    user_data names the leader's namespace, until that writer loses liveliness or goes;
+//!    header.stamp must be within communication.max_stamp_skew_s of the robot's clock;
+//!  - a leader in cmd_vel mode reads geometry_msgs/msg/Twist on rt/<ns>/cmd_vel (best
+//!    effort, so that it matches both reliable and best-effort publishers), from ONE
+//!    operator: the first writer, until it loses liveliness or goes.
+//! Samples from any other writer are dropped and counted (`foreign`); so are samples that
+//! are non-finite or beyond communication.max_incoming_*, or carry a stamp outside the
+//! window (`dropped`, `stamp_rejected`). Without DDS Security this identifies writers, it
+//! does not authenticate them (docs/deployment.md, "DDS security"). Nothing here blocks:
+//! take() is called once per control period.
 
 #include <cstdint>
 #include <memory>
@@ -25,7 +32,9 @@ struct DdsCounters {
   uint64_t published = 0;       //!< velocity samples written
   uint64_t received = 0;        //!< valid samples taken (velocity or cmd_vel)
   uint64_t dropped = 0;         //!< incoming samples rejected (non-finite / out of range)
-  uint64_t liveliness_lost = 0; //!< times the leader's writer lost liveliness
+  uint64_t stamp_rejected = 0;  //!< incoming samples whose header.stamp is outside the window
+  uint64_t foreign = 0;         //!< samples from a writer other than the accepted one
+  uint64_t liveliness_lost = 0; //!< times the accepted writer (leader, operator) was lost
   //! XTypes type lookup replies dropped unread (dds_type_lookup_guard.c): each is a peer's
   //! type that this process never asked for and must not parse.
   uint64_t type_replies_dropped = 0;
@@ -33,16 +42,17 @@ struct DdsCounters {
 
 class DdsLink {
  public:
-  //! Creates the participant on cfg.domain (CYCLONEDDS_URI from cfg.cyclone_config) and
-  //! the velocity writer on rt/<ns>/formation/velocity. Throws std::runtime_error.
+  //! Creates the participant on cfg.domain (CYCLONEDDS_URI from cfg.cyclone_config; DDS
+  //! Security from cfg.security) and the velocity writer on rt/<ns>/formation/velocity.
+  //! Throws std::runtime_error.
   DdsLink(const CommConfig& cfg, const std::string& ns);
   ~DdsLink();
   DdsLink(const DdsLink&) = delete;
   DdsLink& operator=(const DdsLink&) = delete;
 
-  //! Follower: reads rt/<leader_ns>/formation/velocity.
+  //! Follower: reads rt/<leader_ns>/formation/velocity from the leader's own writer.
   void subscribe_leader_velocity(const std::string& leader_ns);
-  //! Leader: reads rt/<ns>/cmd_vel.
+  //! Leader: reads rt/<ns>/cmd_vel from one operator.
   void subscribe_cmd_vel(const std::string& ns);
 
   //! Publishes `t` if it differs from the last published by more than the thresholds, or
@@ -51,8 +61,9 @@ class DdsLink {
   //! Takes every waiting sample; true and `out` = the newest valid one if there was any.
   bool take_leader_velocity(formation::Twist2& out);
   bool take_cmd_vel(formation::Twist2& out);
-  //! False once every writer of the leader's topic has lost liveliness (after having had
-  //! one); true before any writer was seen (staleness covers that case).
+  //! False once the accepted writer of the leader's topic was lost (liveliness or gone),
+  //! until the leader's writer is accepted again; true before any was (staleness covers
+  //! that case). Another writer on the topic does not keep it true.
   bool leader_alive();
 
   const DdsCounters& counters() const noexcept;
@@ -68,7 +79,6 @@ class DdsLink {
   formation::Twist2 last_published_;
   double last_publish_time_ = -1e9;
   bool published_once_ = false;
-  bool had_writer_ = false;
   bool alive_ = true;
 };
 

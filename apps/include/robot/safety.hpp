@@ -3,6 +3,8 @@
 //! The safety state machine and the command gate. Pure: time is an argument (a fake
 //! clock in tests), nothing here touches a device.
 
+#include <cstdint>
+
 #include <formation/types.hpp>
 
 #include "robot/config.hpp"
@@ -23,6 +25,27 @@ enum class SafetyMode {
 const char* to_string(SafetyMode m) noexcept;
 //! True for the modes that ramp the command to zero instead of following.
 bool is_stopping(SafetyMode m) noexcept;
+
+//! The verdict on an incoming header.stamp (builtin_interfaces/Time).
+enum class StampCheck {
+  Ok = 0,
+  Zero = 1,        //!< sec 0 and nanosec 0: the writer never set it
+  BadNanosec = 2,  //!< nanosec >= 1e9: not a time
+  Future = 3,      //!< more than the skew tolerance ahead of the robot's clock
+  TooOld = 4,      //!< older than the sample's lifespan plus the skew tolerance
+  Reordered = 5,   //!< older than the newest stamp already taken from that writer (a replay)
+};
+const char* to_string(StampCheck c) noexcept;
+
+//! Checks `sec`/`nanosec` against the robot's CLOCK_REALTIME `now` [s]: accepted within
+//! [now - max_age - skew, now + skew] and not before `newest` [s] (the newest stamp taken
+//! from the same writer; negative: none). `max_age` [s] is the writer's lifespan (a late
+//! joiner's sample may be that old); `skew` [s] bounds the clock difference between the
+//! robots (communication.max_stamp_skew_s). So sec 0 and 2^31-1 are refused at any date.
+StampCheck check_stamp(int32_t sec, uint32_t nanosec, double now, double max_age, double skew,
+                       double newest) noexcept;
+//! The stamp in [s] since the epoch.
+double stamp_seconds(int32_t sec, uint32_t nanosec) noexcept;
 
 //! What the loop observed this period.
 struct SafetyInputs {
