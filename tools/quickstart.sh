@@ -18,7 +18,8 @@ say() { printf '\n== %s\n' "$*"; }
 # 1. System packages (Debian names). Only missing ones are installed.
 apt_pkgs=(build-essential pkg-config python3-venv python3-dev
           libeigen3-dev libopencv-dev libgtest-dev libyaml-cpp-dev
-          cyclonedds-dev cyclonedds-tools)
+          cyclonedds-dev cyclonedds-tools
+          openssl iproute2)  # formation security init; the DDS tests' network namespaces
 missing=()
 for p in "${apt_pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "formation.sim.cli",
     "formation.mark.cli",
     "formation.camera_cli",
+    "formation.security",  # DDS Security files for a team (H3)
 ]
 
 
