@@ -94,10 +94,13 @@ class LogFile {
 void check_resources(const RobotConfig& cfg) {
   (void)make_driver(cfg.drive);  // names the key for an unknown driver, even for a dry run
   formation::FormationController ctrl(cfg.controller);
+  check_log_path(cfg.log.path);  // H2: what the run would find only when it opens them
   if (cfg.role == Role::Follower)
-    for (std::size_t i = 0; i < cfg.cameras.size(); ++i)
+    for (std::size_t i = 0; i < cfg.cameras.size(); ++i) {
       (void)make_mark_finder(cfg.cameras[i].camera_info, cfg.mark_spec,
                              "cameras[" + std::to_string(i) + "]", cfg.cameras[i].mount.pitch);
+      check_frame_source(cfg.cameras[i], static_cast<int>(i));
+    }
 }
 
 int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {

@@ -6,8 +6,20 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <vector>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <formation/geometry.hpp>
+#include <formation/text_file.hpp>
+#include <yaml-cpp/depthguard.h>
 
 namespace robot {
 
@@ -197,9 +209,220 @@ std::string resolve(const std::string& base, const std::string& p) {
   return base + "/" + p;
 }
 
-bool file_exists(const std::string& p) {
-  std::ifstream f(p);
-  return f.good();
+//! Empty if `p` is a regular file this process may read, else why not. stat() only: an
+//! ifstream on a FIFO waited for a writer forever.
+std::string regular_file_problem(const std::string& p) {
+  struct stat st {};
+  if (::stat(p.c_str(), &st) != 0) return errno == ENOENT ? "file not found" : std::strerror(errno);
+  if (S_ISDIR(st.st_mode)) return "is a directory, not a file";
+  if (!S_ISREG(st.st_mode)) return "is a device, FIFO or socket, not a regular file";
+  if (::access(p.c_str(), R_OK) != 0) return std::string("cannot read: ") + std::strerror(errno);
+  return "";
+}
+
+bool file_exists(const std::string& p) { return regular_file_problem(p).empty(); }
+
+void require_file(const std::string& key, const std::string& p) {
+  const std::string problem = regular_file_problem(p);
+  if (!problem.empty()) throw ConfigError(key, p, problem);
+}
+
+//! A value as an error shows it: printable, and short (a 65,600-character namespace).
+std::string shown(const std::string& v) {
+  constexpr std::size_t kShown = 60;
+  std::string out;
+  for (std::size_t i = 0; i < v.size() && i < kShown; ++i) {
+    const unsigned char ch = static_cast<unsigned char>(v[i]);
+    if (ch >= 0x20 && ch < 0x7f) {
+      out += static_cast<char>(ch);
+    } else {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\x%02X", ch);
+      out += b;
+    }
+  }
+  if (v.size() > kShown) out += "... (" + std::to_string(v.size()) + " characters)";
+  return v.empty() ? "\"\"" : out;
+}
+
+// RTPS limits a topic name to 256 characters with its terminator (ROS 2 design, "Topic and
+// Service name mapping to DDS"); the longest topic is rt/<ns>/formation/velocity.
+constexpr std::size_t kMaxDdsTopicChars = 255;
+constexpr std::size_t kMaxNamespaceChars =
+    kMaxDdsTopicChars - std::char_traits<char>::length("rt/") -
+    std::char_traits<char>::length("/formation/velocity");
+
+//! A ROS 2 namespace as DDS topics carry it: tokens of [A-Za-z0-9_], not starting with a
+//! digit, joined by single '/', no "__" (reserved), no leading or trailing '/'.
+void check_ros_namespace(const std::string& key, const std::string& v) {
+  const auto bad = [&](const std::string& why) { throw ConfigError(key, shown(v), why); };
+  if (v.empty()) bad("must not be empty");
+  if (v.size() > kMaxNamespaceChars)
+    bad("must be at most " + std::to_string(kMaxNamespaceChars) +
+        " characters (DDS topic names end at " + std::to_string(kMaxDdsTopicChars) + ")");
+  for (unsigned char ch : v)
+    if (!(std::isalnum(ch) && ch < 0x80) && ch != '_' && ch != '/') {
+      char b[8];
+      std::snprintf(b, sizeof b, ch >= 0x20 && ch < 0x7f ? "'%c'" : "0x%02X", ch);
+      bad(std::string("character ") + b +
+          " is not allowed: ROS 2 names take ASCII letters, digits, '_' and '/'");
+    }
+  if (v.front() == '/' || v.back() == '/') bad("must not start or end with '/'");
+  std::size_t start = 0;
+  while (start <= v.size()) {
+    const std::size_t end = std::min(v.find('/', start), v.size());
+    const std::string token = v.substr(start, end - start);
+    if (token.empty()) bad("must not contain \"//\"");
+    if (std::isdigit(static_cast<unsigned char>(token[0])))
+      bad("\"" + shown(token) + "\": a name token must not start with a digit");
+    start = end + 1;
+  }
+  if (v.find("__") != std::string::npos) bad("must not contain \"__\" (reserved by ROS 2)");
+}
+
+//! An image pattern's number field: only `%d` or `%0Nd` / `%Nd` (N < 10), once, and no
+//! other '%'. The pattern was passed to snprintf as its format: `%s` or `%n` crashed.
+void check_image_pattern(const std::string& key, const std::string& p) {
+  const std::size_t pc = p.find('%');
+  if (pc == std::string::npos) return;
+  std::size_t i = pc + 1;
+  if (i < p.size() && p[i] == '0') ++i;
+  if (i < p.size() && p[i] >= '1' && p[i] <= '9') ++i;
+  if (i >= p.size() || p[i] != 'd' || p.find('%', i) != std::string::npos)
+    throw ConfigError(key, p,
+                      "an image pattern takes one number field, %d or %0Nd (frames/img_%04d.png), "
+                      "or a glob (frames/*.png); no other '%'");
+}
+
+//! Empty when `t` is a well-formed XML document whose root element is `root`, else the
+//! problem. Enough to tell a Cyclone DDS config from an empty file, a directory listing or
+//! a fragment (Cyclone then ran on its defaults: every interface, multicast); Cyclone's
+//! own parser checks the elements.
+std::string xml_problem(const std::string& t, const std::string& root) {
+  std::size_t i = 0, line = 1;
+  const auto advance = [&](std::size_t to) {
+    for (; i < to && i < t.size(); ++i)
+      if (t[i] == '\n') ++line;
+  };
+  const auto at = [&](const char* s) { return t.compare(i, std::strlen(s), s) == 0; };
+  const auto where = [&] { return " (line " + std::to_string(line) + ")"; };
+  const auto skip_past = [&](const char* end) {
+    const std::size_t p = t.find(end, i);
+    if (p == std::string::npos) return false;
+    advance(p + std::strlen(end));
+    return true;
+  };
+  const auto space = [&] { return i < t.size() && std::isspace(static_cast<unsigned char>(t[i])); };
+  const auto name_end = [&] {
+    while (i < t.size() && !std::isspace(static_cast<unsigned char>(t[i])) && t[i] != '>' &&
+           t[i] != '/' && t[i] != '<')
+      advance(i + 1);
+  };
+  if (at("\xEF\xBB\xBF")) i = 3;  // UTF-8 byte order mark
+  std::vector<std::string> open;
+  std::string first;
+  bool closed_root = false;
+  while (true) {
+    if (open.empty())
+      while (space()) advance(i + 1);
+    if (i >= t.size()) break;
+    if (t[i] != '<') {
+      if (open.empty()) return "text outside the root element" + where();
+      const std::size_t p = t.find('<', i);
+      advance(p == std::string::npos ? t.size() : p);
+      continue;
+    }
+    if (at("<!--")) {
+      if (!skip_past("-->")) return "a comment is never closed" + where();
+    } else if (at("<?")) {
+      if (!skip_past("?>")) return "a <?...?> is never closed" + where();
+    } else if (at("<![CDATA[")) {
+      if (open.empty()) return "CDATA outside the root element" + where();
+      if (!skip_past("]]>")) return "a CDATA section is never closed" + where();
+    } else if (at("<!")) {
+      return "a DOCTYPE or other declaration is not allowed" + where();
+    } else if (at("</")) {
+      advance(i + 2);
+      const std::size_t s = i;
+      name_end();
+      const std::string name = t.substr(s, i - s);
+      while (space()) advance(i + 1);
+      if (i >= t.size() || t[i] != '>') return "a malformed end tag </" + name + where();
+      advance(i + 1);
+      if (open.empty() || open.back() != name)
+        return "</" + name + "> closes " + (open.empty() ? "nothing" : "<" + open.back() + ">") + where();
+      open.pop_back();
+      closed_root = open.empty();
+    } else {
+      if (closed_root && open.empty()) return "a second root element" + where();
+      advance(i + 1);
+      const std::size_t s = i;
+      name_end();
+      const std::string name = t.substr(s, i - s);
+      if (name.empty()) return "a malformed tag" + where();
+      bool self_closing = false;
+      while (true) {
+        if (i >= t.size()) return "<" + name + " is never closed" + where();
+        const char c = t[i];
+        if (c == '"' || c == '\'') {
+          const std::size_t p = t.find(c, i + 1);
+          if (p == std::string::npos) return "an attribute value is never closed" + where();
+          advance(p + 1);
+        } else if (c == '<') {
+          return "'<' inside the tag <" + name + where();
+        } else if (c == '>') {
+          advance(i + 1);
+          break;
+        } else if (c == '/' && i + 1 < t.size() && t[i + 1] == '>') {
+          self_closing = true;
+          advance(i + 2);
+          break;
+        } else {
+          advance(i + 1);
+        }
+      }
+      if (first.empty()) first = name;
+      if (self_closing) {
+        closed_root = closed_root || open.empty();
+      } else {
+        open.push_back(name);
+        if (open.size() > static_cast<std::size_t>(formation::kMaxNestingDepth))
+          return "elements nested too deep" + where();
+      }
+    }
+  }
+  if (!open.empty()) return "<" + open.back() + "> is never closed";
+  if (first.empty()) return "has no XML element (an empty file?)";
+  if (first != root) return "the root element is <" + first + ">, not <" + root + ">";
+  return "";
+}
+
+//! Every mapping of the file says each key once: yaml-cpp keeps both copies and reads the
+//! first, PyYAML (the simulator) the last, so a duplicate meant two different robots.
+//! `budget` bounds the walk (aliases can make a small file a huge tree).
+void check_unique_keys(const YAML::Node& n, const std::string& where, long& budget) {
+  constexpr long kMaxNodes = 200000;
+  if (--budget < 0)
+    throw ConfigError("(file)", "", "has more than " + std::to_string(kMaxNodes) +
+                                        " nodes (aliases counted each time they are used)");
+  if (n.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& kv : n) {
+      if (!kv.first.IsScalar())
+        throw ConfigError(where.empty() ? "(top level)" : where, show(kv.first),
+                          "keys must be plain names");
+      const std::string k = kv.first.Scalar();
+      const std::string key = join(where, k);
+      if (!seen.insert(k).second)
+        throw ConfigError(key, show(kv.second),
+                          "given twice in one mapping (again on line " +
+                              std::to_string(kv.first.Mark().line + 1) + "): say each key once");
+      check_unique_keys(kv.second, key, budget);
+    }
+  } else if (n.IsSequence()) {
+    for (std::size_t i = 0; i < n.size(); ++i)
+      check_unique_keys(n[i], where + "[" + std::to_string(i) + "]", budget);
+  }
 }
 
 }  // namespace
@@ -208,10 +431,15 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
+  } catch (const YAML::DeepRecursion& e) {  // yaml-cpp 0.7 stops at 500 levels
+    throw ConfigError("(file)", "line " + std::to_string(e.mark.line + 1),
+                      "nested more than " + std::to_string(e.depth() - 1) + " levels deep");
   } catch (const YAML::ParserException& e) {
     throw ConfigError("(file)", "line " + std::to_string(e.mark.line + 1), e.msg);
   }
   if (!root.IsDefined() || root.IsNull()) throw ConfigError("(file)", "", "is empty");
+  long node_budget = 200000;
+  check_unique_keys(root, "", node_budget);
   RobotConfig c;
   Section top(root, "");
 
@@ -221,8 +449,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     if (!r.has("id")) throw ConfigError("robot.id", "", "is required");
     c.id = r.integer("id", 0, 0, 255);  // mark IDs: 0..255
     c.ns = r.string("namespace", "robot" + std::to_string(c.id));
-    if (c.ns.empty() || c.ns.find_first_of(" /\t") != std::string::npos)
-      throw ConfigError("robot.namespace", c.ns, "must be a non-empty name without '/' or spaces");
+    check_ros_namespace("robot.namespace", c.ns);
     if (!r.has("role")) throw ConfigError("robot.role", "", "is required (leader or follower)");
     c.role = r.choice("role", "follower", {"leader", "follower"}) == "leader" ? Role::Leader
                                                                                : Role::Follower;
@@ -283,6 +510,10 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
         throw ConfigError("follower.leader_id", std::to_string(c.leader_id),
                           "must differ from robot.id");
       c.leader_ns = f.string("leader_namespace", "robot" + std::to_string(c.leader_id));
+      check_ros_namespace("follower.leader_namespace", c.leader_ns);
+      if (c.leader_ns == c.ns)
+        throw ConfigError("follower.leader_namespace", c.leader_ns,
+                          "is this robot's own namespace (robot.namespace): it would follow itself");
       Section s = f.sub("slot");
       if (!f.has("slot")) throw ConfigError("follower.slot", "", "is required (l_m, phi_deg)");
       c.slot.l = s.required_number("l_m", 0.0, 100.0, true);
@@ -337,10 +568,11 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
         cam.name = s.string("name", "cam" + std::to_string(i));
         if (!s.has("source")) throw ConfigError(p + ".source", "", "is required");
         cam.source = resolve(base_dir, s.string("source", ""));
+        if (cam.source.empty()) throw ConfigError(p + ".source", "", "must name a device, file or pattern");
+        check_image_pattern(p + ".source", cam.source);
         if (!s.has("camera_info")) throw ConfigError(p + ".camera_info", "", "is required");
         cam.camera_info = resolve(base_dir, s.string("camera_info", ""));
-        if (!file_exists(cam.camera_info))
-          throw ConfigError(p + ".camera_info", cam.camera_info, "file not found");
+        require_file(p + ".camera_info", cam.camera_info);
         Section m = s.sub("mount");
         cam.mount.x = m.number("x_m", 0.0, -10.0, 10.0);
         cam.mount.y = m.number("y_m", 0.0, -10.0, 10.0);
@@ -367,8 +599,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
         throw ConfigError("cameras", show(cams), "a follower needs at least one camera");
       if (c.mark_spec.empty())
         throw ConfigError("follower.mark_spec", "", "is required (the mark sidecar JSON)");
-      if (!file_exists(c.mark_spec))
-        throw ConfigError("follower.mark_spec", c.mark_spec, "file not found");
+      require_file("follower.mark_spec", c.mark_spec);
     }
   }
 
@@ -446,8 +677,21 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     cc.enabled = s.boolean("enabled", cc.enabled);
     cc.domain = s.integer("domain", cc.domain, 0, 232);
     cc.cyclone_config = resolve(base_dir, s.string("cyclone_config", ""));
-    if (!cc.cyclone_config.empty() && !file_exists(cc.cyclone_config))
-      throw ConfigError("communication.cyclone_config", cc.cyclone_config, "file not found");
+    if (!cc.cyclone_config.empty()) {
+      // Cyclone reads the file itself, and an empty, unreadable or non-XML one left it on
+      // its defaults (every interface, multicast): refuse those here.
+      std::string xml;
+      try {
+        xml = formation::read_text_file(cc.cyclone_config);
+      } catch (const formation::Error& e) {
+        throw ConfigError("communication.cyclone_config", cc.cyclone_config,
+                          std::string(e.what()).substr(cc.cyclone_config.size() + 2));
+      }
+      const std::string problem = xml_problem(xml, "CycloneDDS");
+      if (!problem.empty())
+        throw ConfigError("communication.cyclone_config", cc.cyclone_config,
+                          "not a Cyclone DDS XML file: " + problem);
+    }
     cc.threshold_v = s.number("threshold_v", cc.threshold_v, 0.0, 10.0);
     cc.threshold_omega = s.number("threshold_omega", cc.threshold_omega, 0.0, 10.0);
     cc.republish_interval = s.number("republish_interval_s", cc.republish_interval, 0.0, 600.0, true);
@@ -511,10 +755,12 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
 }
 
 RobotConfig load_config(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw ConfigError("--config", path, "cannot open the file");
-  std::stringstream ss;
-  ss << f.rdbuf();
+  std::string text;
+  try {
+    text = formation::read_text_file(path);  // a regular file of at most 1 MiB
+  } catch (const formation::Error& e) {
+    throw ConfigError("--config", path, std::string(e.what()).substr(path.size() + 2));
+  }
   // Relative paths in the file are relative to the file, and resolved to absolute ones
   // (what --check prints, and what a service with another working directory needs).
   std::string dir = ".";
@@ -524,9 +770,37 @@ RobotConfig load_config(const std::string& path) {
     dir = abs;
     std::free(abs);
   }
-  RobotConfig c = parse_config(ss.str(), dir);
+  RobotConfig c = parse_config(text, dir);
   c.source_path = path;
   return c;
+}
+
+void check_log_path(const std::string& path) {
+  if (path == "-") return;
+  const auto bad = [&](const std::string& why) { throw ConfigError("log.path", path, why); };
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0) {
+    // A FIFO would block the loop once no one reads it; a directory or device fails.
+    if (S_ISDIR(st.st_mode)) bad("is a directory; name a file in it");
+    if (!S_ISREG(st.st_mode) && path != "/dev/null")
+      bad("is a device, FIFO or socket; name a regular file (or \"-\" for stdout)");
+    const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+    if (fd < 0) bad(std::string("cannot be written: ") + std::strerror(errno));
+    ::close(fd);
+    return;
+  }
+  if (errno != ENOENT) bad(std::strerror(errno));
+  // It will be created: its directory must exist and take a new file.
+  const std::size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash == 0 ? 1 : slash);
+  if (::stat(dir.c_str(), &st) != 0) bad("its directory " + dir + " does not exist");
+  if (!S_ISDIR(st.st_mode)) bad(dir + " is not a directory");
+  // Permission bits do not tell (root passes them, /proc refuses anyway): create the
+  // file for real and remove it again.
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOCTTY | O_CLOEXEC, 0644);
+  if (fd < 0) bad("cannot be created: " + std::string(std::strerror(errno)));
+  ::close(fd);
+  ::unlink(path.c_str());
 }
 
 std::string to_yaml(const RobotConfig& c) {

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include <glob.h>
+#include <sys/stat.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -114,29 +115,56 @@ class LiveCamera final : public FrameSource {
   std::atomic<bool> stop_{false};
 };
 
-std::vector<std::string> expand_pattern(const std::string& pattern) {
+bool is_regular_file(const std::string& p) {
+  struct stat st {};
+  return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+//! The files of an image pattern, in order. A number field (`%d`, `%0Nd`, `%Nd`, checked
+//! by the config) is filled in here: the user's text is never a printf format (`%s` or
+//! `%n` in it crashed). Only regular files count: a FIFO would block the read.
+std::vector<std::string> expand_pattern(const std::string& pattern, const std::string& key) {
   std::vector<std::string> files;
-  if (pattern.find('%') != std::string::npos) {
-    char buf[4096];
-    for (int i = 0, misses = 0; misses < 2 && i < 1000000; ++i) {
-      std::snprintf(buf, sizeof buf, pattern.c_str(), i);
-      if (FILE* f = std::fopen(buf, "rb")) {
-        std::fclose(f);
-        files.emplace_back(buf);
+  const std::size_t pc = pattern.find('%');
+  if (pc != std::string::npos) {
+    std::size_t j = pc + 1;
+    const bool zero = j < pattern.size() && pattern[j] == '0';
+    if (zero) ++j;
+    int width = 0;
+    if (j < pattern.size() && pattern[j] >= '1' && pattern[j] <= '9') width = pattern[j++] - '0';
+    if (j >= pattern.size() || pattern[j] != 'd' || pattern.find('%', j) != std::string::npos)
+      throw ConfigError(key, pattern, "an image pattern takes one number field, %d or %0Nd");
+    const std::string prefix = pattern.substr(0, pc), suffix = pattern.substr(j + 1);
+    // Sequences may start at 0 or 1; two misses in a row end one.
+    constexpr int kMaxImages = 1000000;
+    for (int i = 0, misses = 0; misses < 2 && i < kMaxImages; ++i) {
+      std::string number = std::to_string(i);
+      if (static_cast<int>(number.size()) < width)
+        number.insert(0, static_cast<std::size_t>(width) - number.size(), zero ? '0' : ' ');
+      std::string name = prefix + number + suffix;
+      if (is_regular_file(name)) {
+        files.push_back(std::move(name));
         misses = 0;
       } else if (!files.empty() || i > 1) {
-        ++misses;  // sequences may start at 0 or 1
+        ++misses;
       }
     }
     return files;
   }
   glob_t g{};
   if (::glob(pattern.c_str(), 0, nullptr, &g) == 0)
-    for (std::size_t i = 0; i < g.gl_pathc; ++i) files.emplace_back(g.gl_pathv[i]);
+    for (std::size_t i = 0; i < g.gl_pathc; ++i)
+      if (is_regular_file(g.gl_pathv[i])) files.emplace_back(g.gl_pathv[i]);
   globfree(&g);
   std::sort(files.begin(), files.end());
   return files;
 }
+
+bool is_pattern(const std::string& s) {
+  return s.find('%') != std::string::npos || s.find_first_of("*?[") != std::string::npos;
+}
+
+bool is_device(const std::string& s) { return s.rfind("/dev/video", 0) == 0; }
 
 #ifdef FORMATION_ROBOT_HAS_DETECTOR
 class DetectorFinder final : public MarkFinder {
@@ -170,19 +198,39 @@ class DetectorFinder final : public MarkFinder {
 std::unique_ptr<FrameSource> open_frame_source(const CameraConfig& cam, int index) {
   const std::string key = "cameras[" + std::to_string(index) + "].source";
   const std::string& s = cam.source;
-  if (s.rfind("/dev/video", 0) == 0) {
+  if (is_device(s)) {
     auto c = std::make_unique<LiveCamera>(s, cam.width, cam.height);
     if (!c->ok()) throw ConfigError(key, s, "cannot open the camera device");
     return c;
   }
-  if (s.find('%') != std::string::npos || s.find_first_of("*?[") != std::string::npos) {
-    auto files = expand_pattern(s);
+  if (is_pattern(s)) {
+    auto files = expand_pattern(s, key);
     if (files.empty()) throw ConfigError(key, s, "the image pattern matches no file");
     return std::make_unique<ImageSequence>(std::move(files));
   }
+  // A FIFO or device here would block OpenCV's open: only a regular file is a video file.
+  if (!is_regular_file(s)) throw ConfigError(key, s, "no such video file (nor a /dev/video device or an image pattern)");
   auto v = std::make_unique<VideoFile>(s);
   if (!v->ok()) throw ConfigError(key, s, "cannot open as a video file, device or image pattern");
   return v;
+}
+
+void check_frame_source(const CameraConfig& cam, int index) {
+  const std::string key = "cameras[" + std::to_string(index) + "].source";
+  const std::string& s = cam.source;
+  if (is_device(s)) {
+    struct stat st {};
+    if (::stat(s.c_str(), &st) != 0) throw ConfigError(key, s, "no such camera device");
+    if (!S_ISCHR(st.st_mode)) throw ConfigError(key, s, "is not a camera (character) device");
+    return;
+  }
+  if (is_pattern(s)) {
+    if (expand_pattern(s, key).empty()) throw ConfigError(key, s, "the image pattern matches no file");
+    return;
+  }
+  if (!is_regular_file(s)) throw ConfigError(key, s, "no such video file (nor a /dev/video device or an image pattern)");
+  cv::VideoCapture cap(s);
+  if (!cap.isOpened()) throw ConfigError(key, s, "OpenCV cannot open it as a video file");
 }
 
 std::unique_ptr<MarkFinder> make_mark_finder(const std::string& camera_info,

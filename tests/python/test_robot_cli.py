@@ -1,5 +1,7 @@
 """formation-robot's command line: --help, --version, --check, and bad configs (exit 2,
 the message names the key)."""
+import json
+import os
 import signal
 import subprocess
 
@@ -22,9 +24,29 @@ def test_help_and_version():
     assert ver.returncode == 0 and ver.stdout.startswith("formation-robot ")
 
 
-def test_check_prints_resolved_example_configs():
+def _frames(tmp_path):
+    """A one-image sequence, so that --check finds a camera source on any machine."""
+    import cv2
+    import numpy as np
+    frames = tmp_path / "frames"
+    frames.mkdir(exist_ok=True)
+    cv2.imwrite(str(frames / "img_0000.png"), np.zeros((480, 640, 3), np.uint8))
+    return frames
+
+
+def test_check_prints_resolved_example_configs(tmp_path):
+    # The examples name the robot's own camera (/dev/video0) and log directory, which
+    # --check rightly refuses where they do not exist: here they point at ones that do.
+    import yaml
     for name in ("leader.yaml", "follower.yaml"):
-        r = run_check(EXAMPLE_CONFIG_DIR / name)
+        cfg = yaml.safe_load((EXAMPLE_CONFIG_DIR / name).read_text())
+        cfg["log"]["path"] = str(tmp_path / "robot.jsonl")
+        for cam in cfg.get("cameras", []):
+            cam["source"] = str(_frames(tmp_path) / "img_%04d.png")
+            cam["camera_info"] = str(EXAMPLE_CONFIG_DIR / cam["camera_info"])
+        if "follower" in cfg:
+            cfg["follower"]["mark_spec"] = str(EXAMPLE_CONFIG_DIR / cfg["follower"]["mark_spec"])
+        r = run_check(write_config(tmp_path / name, cfg))
         assert r.returncode == 0, r.stderr
         assert "namespace: robot" in r.stdout
         assert "wheel_radius_m:" in r.stdout  # defaults filled in
@@ -154,3 +176,174 @@ def test_any_terminating_signal_stops_the_motors_first(tmp_path, sig):
     name = events[-1]["signal"]  # the C library's name: SIGPOLL for SIGIO, SIGRTMIN+5
     base, _, offset = name.partition("+")
     assert signal.Signals[base] + int(offset or 0) == sig, name
+
+
+# --- What --check must refuse because the run would fail, crash or hang on it (issue 22,
+# items 7 and 8). Every case exits 2 and names the key, for --check and for a run.
+
+def _follower(tmp_path, **over):
+    cfg = {
+        "robot": {"id": 2, "role": "follower", "period_s": 0.05},
+        "follower": {"leader_id": 1, "slot": {"l_m": 1.0, "phi_deg": 180},
+                     "mark_spec": str(EXAMPLE_CONFIG_DIR / "mark.json")},
+        "cameras": [{"source": str(_frames(tmp_path) / "img_%04d.png"),
+                     "camera_info": str(EXAMPLE_CONFIG_DIR / "camera_front.yaml")}],
+        "safety": {"require_leader_velocity": False},
+        "communication": {"enabled": False},
+        "drive": {"driver": "null"},
+        "log": {"path": str(tmp_path / "robot.jsonl")},
+    }
+    for k, v in over.items():
+        cfg[k] = {**cfg[k], **v} if isinstance(v, dict) and isinstance(cfg.get(k), dict) else v
+    return cfg
+
+
+def _refused(path, key, *args, timeout=20):
+    """--check and a dry run both exit 2 naming `key`; returns --check's stderr."""
+    for extra in (["--check"], ["--dry-run", "--duration", "1"]):
+        r = subprocess.run([str(robot_binary()), "--config", str(path), *extra, *args],
+                           capture_output=True, text=True, timeout=timeout)
+        assert r.returncode == 2, (extra, r.returncode, r.stderr[-2000:])
+        assert key in r.stderr, (extra, r.stderr[-2000:])
+        assert len(r.stderr.splitlines()) == 1, r.stderr[-2000:]  # one line, no dump
+        check_err = check_err if extra == ["--dry-run", "--duration", "1"] else r.stderr
+    return check_err
+
+
+def test_follower_template_passes(tmp_path):
+    r = run_check(write_config(tmp_path / "f.yaml", _follower(tmp_path)))
+    assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("ns, why", [
+    ("a#b", "character '#'"), ("a:b", "character ':'"), ("..", "character '.'"),
+    ("rob\u00f4t", "character 0xC3"), ("robot 1", "character ' '"), ("9robot", "start with a digit"),
+    ("a__b", '"__"'), ("/robot1", "start or end with '/'"), ("a//b", '"//"'), ("", "empty"),
+    ("a" * 65_600, "at most 233 characters")])
+def test_namespace_must_be_a_ros_name(tmp_path, ns, why):
+    cfg = write_config(tmp_path / "ns.yaml", leader_config(tmp_path, robot={
+        "id": 1, "role": "leader", "period_s": 0.05, "namespace": ns}))
+    assert why in _refused(cfg, "robot.namespace")
+    lf = write_config(tmp_path / "lns.yaml", _follower(tmp_path, follower={"leader_namespace": ns}))
+    assert why in _refused(lf, "follower.leader_namespace")
+
+
+def test_nested_namespace_is_accepted(tmp_path):
+    cfg = write_config(tmp_path / "ns.yaml", leader_config(tmp_path, robot={
+        "id": 1, "role": "leader", "period_s": 0.05, "namespace": "team_a/robot1"}))
+    r = run_check(cfg)
+    assert r.returncode == 0 and "namespace: team_a/robot1" in r.stdout, r.stderr
+
+
+def test_leader_namespace_must_not_be_its_own(tmp_path):
+    cfg = write_config(tmp_path / "f.yaml", _follower(tmp_path, follower={"leader_namespace": "robot2"}))
+    assert "own namespace" in _refused(cfg, "follower.leader_namespace")
+
+
+def test_duplicate_keys_are_refused(tmp_path):
+    base = ("robot: {id: 1, role: leader}\nleader: {script: [{v: 0.1, duration_s: 1}]}\n"
+            "communication: {enabled: false}\nlog: {path: " + str(tmp_path / "r.jsonl") + "}\n")
+    (tmp_path / "a.yaml").write_text(base + "limits: {v_max: 0.5, v_max: 9.0}\n")
+    assert "limits.v_max = 9.0: given twice" in _refused(tmp_path / "a.yaml", "limits.v_max")
+    (tmp_path / "b.yaml").write_text(base + "drive: {driver: 'null'}\ndrive: {driver: odrive_ascii}\n")
+    assert "again on line 6" in _refused(tmp_path / "b.yaml", "drive")
+    (tmp_path / "c.yaml").write_text(base + "drive:\n  options: {address: 128, address: 129}\n")
+    _refused(tmp_path / "c.yaml", "drive.options.address")
+
+
+@pytest.mark.parametrize("source, why", [
+    ("frames/%s.png", "one number field"), ("frames/%n.png", "one number field"),
+    ("frames/%d_%d.png", "one number field"), ("frames/%x.png", "one number field"),
+    ("frames/%04d%%.png", "one number field"),
+    ("nothing_%04d.png", "matches no file"), ("nothing/*.png", "matches no file"),
+    ("/dev/video99", "no such camera device"), ("missing.mp4", "no such video file"),
+    ("/dev/zero", "no such video file")])
+def test_camera_source_is_checked(tmp_path, source, why):
+    _frames(tmp_path)
+    cfg = write_config(tmp_path / "f.yaml", _follower(tmp_path))
+    data = json.loads(cfg.read_text())
+    data["cameras"][0]["source"] = source  # relative: resolved against the file's directory
+    cfg.write_text(json.dumps(data))
+    assert why in _refused(cfg, "cameras[0].source")
+
+
+def test_camera_source_fifo_is_refused_not_waited_on(tmp_path):
+    fifo = tmp_path / "video.mp4"
+    os.mkfifo(fifo)
+    cfg = write_config(tmp_path / "f.yaml", _follower(tmp_path))
+    data = json.loads(cfg.read_text())
+    data["cameras"][0]["source"] = str(fifo)
+    cfg.write_text(json.dumps(data))
+    _refused(cfg, "cameras[0].source", timeout=10)
+
+
+def test_log_path_is_checked(tmp_path):
+    fifo = tmp_path / "log.fifo"
+    os.mkfifo(fifo)
+    for path, why in [(tmp_path, "is a directory"), (tmp_path / "no" / "r.jsonl", "does not exist"),
+                      (fifo, "FIFO"), ("/proc/self/status/x", "Not a directory"),
+                      ("/proc/self/robot.jsonl", "cannot be created")]:
+        cfg = write_config(tmp_path / "l.yaml", leader_config(tmp_path, log={"path": str(path)}))
+        assert why in _refused(cfg, "log.path", timeout=10), path
+    # --log overrides the file's log.path, and is checked the same way.
+    cfg = write_config(tmp_path / "l.yaml", leader_config(tmp_path))
+    assert "is a directory" in _refused(cfg, "log.path", "--log", str(tmp_path))
+
+
+def test_cyclone_config_must_be_a_cyclone_xml_file(tmp_path):
+    fifo = tmp_path / "c.fifo"
+    os.mkfifo(fifo)
+    (tmp_path / "empty.xml").write_text("")
+    (tmp_path / "blank.xml").write_text("  \n")
+    (tmp_path / "other.xml").write_text("<Foo><Bar/></Foo>")
+    (tmp_path / "text.xml").write_text("General: lo\n")
+    (tmp_path / "open.xml").write_text("<CycloneDDS><Domain>")
+    (tmp_path / "two.xml").write_text("<CycloneDDS/><CycloneDDS/>")
+    for name, why in [(tmp_path, "is a directory"), (fifo, "a FIFO"),
+                      ("/dev/zero", "a character device"),
+                      (tmp_path / "empty.xml", "no XML element"), (tmp_path / "blank.xml", "no XML element"),
+                      (tmp_path / "other.xml", "root element is <Foo>"),
+                      (tmp_path / "text.xml", "text outside the root element"),
+                      (tmp_path / "open.xml", "<Domain> is never closed"),
+                      (tmp_path / "two.xml", "a second root element"),
+                      (tmp_path / "missing.xml", "No such file")]:
+        cfg = write_config(tmp_path / "l.yaml", leader_config(tmp_path, communication={
+            "enabled": False, "cyclone_config": str(name)}))
+        assert why in _refused(cfg, "communication.cyclone_config", timeout=10), name
+    cfg = write_config(tmp_path / "l.yaml", leader_config(tmp_path, communication={
+        "enabled": False, "cyclone_config": str(EXAMPLE_CONFIG_DIR / "cyclone_lo.xml")}))
+    assert run_check(cfg).returncode == 0
+
+
+@pytest.mark.parametrize("what", ["/dev/zero", "/dev/urandom", "fifo", "directory", "2 MiB"])
+def test_config_path_must_be_a_small_regular_file(tmp_path, what):
+    if what == "fifo":
+        path = tmp_path / "robot.yaml"
+        os.mkfifo(path)
+    elif what == "directory":
+        path = tmp_path
+    elif what == "2 MiB":
+        path = write_config(tmp_path / "robot.yaml", leader_config(tmp_path))
+        path.write_text(path.read_text() + "\n#" + "x" * (2 << 20) + "\n")
+    else:
+        path = what
+    r = subprocess.run([str(robot_binary()), "--config", str(path), "--check"],
+                       capture_output=True, text=True, timeout=10)
+    assert r.returncode == 2 and "--config" in r.stderr, r.stderr
+    assert ("larger than 1048576 bytes" if what == "2 MiB" else "not a regular file") in r.stderr
+
+
+def test_deep_nesting_is_an_error_not_a_crash(tmp_path):
+    (tmp_path / "deep.yaml").write_text("robot: " + "[" * 50_000 + "]" * 50_000 + "\n")
+    assert "nested more than" in _refused(tmp_path / "deep.yaml", "(file)")
+    (tmp_path / "block.yaml").write_text("robot:\n" + "- " * 50_000 + "1\n")
+    assert "nested more than" in _refused(tmp_path / "block.yaml", "(file)")
+    # The camera_info goes to OpenCV's recursive parser: checked before it gets there.
+    info = tmp_path / "cam.yaml"
+    info.write_text((EXAMPLE_CONFIG_DIR / "camera_front.yaml").read_text()
+                    + "extra: " + "[" * 50_000 + "]" * 50_000 + "\n")
+    cfg = write_config(tmp_path / "f.yaml", _follower(tmp_path))
+    data = json.loads(cfg.read_text())
+    data["cameras"][0]["camera_info"] = str(info)
+    cfg.write_text(json.dumps(data))
+    assert "nested more than 64 levels" in _refused(cfg, "cameras[0].camera_info")

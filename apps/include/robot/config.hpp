@@ -168,6 +168,10 @@ RobotConfig load_config(const std::string& path);
 RobotConfig parse_config(const std::string& yaml_text, const std::string& base_dir = ".");
 //! The resolved config as YAML (every default filled in), for --check.
 std::string to_yaml(const RobotConfig& cfg);
+//! Throws ConfigError (key log.path) unless `path` is "-" (stdout), /dev/null, a regular
+//! file this process may append to, or a new file in a directory it may write. Checked
+//! after --log has overridden the file, before the run (and by --check).
+void check_log_path(const std::string& path);
 
 const char* to_string(Role r) noexcept;
 

@@ -30,6 +30,12 @@ class FrameSource {
 //! Throws ConfigError (key cameras[i].source) if it cannot.
 std::unique_ptr<FrameSource> open_frame_source(const CameraConfig& cam, int index);
 
+//! What --check can know of cam.source without opening a device: a /dev/video path exists
+//! and is a character device, an image pattern matches at least one regular file, and
+//! anything else is a regular file that OpenCV opens as a video. Throws ConfigError (key
+//! cameras[i].source).
+void check_frame_source(const CameraConfig& cam, int index);
+
 //! A mark seen by one camera, in that camera's body frame (CONVENTIONS.md).
 struct MarkObservation {
   int camera = 0;        //!< index in cfg.cameras
