@@ -18,7 +18,10 @@ namespace formation::detail {
 //! Branch-free so that the loops over it vectorise (about 4x the per-pixel branches): max
 //! and min in 8 bits (SSE2 has them for bytes only), products in 16, all-ones 16-bit masks
 //! combined bitwise (the vectoriser takes no mixed-width conditionals).
-inline void classify_pixel(uint8_t b, uint8_t g, uint8_t r, uint16_t minc, uint16_t dom, uint8_t* mt, uint8_t* mb) {
+//! constexpr so that a test evaluates it at compile time, where undefined behaviour is an
+//! error: the differences are taken modulo 2^16 before the shift (a negative int shifted
+//! left, as r - max(g, b) < 0 was, is undefined in C++17; UBSan found it, fuzz/).
+constexpr void classify_pixel(uint8_t b, uint8_t g, uint8_t r, uint16_t minc, uint16_t dom, uint8_t* mt, uint8_t* mb) {
   const uint8_t gb = std::max(g, b), gr = std::max(g, r);
   const uint8_t mx = std::max(r, gb), mn = std::min(b, std::min(g, r));
   const uint16_t chroma = static_cast<uint16_t>(mx - mn);
@@ -28,8 +31,8 @@ inline void classify_pixel(uint8_t b, uint8_t g, uint8_t r, uint16_t minc, uint1
                                              -static_cast<uint16_t>(static_cast<uint16_t>(2 * chroma) >= m16));
   const uint16_t is_r = static_cast<uint16_t>(-static_cast<uint16_t>(r16 == m16));
   const uint16_t is_b = static_cast<uint16_t>(~is_r & -static_cast<uint16_t>(b16 == m16));
-  const uint16_t dom_r = static_cast<uint16_t>(-static_cast<uint16_t>(static_cast<uint16_t>((r16 - gb) << 8) >= lim));
-  const uint16_t dom_b = static_cast<uint16_t>(-static_cast<uint16_t>(static_cast<uint16_t>((b16 - gr) << 8) >= lim));
+  const uint16_t dom_r = static_cast<uint16_t>(-static_cast<uint16_t>(static_cast<uint16_t>(static_cast<uint16_t>(r16 - gb) << 8) >= lim));
+  const uint16_t dom_b = static_cast<uint16_t>(-static_cast<uint16_t>(static_cast<uint16_t>(static_cast<uint16_t>(b16 - gr) << 8) >= lim));
   *mt = static_cast<uint8_t>(sat & is_r & dom_r);
   *mb = static_cast<uint8_t>(sat & is_b & dom_b);
 }

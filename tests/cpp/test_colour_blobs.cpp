@@ -35,6 +35,17 @@ void classify_reference(const uint8_t* bgr, int n, int minc, int dom, uint8_t* m
   }
 }
 
+// classify_pixel evaluated at compile time, where undefined behaviour does not compile:
+// every pixel whose red is below max(g, b) used to shift a negative int left.
+constexpr int classified(uint8_t b, uint8_t g, uint8_t r) {
+  uint8_t t = 0, u = 0;
+  formation::detail::classify_pixel(b, g, r, 18, 115, &t, &u);
+  return (t ? 1 : 0) | (u ? 2 : 0);
+}
+static_assert(classified(40, 40, 210) == 1, "a red pixel is top colour");
+static_assert(classified(170, 60, 20) == 2, "a blue pixel is bottom colour");
+static_assert(classified(90, 90, 90) == 0 && classified(0, 255, 0) == 0, "grey and green are neither");
+
 }  // namespace
 
 TEST(ClassifyRow, MatchesThePerPixelRule) {
