@@ -16,6 +16,20 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# --- fuzzing (fuzz/, tools/fuzz.sh) ---
+option(FORMATION_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (clang; instruments everything with ASan+UBSan)" OFF)
+if(FORMATION_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FORMATION_BUILD_FUZZ needs clang (libFuzzer): run tools/fuzz.sh")
+  endif()
+  # Every library the targets reach is instrumented for coverage and checked by the
+  # sanitizers; a finding aborts (no recovery), so libFuzzer stops on it.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# --- end fuzzing ---
+
 add_subdirectory(cpp)
 
 if(FORMATION_BUILD_PYTHON)
@@ -34,3 +48,9 @@ endif()
 if(FORMATION_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# --- fuzzing: corpus replays (ctest label fuzz) and, with FORMATION_BUILD_FUZZ, the fuzzers ---
+if(FORMATION_BUILD_TESTS OR FORMATION_BUILD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+# --- end fuzzing ---

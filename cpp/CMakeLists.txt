@@ -15,13 +15,15 @@ add_library(formation_core STATIC
 add_library(formation::core ALIAS formation_core)
 # The controller's candidate loop is built for three instruction sets on x86-64 and chosen
 # at run time, so one binary runs everywhere and uses AVX2+FMA or AVX-512 where present.
+# gcc's vectoriser flag; clang (tools/fuzz.sh only) has no such option.
+set(_formation_vect_cost "$<$<CXX_COMPILER_ID:GNU>:-fvect-cost-model=unlimited>")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   target_sources(formation_core PRIVATE src/controller_kernel_avx2.cpp src/controller_kernel_avx512.cpp
     src/detector_kernel_avx2.cpp src/colour_blobs_avx2.cpp)
   set_source_files_properties(src/controller_kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS
-    "-mavx2;-mfma;-fvect-cost-model=unlimited")
+    "-mavx2;-mfma;${_formation_vect_cost}")
   set_source_files_properties(src/controller_kernel_avx512.cpp PROPERTIES COMPILE_OPTIONS
-    "-mavx512f;-mavx512dq;-mavx512vl;-mavx2;-mfma;-mprefer-vector-width=512;-fvect-cost-model=unlimited")
+    "-mavx512f;-mavx512dq;-mavx512vl;-mavx2;-mfma;-mprefer-vector-width=512;${_formation_vect_cost}")
   # The ring decoder's codeword fits likewise (AVX2 or the baseline), without FMA: every
   # variant rounds as the scalar code does, so the instruction set never changes a read
   # (detector_kernel.hpp).
@@ -35,7 +37,7 @@ set_source_files_properties(src/detector_kernel_generic.cpp PROPERTIES COMPILE_O
 # Loop trip counts are whole blocks of 16 but unknown to the compiler: without this its
 # cost model runs the 16-lane refinement grids in the scalar fallback.
 set_source_files_properties(src/controller_kernel_generic.cpp PROPERTIES COMPILE_OPTIONS
-  "-fvect-cost-model=unlimited")
+  "${_formation_vect_cost}")
 target_include_directories(formation_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 # Link only the OpenCV modules in use (FIELD_NOTES: not ${OpenCV_LIBS}).
