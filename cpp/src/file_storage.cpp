@@ -45,8 +45,17 @@ cv::FileStorage open_file_storage(const std::string& path, StorageFormat format)
     fs.open(text, flags);
   } catch (const cv::Exception& e) {
     fail(path, std::string(yaml ? "not a readable YAML file: " : "not a JSON file: ") + e.err);
+  } catch (const std::exception& e) {
+    // OpenCV 4.6's parser also throws plain standard exceptions: a key such as
+    // "  :aatd [1]" in a YAML mapping gave std::length_error from basic_string::_M_create
+    // (fuzz/corpus/camera_info/regress_colon_key.yaml).
+    fail(path, std::string(yaml ? "not a readable YAML file: " : "not a JSON file: ") + e.what());
   }
   if (!fs.isOpened()) fail(path, yaml ? "not a readable YAML file" : "not a JSON file");
+  // Every reader looks keys up at the top level, and FileNode::operator[] asserts (throws
+  // cv::Exception) on anything but a mapping: a list or a scalar there is the file's
+  // mistake (fuzz/corpus/camera_info/regress_top_level_not_a_map.yaml).
+  if (!fs.root().isMap()) fail(path, "expected key: value pairs at the top level");
   check_unique_keys(fs.root(), path, "");
   return fs;
 }

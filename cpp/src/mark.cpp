@@ -122,7 +122,10 @@ MarkSpec MarkSpec::from_json(const std::string& path) {
     cv::FileNode n = fs[key];
     if (n.empty()) return;
     if (!n.isSeq() || n.size() != 3) fail(path, std::string(key) + ": expected [b, g, r]");
-    for (int i = 0; i < 3; ++i) dst[i] = static_cast<int>(n[i]);
+    for (int i = 0; i < 3; ++i) {
+      if (!n[i].isInt() && !n[i].isReal()) fail(path, std::string(key) + ": expected three numbers 0..255");
+      dst[i] = static_cast<int>(n[i]);
+    }
   };
   num("radius_m", s.radius_m, true);
   num("height_m", s.height_m, true);
@@ -132,9 +135,13 @@ MarkSpec MarkSpec::from_json(const std::string& path) {
   integer("fine_periods", s.fine_periods, false);
   cv::FileNode zones = fs["zones"];
   if (!zones.empty()) {
+    // FileNode::operator[] on anything but a mapping throws cv::Exception (an assertion),
+    // and a non-number casts to 0: both are the file's mistake, named here.
+    if (!zones.isMap()) fail(path, "zones: expected a mapping of zone fractions");
     for (const auto& z : MarkSpec::zone_fields()) {
       cv::FileNode n = zones[z.name];
       if (n.empty()) fail(path, std::string("zones.") + z.name + ": missing");
+      if (!n.isReal() && !n.isInt()) fail(path, std::string("zones.") + z.name + ": expected a number");
       s.*z.field = static_cast<double>(n);
     }
   }
