@@ -137,41 +137,55 @@ class Inbox {
   }
 
  private:
+  enum class Match { Ok, Refused, Gone };
+
   bool from_accepted(dds_instance_handle_t h) {
     {
       std::lock_guard<std::mutex> g(m_);
       if (accepted_ != 0) return h == accepted_;
       if (h == refused_) return false;  // checked once per writer, not per sample
     }
-    const bool ok = claim_.empty() || claims(h);
+    const Match m = match(h);
     std::lock_guard<std::mutex> g(m_);
-    if (!ok) {
-      refused_ = h;
-      return false;
+    switch (m) {
+      case Match::Ok:
+        if (accepted_ == 0) {
+          if (h != released_) newest_stamp_ = -1.0;
+          accepted_ = h;
+          had_writer_ = true;
+        }
+        return h == accepted_;
+      case Match::Refused:
+        refused_ = h;
+        return false;
+      case Match::Gone:
+        // Not matched any more: never accepted now (a lock on it would never be released).
+        // What the writer just released sent before it went is still delivered: the last
+        // sample of a leader that stops is its zero.
+        return h == released_;
     }
-    if (accepted_ == 0) {
-      accepted_ = h;
-      had_writer_ = true;
-      newest_stamp_ = -1.0;
-    }
-    return h == accepted_;
+    return false;
   }
-  //! The writer's user_data is exactly the claim required.
-  bool claims(dds_instance_handle_t h) const {
+  //! Ok: matched now, and its user_data is exactly the claim (if one is required).
+  Match match(dds_instance_handle_t h) const {
     dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader_, h);
-    if (!ep) return false;
-    void* ud = nullptr;
-    size_t sz = 0;
-    const bool ok = ep->qos && dds_qget_userdata(ep->qos, &ud, &sz) && sz == claim_.size() &&
-                    std::memcmp(ud, claim_.data(), sz) == 0;
-    dds_free(ud);
+    if (!ep) return Match::Gone;
+    bool ok = claim_.empty();
+    if (!ok) {
+      void* ud = nullptr;
+      size_t sz = 0;
+      ok = ep->qos && dds_qget_userdata(ep->qos, &ud, &sz) && sz == claim_.size() &&
+           std::memcmp(ud, claim_.data(), sz) == 0;
+      dds_free(ud);
+    }
     dds_builtintopic_free_endpoint(ep);
-    return ok;
+    return ok ? Match::Ok : Match::Refused;
   }
   void release(dds_instance_handle_t h) {
     std::lock_guard<std::mutex> g(m_);
     if (h == 0 || h != accepted_) return;
     accepted_ = 0;
+    released_ = h;
     ++lost_;
   }
   static void on_liveliness(dds_entity_t, const dds_liveliness_changed_status_t st, void* arg) {
@@ -186,6 +200,7 @@ class Inbox {
   std::mutex m_;
   dds_instance_handle_t accepted_ = 0;  // the one writer read from; 0: none
   dds_instance_handle_t refused_ = 0;   // the last writer whose claim did not hold
+  dds_instance_handle_t released_ = 0;  // the last accepted writer, after its loss
   bool had_writer_ = false;
   uint64_t lost_ = 0;                   // releases not yet counted
  public:

@@ -32,6 +32,14 @@ def participant(tmp_path, monkeypatch):
     monkeypatch.setenv("CYCLONEDDS_URI", "file://" + str(xml))
     dp = DomainParticipant(dds_domain())
     yield dp, xml
+    close(dp)
+
+
+def close(*participants):
+    """Deletes participants (and their writers) now, not at garbage collection: a
+    transient-local sample left on a robot topic would reach the next test's robot."""
+    for dp in participants:
+        dp._delete(dp._ref)
 
 
 def dds_leader(tmp_path, xml, **over):
@@ -231,16 +239,17 @@ def stamped(v, sec, nanosec=0):
 def test_follower_takes_the_leaders_writer_only_and_checks_stamps(tmp_path, participant):
     """A writer on the leader's topic without the leader's claim is refused (a fake leader
     velocity is not followed), the leader's stamps must be within the window (sec 0 and
-    2^31-1 are refused), and when the leader's writer dies another writer on the topic does
-    not keep it alive: liveliness_lost within about the lease."""
+    2^31-1 are refused), and when the leader's process is killed another writer on the
+    topic does not keep it alive: liveliness_lost within about the lease (1 s)."""
     dp, xml = participant
     log = tmp_path / "follower.jsonl"
     topic = Topic(dp, "rt/robot1/formation/velocity", TwistStamped_)
     lease = Policy.Liveliness.Automatic(duration(seconds=1))
     fake = DataWriter(dp, topic, qos=Qos(*VELOCITY_QOS, lease))  # no claim in user_data
     claim_dp = DomainParticipant(dds_domain())
-    leader = DataWriter(claim_dp, Topic(claim_dp, "rt/robot1/formation/velocity", TwistStamped_),
-                        qos=Qos(*VELOCITY_QOS, lease, Policy.Userdata(data=b"formation:ns=robot1")))
+    claimed = DataWriter(claim_dp, Topic(claim_dp, "rt/robot1/formation/velocity", TwistStamped_),
+                         qos=Qos(*VELOCITY_QOS, lease,
+                                 Policy.Userdata(data=b"formation:ns=robot1")))
 
     def last():
         periods = read_log(log)[0] if log.exists() else []
@@ -254,31 +263,40 @@ def test_follower_takes_the_leaders_writer_only_and_checks_stamps(tmp_path, part
             last()["dds"].get("n_foreign", 0) >= 3), 10.0)
         assert last()["leader"]["v"] != 0.45, last()["leader"]
         assert last()["dds"]["n_foreign"] >= 3, last()["dds"]
-        # The leader's writer: bad stamps refused, a good one taken.
+        # A writer with the leader's claim: bad stamps refused, a good one taken.
         for sec in (0, 2**31 - 1, now - 3600):
-            leader.write(stamped(0.3, sec))
+            claimed.write(stamped(0.3, sec))
             time.sleep(0.15)
         assert wait_for(lambda: last()["dds"]["n_stamp_rejected"] >= 3, 5.0), last()["dds"]
         assert last()["dds"]["n_received"] == 0
-        assert wait_for(lambda: leader.write(stamped(0.2, int(time.time()))) or (
-            last()["leader"]["v"] == 0.2), 5.0), last()
-        assert last()["leader"]["alive"]
-        # The leader's writer goes (its participant deleted, as by a crash); the fake keeps
-        # writing: the follower must see the leader lost.
-        claim_dp = leader = None
-        import gc
-        gc.collect()
-        t0 = time.monotonic()
-        assert wait_for(lambda: fake.write(stamped(0.45, int(time.time()))) or (
-            not last()["leader"]["alive"]), 5.0), last()
-        lost_after = time.monotonic() - t0
-        time.sleep(0.5)
-        fake.write(stamped(0.45, int(time.time())))
-        p = last()
+        assert wait_for(lambda: claimed.write(stamped(0.3, int(time.time()))) or (
+            last()["leader"]["v"] == 0.3), 5.0), last()
+        # That writer goes: the seat is free, and the leader robot takes it.
+        close(claim_dp)
+        assert wait_for(lambda: not last()["leader"]["alive"], 5.0), last()
+        with Robot(write_config(tmp_path / "leader.yaml", leader_config(
+                tmp_path, leader={"source": "script", "loop": True,
+                                  "script": [{"v": 0.2, "omega": 0.0, "duration_s": 100.0}]},
+                communication={"enabled": True, "domain": dds_domain(),
+                               "cyclone_config": str(xml), "liveliness_lease_s": 1.0},
+                log={"path": str(tmp_path / "leader.jsonl")})), "--dry-run") as leader:
+            assert wait_for(lambda: fake.write(stamped(0.45, int(time.time()))) or (
+                last()["leader"]["v"] == 0.2 and last()["leader"]["alive"]), 15.0), (
+                last(), leader.stderr)
+            # Killed: no goodbye; the fake keeps writing.
+            leader.proc.kill()
+            leader.proc.wait()
+            t0 = time.monotonic()
+            assert wait_for(lambda: fake.write(stamped(0.45, int(time.time()))) or (
+                not last()["leader"]["alive"]), 6.0), last()
+            lost_after = time.monotonic() - t0
+            time.sleep(0.5)
+            fake.write(stamped(0.45, int(time.time())))
+            p = last()
         rc = robot.stop()
     assert rc == 0, robot.stderr
     periods, _ = read_log(log)
     assert all(q["leader"]["v"] != 0.45 for q in periods)  # never followed the fake
     assert not p["leader"]["alive"] and p["mode"] != "ok"
-    assert p["dds"]["n_liveliness_lost"] >= 1
-    assert lost_after < 4.0
+    assert p["dds"]["n_liveliness_lost"] >= 2
+    assert lost_after < 4.0, lost_after

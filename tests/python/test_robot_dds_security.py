@@ -18,7 +18,7 @@ from cyclonedds.util import duration  # noqa: E402
 
 from formation.security import init_team  # noqa: E402
 from ros2_types import TwistStamped_  # noqa: E402
-from test_robot_dds import VELOCITY_QOS, follower_cfg, stamped  # noqa: E402
+from test_robot_dds import VELOCITY_QOS, close, follower_cfg, stamped  # noqa: E402
 
 
 def security_block(folder):
@@ -64,30 +64,34 @@ def test_secured_robots_talk_and_others_cannot_inject(tmp_path, monkeypatch):
     plain = DataWriter(dp, Topic(dp, "rt/robot1/formation/velocity", TwistStamped_),
                        qos=Qos(*VELOCITY_QOS, Policy.Liveliness.Automatic(duration(seconds=1)),
                                Policy.Userdata(data=b"formation:ns=robot1")))
-    with Robot(follower, "--dry-run") as f, \
-            Robot(leader_cfg(tmp_path, xml, "foreign", other["robot1"], 0.45), "--dry-run") as foreign:
-        assert wait_for(lambda: last() is not None, 15.0), f.stderr
-        # The attackers first, with a head start: neither is taken.
-        end = time.monotonic() + 3.0
-        while time.monotonic() < end:
-            plain.write(stamped(0.45, int(time.time())))
-            time.sleep(0.1)
-        assert last()["dds"]["n_received"] == 0, (last(), f.stderr)
-        assert foreign.alive(), foreign.stderr
-        with Robot(leader_cfg(tmp_path, xml, "leader", team["robot1"], 0.2), "--dry-run") as lead:
-            def following():
+    foreign_cfg = leader_cfg(tmp_path, xml, "foreign", other["robot1"], 0.45)
+    try:
+        with Robot(follower, "--dry-run") as f, Robot(foreign_cfg, "--dry-run") as foreign:
+            assert wait_for(lambda: last() is not None, 15.0), f.stderr
+            # The attackers first, with a head start: neither is taken.
+            end = time.monotonic() + 3.0
+            while time.monotonic() < end:
                 plain.write(stamped(0.45, int(time.time())))
-                p = last()
-                return p["leader"]["v"] == 0.2
-            assert wait_for(following, 20.0), (last(), f.stderr, lead.stderr)
-            time.sleep(1.0)
-            assert lead.stop() == 0, lead.stderr
-        rc_f = f.stop()
-        assert foreign.stop() == 0, foreign.stderr
+                time.sleep(0.1)
+            assert last()["dds"]["n_received"] == 0, (last(), f.stderr)
+            assert foreign.alive(), foreign.stderr
+            lead_cfg = leader_cfg(tmp_path, xml, "leader", team["robot1"], 0.2)
+            with Robot(lead_cfg, "--dry-run") as lead:
+                def following():
+                    plain.write(stamped(0.45, int(time.time())))
+                    return last()["leader"]["v"] == 0.2
+                assert wait_for(following, 20.0), (last(), f.stderr, lead.stderr)
+                time.sleep(1.0)
+                assert lead.stop() == 0, lead.stderr
+            rc_f = f.stop()
+            assert foreign.stop() == 0, foreign.stderr
+    finally:
+        close(dp)
     assert rc_f == 0, f.stderr
     periods, _ = read_log(log)
     assert all(p["leader"]["v"] != 0.45 for p in periods)
     assert periods[-1]["dds"]["n_received"] >= 1
-    # The secured robot's traffic is encrypted: the plain peer never matched it, so it
-    # never saw a foreign sample either.
+    # The leader's last sample (its zero, written as it stops) still counts.
+    assert periods[-1]["leader"]["v"] == 0.0, periods[-1]["leader"]
+    # The plain peer never even matched the secured follower: no foreign sample either.
     assert periods[-1]["dds"]["n_foreign"] == 0
