@@ -267,3 +267,35 @@ TEST(Config, MountPitchAndCameraInfoPitchMustAgree) {
   }
 }
 #endif
+
+// --- H3 (DDS): communication.max_stamp_skew_s and communication.security ---
+TEST(Config, StampSkewAndSecurityKeys) {
+  auto c = parse_config(kLeader);
+  EXPECT_DOUBLE_EQ(c.comm.max_stamp_skew, 0.5);
+  EXPECT_FALSE(c.comm.security.enabled);
+  EXPECT_EQ(error_key(kLeader + "communication: {max_stamp_skew_s: 0}\n"),
+            "communication.max_stamp_skew_s");
+  EXPECT_EQ(error_key(kLeader + "communication: {max_stamp_skew_s: -1}\n"),
+            "communication.max_stamp_skew_s");
+  // Enabled: every file is required and must exist; the first missing one is named.
+  EXPECT_EQ(error_key(kLeader + "communication: {security: {enabled: true}}\n"),
+            "communication.security.identity_ca");
+  const std::string mark = std::string(FORMATION_ROBOT_CONFIG_DIR) + "/mark.json";
+  std::string all = "communication:\n  security:\n    enabled: true\n";
+  for (const char* k : {"identity_ca", "identity_certificate", "private_key", "permissions_ca",
+                        "governance", "permissions"})
+    all += std::string("    ") + k + ": " + mark + "\n";
+  auto s = parse_config(kLeader + all);  // the plugins of this machine's Cyclone DDS
+  EXPECT_TRUE(s.comm.security.enabled);
+  EXPECT_EQ(s.comm.security.governance, mark);
+  EXPECT_EQ(error_key(kLeader + all + "    plugin_dir: /nonexistent\n"),
+            "communication.security.plugin_dir");
+  std::string missing = all;
+  missing.replace(missing.find(mark), mark.size(), "/nonexistent/ca.pem");
+  EXPECT_EQ(error_key(kLeader + missing), "communication.security.identity_ca");
+  EXPECT_EQ(error_key(kLeader + all + "    identity: x\n"), "communication.security.identity");
+  // Disabled, the paths are not needed; the block round-trips through --check's YAML.
+  auto d = parse_config(kLeader + "communication: {security: {enabled: false}}\n");
+  EXPECT_EQ(parse_config(robot::to_yaml(d)).comm.security.enabled, false);
+}
+// --- end H3 ---
