@@ -25,6 +25,7 @@ file(GLOB FORMATION_ROBOT_DRIVERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 add_library(formation_robot_objs OBJECT
   src/config.cpp
   src/driver.cpp
+  src/driver_supervisor.cpp
   src/serial_port.cpp
   src/can_bus.cpp
   src/safety.cpp
@@ -77,6 +78,7 @@ if(FORMATION_BUILD_TESTS)
   add_executable(formation_robot_tests
     tests/test_config.cpp
     tests/test_framing.cpp
+    tests/test_drivers.cpp
     tests/test_safety.cpp
   )
   target_link_libraries(formation_robot_tests PRIVATE formation_robot_objs GTest::gtest_main)

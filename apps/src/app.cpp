@@ -18,6 +18,7 @@
 
 #include "robot/dds_link.hpp"
 #include "robot/driver.hpp"
+#include "robot/driver_supervisor.hpp"
 #include "robot/json_line.hpp"
 #include "robot/safety.hpp"
 #include "robot/signals.hpp"
@@ -159,22 +160,10 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
             (dds ? ", velocity on " + dds->velocity_topic() : ", DDS off") + "; kernels: " +
             formation::kernel_variants_line());
 
-  // Driver state: faults are handled here, never by exiting at once.
-  bool driver_ok = false;
-  std::string driver_error;
-  double fault_since = 0.0, next_retry = 0.0, backoff = cfg.drive.retry_initial;
-  uint64_t driver_faults = 0;
-  {
-    DriverStatus st = driver->open();
-    driver_ok = st.ok;
-    if (!st.ok) {
-      driver_error = st.error;
-      fault_since = 0.0;
-      next_retry = backoff;
-      ++driver_faults;
-      event(0.0, "driver_error", st.error);
-    }
-  }
+  // Driver faults, reconnects and the exit after drive.error_exit_s: DriverSupervisor
+  // (driver_supervisor.hpp has the rules). Never an exit at once.
+  DriverSupervisor drv(*driver, drive_cfg, event);
+  drv.start(0.0);
 
   std::vector<MarkObservation> obs;  // buffers sized once: the loop allocates nothing
   obs.reserve(16);
@@ -253,7 +242,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
 
     // 4. Safety, then the controller (follower) or the path (leader), then the gate.
     SafetyMode mode = safety.update(t, in);
-    if (!driver_ok) mode = SafetyMode::DriverFault;
+    if (!drv.running()) mode = SafetyMode::DriverFault;
     if (mode != prev_mode) {
       event(t, "mode", std::string(to_string(prev_mode)) + " -> " + to_string(mode));
       prev_mode = mode;
@@ -303,46 +292,16 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       desired = leader_twist;
     }
     Twist2 cmd = safety.gate(desired, last_cmd, period);
-    if (!driver_ok) cmd = Twist2{};  // a failed driver: the robot is not under control
+    if (!drv.running()) cmd = Twist2{};  // a failed or starting driver: not under control
     const double t4 = mono_now();
 
     // 5. Wheels and driver (sanitised: nothing non-finite or beyond the limit goes out).
     WheelSpeeds w = wheel_speeds(cmd.v, cmd.omega, drive_cfg);
     sanitized += static_cast<uint64_t>(sanitize(w, drive_cfg.max_wheel_speed));
-    if (driver_ok) {
-      DriverStatus st = driver->command(w);
-      if (!st.ok) {
-        driver_ok = false;
-        driver_error = st.error;
-        ++driver_faults;
-        fault_since = t;
-        backoff = cfg.drive.retry_initial;
-        next_retry = t + backoff;
-        (void)driver->command(WheelSpeeds{});  // zero, if the link still takes it
-        driver->shutdown();
-        driver->close();
-        event(t, "driver_error", st.error);
-        cmd = Twist2{};
-      }
-    } else if (t >= next_retry) {
-      DriverStatus st = driver->open();
-      if (st.ok) {
-        driver_ok = true;
-        event(t, "driver_recovered", std::string(driver->name()) + " reopened");
-        driver_error.clear();
-      } else {
-        driver_error = st.error;
-        driver->close();
-        backoff = std::min(2.0 * backoff, cfg.drive.retry_max);
-        next_retry = t + backoff;
-        char next[48];
-        std::snprintf(next, sizeof next, " (next try in %.2f s)", backoff);
-        event(t, "driver_retry", st.error + next);
-      }
-    }
-    if (!driver_ok && t - fault_since > cfg.drive.error_exit_after) {
-      event(t, "driver_failed", "no working driver for " + std::to_string(t - fault_since) +
-                                    " s (drive.error_exit_s): " + driver_error);
+    const bool was_running = drv.running();
+    (void)drv.step(t, w);
+    if (was_running && !drv.running()) cmd = Twist2{};  // faulted this period: zero went out
+    if (drv.failed()) {
       exit_code = kExitDriver;
       end_reason = "driver";
       break;
@@ -422,8 +381,8 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     j.close_object();
     j.open_object("driver");
     j.str("name", driver->name());
-    j.boolean("ok", driver_ok);
-    if (!driver_ok) j.str("error", driver_error);
+    j.boolean("ok", drv.running());
+    if (!drv.running()) j.str("error", drv.error());
     j.key("state");
     driver->append_state_json(j.buffer());
     j.close_object();
@@ -444,7 +403,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     j.integer("sanitized", static_cast<long long>(sanitized));
     j.integer("ctrl_invalid", static_cast<long long>(ctrl_invalid));
     j.integer("azimuth_ambiguous", static_cast<long long>(azimuth_ambiguous));
-    j.integer("driver_faults", static_cast<long long>(driver_faults));
+    j.integer("driver_faults", static_cast<long long>(drv.faults()));
     j.end();
     log.write(j.text());
     if (t - last_flush >= cfg.log.flush_interval) {
@@ -470,9 +429,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
 
   // Stop: zero, axes idle, flush.
   const double t_end = mono_now() - t_start;
-  if (driver_ok) (void)driver->command(WheelSpeeds{});
-  driver->shutdown();
-  driver->close();
+  drv.stop();  // zero, axes idle, link closed
   if (dds) dds->publish(Twist2{}, 1e12);  // followers see the leader stop
   j.begin();
   j.num("t", t_end);

@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 
 #include <net/if.h>
 #include <sys/ioctl.h>
@@ -35,14 +36,17 @@ int hex(char c) {
 }
 }  // namespace
 
-bool decode(const std::string& r, CanFrame& f) {
-  if (r.size() < 5 || (r[0] != 't' && r[0] != 'r')) return false;
+bool decode(const char* r, std::size_t n, CanFrame& f) noexcept {
+  if (n < 5 || (r[0] != 't' && r[0] != 'r')) return false;
   uint32_t id = 0;
   for (int i = 1; i <= 3; ++i) {
     int h = hex(r[i]);
     if (h < 0) return false;
     id = id << 4 | static_cast<uint32_t>(h);
   }
+  // Three hex digits reach 0xFFF; a standard identifier has 11 bits. Beyond it, node_of()
+  // would read node ids over 63 (found by fuzz/slcan_stream.cpp).
+  if (id > 0x7FFu) return false;
   int len = hex(r[4]);
   if (len < 0 || len > 8) return false;
   f = CanFrame{};
@@ -50,13 +54,41 @@ bool decode(const std::string& r, CanFrame& f) {
   f.len = static_cast<uint8_t>(len);
   f.rtr = r[0] == 'r';
   if (f.rtr) return true;
-  if (r.size() < 5u + 2u * static_cast<unsigned>(len)) return false;
+  if (n < 5u + 2u * static_cast<unsigned>(len)) return false;
   for (int i = 0; i < len; ++i) {
     int hi = hex(r[5 + 2 * i]), lo = hex(r[6 + 2 * i]);
     if (hi < 0 || lo < 0) return false;
     f.data[i] = static_cast<uint8_t>(hi << 4 | lo);
   }
   return true;
+}
+
+char* RecordBuffer::space() noexcept {
+  if (head_ > 0) {
+    // Compaction. Callers ask for space once next() found no record, so what moves is at
+    // most one partial record.
+    std::memmove(buf_.data(), buf_.data() + head_, tail_ - head_);
+    tail_ -= head_;
+    head_ = 0;
+  } else if (tail_ == kCapacity) {  // kCapacity bytes without a terminator: not SLCAN
+    dropped_ += tail_;
+    tail_ = 0;
+  }
+  return buf_.data() + tail_;
+}
+
+bool RecordBuffer::next(const char*& record, std::size_t& n) noexcept {
+  for (std::size_t i = head_; i < tail_; ++i) {
+    const char c = buf_[i];
+    if (c == '\r' || c == '\n' || c == '\a') {
+      record = buf_.data() + head_;
+      n = i - head_;
+      head_ = i + 1;
+      if (head_ == tail_) head_ = tail_ = 0;  // the record's bytes stay valid until the next write
+      return true;
+    }
+  }
+  return false;
 }
 
 int bitrate_code(int bitrate) noexcept {
@@ -78,9 +110,17 @@ int bitrate_code(int bitrate) noexcept {
 
 namespace {
 
+double mono_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 class SlcanBus final : public CanBus {
  public:
-  SlcanBus(std::string port, int bitrate, int baud) : port_name_(std::move(port)), bitrate_(bitrate), baud_(baud) {}
+  SlcanBus(std::string port, int bitrate, int baud, double stall_timeout_s)
+      : port_name_(std::move(port)), bitrate_(bitrate), baud_(baud),
+        stall_timeout_(stall_timeout_s) {}
   bool open() override {
     healthy_ = false;
     if (!port_.open(port_name_, baud_)) return set_error(port_.error());
@@ -88,8 +128,10 @@ class SlcanBus final : public CanBus {
     if (code < 0) return set_error("slcan: unsupported bitrate " + std::to_string(bitrate_));
     // Close any open channel, set the bitrate, open it (Lawicel: C, S<n>, O).
     std::string init = "C\rS" + std::to_string(code) + "\rO\r";
-    if (!port_.write_all(init, 0.2)) return set_error(port_.error());
+    // Bytes from before this open (a previous session, a flood) are stale.
+    port_.discard_input();
     rx_.clear();
+    if (!port_.write_all(init, 0.2)) return set_error(port_.error());
     healthy_ = true;
     return true;
   }
@@ -98,7 +140,7 @@ class SlcanBus final : public CanBus {
     port_.close();
   }
   bool send(const CanFrame& f) override {
-    if (!port_.write_all(slcan::encode(f))) {
+    if (!port_.write_all(slcan::encode(f), SerialPort::kWriteTimeout, stall_timeout_, mono_s())) {
       healthy_ = false;
       return set_error(port_.error());
     }
@@ -106,20 +148,25 @@ class SlcanBus final : public CanBus {
   }
   bool receive(CanFrame& f) override {
     if (!port_.is_open()) return false;
-    if (!port_.read_some(rx_, 0.0)) {
-      healthy_ = false;
-      set_error(port_.error());
-    }
+    bool read_once = false;
     for (;;) {
-      auto end = rx_.find_first_of("\r\n\a");
-      if (end == std::string::npos) {
-        if (rx_.size() > 4096) rx_.clear();  // garbage without terminators
+      const char* rec = nullptr;
+      std::size_t n = 0;
+      while (rx_.next(rec, n))
+        if (slcan::decode(rec, n, f)) return true;
+      // Acknowledgements ("z", "", bell) and extended frames were skipped. One read per
+      // call at most: the caller's limit on calls is the limit on work.
+      if (read_once) return false;
+      read_once = true;
+      char* dst = rx_.space();
+      long got = port_.read_into(dst, rx_.space_left());
+      if (got < 0) {
+        healthy_ = false;
+        set_error(port_.error());
         return false;
       }
-      std::string rec = rx_.substr(0, end);
-      rx_.erase(0, end + 1);
-      if (slcan::decode(rec, f)) return true;
-      // Acknowledgements ("z", "", bell) and extended frames: skipped.
+      if (got == 0) return false;
+      rx_.commit(static_cast<std::size_t>(got));
     }
   }
   bool healthy() const noexcept override { return healthy_; }
@@ -132,8 +179,10 @@ class SlcanBus final : public CanBus {
   }
   std::string port_name_;
   int bitrate_, baud_;
+  double stall_timeout_;  // [s] output queue not draining this long: the adapter is stuck
   SerialPort port_;
-  std::string rx_, error_;
+  slcan::RecordBuffer rx_;
+  std::string error_;
   bool healthy_ = false;
 };
 
@@ -215,8 +264,9 @@ class SocketCanBus final : public CanBus {
 }  // namespace
 
 std::unique_ptr<CanBus> make_can_bus(const std::string& interface, const std::string& channel,
-                                     int bitrate, int baud) {
-  if (interface == "slcan") return std::make_unique<SlcanBus>(channel, bitrate, baud);
+                                     int bitrate, int baud, double stall_timeout_s) {
+  if (interface == "slcan")
+    return std::make_unique<SlcanBus>(channel, bitrate, baud, stall_timeout_s);
   return std::make_unique<SocketCanBus>(channel);
 }
 

@@ -620,7 +620,10 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     dc.baud = d.integer("baud", dc.baud, 1200, 4000000);
     d.int_pair("axes", dc.axes, 0, 1);
     dc.checksum = d.boolean("checksum", dc.checksum);
-    dc.watchdog_timeout = d.number("watchdog_timeout_s", dc.watchdog_timeout, 0.0, 60.0);
+    // H1 (drivers), issue 22 item 5: 0 used to mean "leave the ODrive's watchdog alone",
+    // accepted silently; the watchdog is what stops the motors when this process or the
+    // cable dies, so it must be set. Same for the feedback timeout below.
+    dc.watchdog_timeout = d.number("watchdog_timeout_s", dc.watchdog_timeout, 0.0, 60.0, true);
     {
       Section cs = d.sub("can");
       dc.can_interface = cs.choice("interface", dc.can_interface, {"socketcan", "slcan"});
@@ -633,7 +636,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     if (dc.node_ids[0] == dc.node_ids[1] && d.has("node_ids"))
       throw ConfigError("drive.node_ids", show(d.node()["node_ids"]),
                         "the two wheels need different node ids");
-    dc.heartbeat_timeout = d.number("heartbeat_timeout_s", dc.heartbeat_timeout, 0.0, 60.0);
+    dc.heartbeat_timeout = d.number("heartbeat_timeout_s", dc.heartbeat_timeout, 0.0, 60.0, true);
     dc.error_exit_after = d.number("error_exit_s", dc.error_exit_after, 0.0, 3600.0);
     dc.retry_initial = d.number("retry_initial_s", dc.retry_initial, 0.0, 60.0, true);
     dc.retry_max = d.number("retry_max_s", dc.retry_max, dc.retry_initial, 600.0);
@@ -649,12 +652,12 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
       throw ConfigError("drive.port", "", "is required for driver odrive_ascii");
     // The ODrive's watchdog is fed once per period: a timeout under two periods trips it
     // on the first late period.
-    if (dc.driver == "odrive_ascii" && dc.watchdog_timeout > 0.0 &&
-        dc.watchdog_timeout < 2.0 * c.period)
+    if (dc.driver == "odrive_ascii" && dc.watchdog_timeout < 2.0 * c.period)
       throw ConfigError("drive.watchdog_timeout_s", Section::fmt(dc.watchdog_timeout),
                         "must be at least twice robot.period_s (" + Section::fmt(c.period) +
-                            "), or 0 to leave the ODrive's watchdog alone");
-    if (dc.driver == "odrive_can" && dc.heartbeat_timeout > 0.0 &&
+                            ")");
+    // Also the ASCII driver's wait for its state queries' replies (one group per period).
+    if ((dc.driver == "odrive_can" || dc.driver == "odrive_ascii") &&
         dc.heartbeat_timeout < 2.0 * c.period)
       throw ConfigError("drive.heartbeat_timeout_s", Section::fmt(dc.heartbeat_timeout),
                         "must be at least twice robot.period_s (" + Section::fmt(c.period) +

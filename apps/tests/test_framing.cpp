@@ -144,7 +144,10 @@ TEST(OdriveCan, ProtocolWithFakeBusAndClock) {
   double now = 10.0;
   OdriveCanDriver drv(cfg, std::move(bus_owned), [&] { return now; });
 
-  ASSERT_TRUE(drv.open().ok);
+  DriverStatus st = drv.open();
+  // Opened, not yet confirmed: an open() is not a recovery (issue 22, item 3).
+  ASSERT_TRUE(st.ok);
+  EXPECT_FALSE(st.ready);
   // Velocity control + passthrough, zero, then closed loop, for each axis.
   ASSERT_EQ(bus->sent.size(), 6u);
   EXPECT_EQ(slcan::encode(bus->sent[0]), "t06B80200000001000000\r");  // node 3, 0x0B: 2, 1
@@ -153,13 +156,18 @@ TEST(OdriveCan, ProtocolWithFakeBusAndClock) {
   EXPECT_EQ(bus->sent[2].data[0], 8);
   EXPECT_EQ(bus->sent[5].id, cansimple::frame_id(4, cansimple::kSetAxisState));
 
+  // One axis heard: still starting.
   bus->inbox.push_back(heartbeat(3, 0, 8));
+  st = drv.poll();
+  EXPECT_TRUE(st.ok && !st.ready) << st.error;
   bus->inbox.push_back(heartbeat(4, 0, 8));
   bus->sent.clear();
+  st = drv.command({0.0, 0.0});
+  EXPECT_TRUE(st.ok && st.ready) << st.error;
   ASSERT_TRUE(drv.command({2.5, -1.0}).ok);
-  ASSERT_EQ(bus->sent.size(), 2u);
-  EXPECT_EQ(bus->sent[0].id, 0x06Du);
-  EXPECT_EQ(slcan::encode(bus->sent[0]), "t06D80000204000000000\r");
+  ASSERT_EQ(bus->sent.size(), 4u);
+  EXPECT_EQ(bus->sent[2].id, 0x06Du);
+  EXPECT_EQ(slcan::encode(bus->sent[2]), "t06D80000204000000000\r");
 
   // Heartbeats keep it healthy; their absence for > timeout is a fault.
   now += 0.4;
@@ -167,14 +175,18 @@ TEST(OdriveCan, ProtocolWithFakeBusAndClock) {
   bus->inbox.push_back(heartbeat(4, 0, 8));
   EXPECT_TRUE(drv.poll().ok);
   now += 0.6;
-  DriverStatus st = drv.poll();
+  st = drv.poll();
   EXPECT_FALSE(st.ok);
   EXPECT_NE(st.error.find("no heartbeat"), std::string::npos);
 
-  // Reopen: clears errors first, then closed loop again.
+  // Reopen after a lost heartbeat: no error was reported, so nothing to clear.
   bus->sent.clear();
   ASSERT_TRUE(drv.open().ok);
-  EXPECT_EQ(bus->sent[0].id, cansimple::frame_id(3, cansimple::kClearErrors));
+  EXPECT_EQ(bus->sent[0].id, cansimple::frame_id(3, cansimple::kSetControllerMode));
+  EXPECT_EQ(drv.clears_sent(), 0u);
+  bus->inbox.push_back(heartbeat(3, 0, 8));
+  bus->inbox.push_back(heartbeat(4, 0, 8));
+  ASSERT_TRUE(drv.poll().ready);
 
   // An axis error is a fault.
   bus->inbox.push_back(heartbeat(3, 0, 8));
@@ -182,12 +194,16 @@ TEST(OdriveCan, ProtocolWithFakeBusAndClock) {
   st = drv.poll();
   EXPECT_FALSE(st.ok);
   EXPECT_NE(st.error.find("axis error"), std::string::npos);
+  // The next open clears it first.
+  bus->sent.clear();
+  ASSERT_TRUE(drv.open().ok);
+  EXPECT_EQ(bus->sent[0].id, cansimple::frame_id(3, cansimple::kClearErrors));
+  EXPECT_EQ(drv.clears_sent(), 2u);  // one per axis
 
   // Leaving closed loop is a fault.
-  ASSERT_TRUE(drv.open().ok);
   bus->inbox.push_back(heartbeat(3, 0, 8));
   bus->inbox.push_back(heartbeat(4, 0, 8));
-  EXPECT_TRUE(drv.poll().ok);
+  EXPECT_TRUE(drv.poll().ready);
   bus->inbox.push_back(heartbeat(3, 0, 1));
   EXPECT_FALSE(drv.poll().ok);
 

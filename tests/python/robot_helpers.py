@@ -266,3 +266,122 @@ class NetnsRobot(Robot):
                                      env=full_env, text=True)
         self.stdout = ""
         self.stderr = ""
+
+
+class OdriveAsciiEmulator:
+    """An ODrive on the far end of a serial cable, speaking its ASCII protocol (pyserial).
+
+    It keeps per axis what the driver relies on: `w axisN.requested_state 8` enters closed
+    loop unless the axis has an error, `v`/`u` feed the watchdog that
+    `w axisN.config.watchdog_timeout` / `enable_watchdog 1` arm (expiry: error 0x800 and
+    idle, as firmware 0.5 does), `r axisN.current_state` and `r axisN.error` are answered,
+    anything else read answers `invalid property`, and `sc` clears errors unless
+    `persistent_error` holds them. `reading = False` makes it stop reading the cable
+    altogether (a hung ODrive, a peer that no longer takes data)."""
+
+    WATCHDOG_ERROR = 0x800
+
+    def __init__(self, port: str, baud: int = 115200):
+        import serial  # pyserial: only the tests that need an ODrive import it
+        self.ser = serial.Serial(port, baud, timeout=0.01)
+        self.lines: list[str] = []  # every line received, in order, without checksums
+        self.state = {0: 1, 1: 1}
+        self.error = {0: 0, 1: 0}
+        self.persistent_error = {0: 0, 1: 0}
+        self.watchdog = {0: 0.0, 1: 0.0}  # [s] 0: disabled
+        self.fed = {0: 0.0, 1: 0.0}
+        self.reading = True
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    def trip_watchdog(self, axis: int):
+        with self._lock:
+            self.error[axis] |= self.WATCHDOG_ERROR
+            self.state[axis] = 1
+
+    def write_raw(self, data: bytes):
+        self.ser.write(data)
+
+    def velocities(self, axis: int) -> list[float]:
+        out = []
+        for line in list(self.lines):
+            f = line.split()
+            if len(f) >= 3 and f[0] == "v" and f[1] == str(axis):
+                out.append(float(f[2]))
+        return out
+
+    def _answer(self, text: str, with_checksum: bool):
+        if with_checksum:
+            c = 0
+            for ch in text.encode():
+                c ^= ch
+            text = f"{text} *{c}"
+        self.ser.write((text + "\n").encode())
+
+    def _handle(self, raw: str):
+        line, with_checksum = raw, False
+        if "*" in raw:
+            line, with_checksum = raw[:raw.rindex("*")].rstrip(), True
+        self.lines.append(line)
+        f = line.split()
+        if not f:
+            return
+        now = time.monotonic()
+        with self._lock:
+            if f[0] in ("v", "u") and len(f) >= 2 and f[1] in ("0", "1"):
+                self.fed[int(f[1])] = now
+            elif f[0] == "sc":
+                for a in (0, 1):
+                    self.error[a] = self.persistent_error[a]
+            elif f[0] == "w" and len(f) == 3 and f[1].startswith("axis"):
+                axis, prop = int(f[1][4]), f[1][6:]
+                if prop == "requested_state":
+                    if f[2] == "8" and self.error[axis] == 0:
+                        self.state[axis] = 8
+                        self.fed[axis] = now
+                    elif f[2] == "1":
+                        self.state[axis] = 1
+                elif prop == "config.watchdog_timeout":
+                    self.watchdog[axis] = float(f[2])
+                elif prop == "config.enable_watchdog" and f[2] == "0":
+                    self.watchdog[axis] = 0.0
+            elif f[0] == "r" and len(f) == 2:
+                prop = f[1]
+                if prop.startswith("axis") and prop[5:] == ".current_state":
+                    self._answer(str(self.state[int(prop[4])]), with_checksum)
+                elif prop.startswith("axis") and prop[5:] == ".error":
+                    self._answer(str(self.error[int(prop[4])]), with_checksum)
+                else:
+                    self._answer("invalid property", with_checksum)
+
+    def _run(self):
+        buf = b""
+        while not self._stop.is_set():
+            now = time.monotonic()
+            with self._lock:
+                for a in (0, 1):
+                    e = self.persistent_error[a]
+                    if e:
+                        self.error[a] |= e
+                        self.state[a] = 1
+                    if self.watchdog[a] > 0 and self.state[a] == 8 and \
+                            now - self.fed[a] > self.watchdog[a]:
+                        self.error[a] |= self.WATCHDOG_ERROR
+                        self.state[a] = 1
+            if not self.reading:
+                time.sleep(0.01)
+                continue
+            try:
+                buf += self.ser.read(4096)
+            except Exception:  # noqa: BLE001  the cable was pulled: the ODrive is gone
+                return
+            *done, buf = buf.split(b"\n")
+            for d in done:
+                self._handle(d.decode(errors="replace").rstrip("\r"))
+
+    def close(self):
+        self._stop.set()
+        self._t.join(timeout=2)
+        self.ser.close()

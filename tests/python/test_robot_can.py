@@ -30,44 +30,73 @@ def odrive_dbc():
 
 
 class OdrivePeer:
-    """Two ODrive axes on the far end of an SLCAN adapter."""
+    """Two ODrive axes on the far end of an SLCAN adapter. Each axis keeps a state as the
+    firmware does: idle until Set_Axis_State(8) asks for closed loop, which an axis with an
+    error refuses; an error sends it idle; Clear_Errors clears `axis_error` except the
+    bits in `persistent_error`. `heartbeats = False` silences both axes."""
 
     def __init__(self, port, db):
         self.db = db
         self.bus = can.Bus(interface="slcan", channel=port, bitrate=500000, sleep_after_open=0)
         self.frames = []            # (name, decoded signals)
         self.axis_error = {n: 0 for n in NODES}
+        self.persistent_error = {n: 0 for n in NODES}
+        self.axis_state = {n: 1 for n in NODES}
         self.heartbeats = True
         self._stop = threading.Event()
         self._t = threading.Thread(target=self._run, daemon=True)
         self._t.start()
 
     def _heartbeat(self, node):
+        self.axis_error[node] |= self.persistent_error[node]
+        if self.axis_error[node]:
+            self.axis_state[node] = 1
         msg = self.db.get_message_by_name(f"Axis{node}_Heartbeat")
-        data = msg.encode({"Axis_Error": self.axis_error[node], "Axis_State": 8,
+        data = msg.encode({"Axis_Error": self.axis_error[node],
+                           "Axis_State": self.axis_state[node],
                            "Procedure_Result": 0, "Trajectory_Done_Flag": 0})
         self.bus.send(can.Message(arbitration_id=msg.frame_id, data=data, is_extended_id=False))
+
+    def _react(self, name, sig):
+        node = int(name[4:name.index("_")])
+        if node not in NODES:
+            return
+        if name.endswith("Set_Axis_State"):
+            want = sig["Axis_Requested_State"]
+            if want == 8 and self.axis_error[node] == 0:
+                self.axis_state[node] = 8
+            elif want == 1:
+                self.axis_state[node] = 1
+        elif name.endswith("Clear_Errors"):
+            self.axis_error[node] = self.persistent_error[node]
 
     def _run(self):
         next_hb = 0.0
         while not self._stop.is_set():
             now = time.monotonic()
-            if self.heartbeats and now >= next_hb:
-                for n in NODES:
-                    self._heartbeat(n)
-                next_hb = now + 0.05
-            m = self.bus.recv(timeout=0.01)
+            try:
+                if self.heartbeats and now >= next_hb:
+                    for n in NODES:
+                        self._heartbeat(n)
+                    next_hb = now + 0.05
+                m = self.bus.recv(timeout=0.01)
+            except can.CanError:
+                return  # the cable was unplugged
             if m is None or m.is_extended_id:
                 continue
             msg = self.db.get_message_by_frame_id(m.arbitration_id)
             sig = self.db.decode_message(m.arbitration_id, bytes(m.data), decode_choices=False,
                                          allow_truncated=True)
             self.frames.append((msg.name, sig))
+            self._react(msg.name, sig)
 
     def close(self):
         self._stop.set()
         self._t.join(timeout=2)
-        self.bus.shutdown()
+        try:
+            self.bus.shutdown()
+        except can.CanError:
+            pass  # unplugged first: python-can's closing "C\r" has nowhere to go
 
     def named(self, suffix, node=None):
         return [(n, s) for n, s in list(self.frames)
@@ -153,3 +182,141 @@ def test_axis_error_stops_then_recovers(tmp_path):
     assert any(e["event"] == "driver_recovered" for e in events)
     faulted = [p for p in periods if not p["driver"]["ok"]]
     assert faulted and all(p["cmd"] == {"v": 0, "omega": 0} for p in faulted)
+
+
+def slcan_frames(data: bytes):
+    """(id, data bytes) of every SLCAN data frame in what the robot wrote."""
+    out = []
+    for rec in data.split(b"\r"):
+        if len(rec) >= 5 and rec[:1] == b"t":
+            try:
+                fid, n = int(rec[1:4], 16), int(rec[4:5], 16)
+                out.append((fid, bytes.fromhex(rec[5:5 + 2 * n].decode())))
+            except ValueError:
+                continue
+    return out
+
+
+def test_persistent_axis_error_ends_in_exit_3_without_a_clear_storm(tmp_path):
+    # A persistent axis error: one Clear_Errors for the episode, a bounded number of
+    # closed-loop requests, zero and idle, exit 3 within error_exit_s (it was 94 clears,
+    # 96 requests and no exit in 8 s).
+    db = odrive_dbc()
+    with PtyBridge() as cable:
+        peer = OdrivePeer(cable.peer_port, db)
+        cfg = can_config(tmp_path, cable.robot_port)
+        cfg["drive"].update(error_exit_s=2.0, retry_initial_s=0.1, retry_max_s=0.4)
+        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+            assert wait_for(lambda: any(s["Input_Vel"] > 0.3
+                                        for _, s in peer.named("Set_Input_Vel", NODES[0])),
+                            10.0), robot.stderr
+            n_before = len(peer.frames)
+            t0 = time.monotonic()
+            peer.persistent_error[NODES[1]] = 0x100
+            rc = robot.wait(timeout=15)
+            elapsed = time.monotonic() - t0
+        time.sleep(0.3)
+        peer.close()
+    assert rc == 3, robot.stderr
+    assert elapsed < 2.0 + 2.0, elapsed
+    after = peer.frames[n_before:]
+    for node in NODES:
+        clears = [n for n, _ in after if n == f"Axis{node}_Clear_Errors"]
+        assert len(clears) <= 1, len(clears)
+        closed = [s for n, s in after
+                  if n == f"Axis{node}_Set_Axis_State" and s["Axis_Requested_State"] == 8]
+        assert len(closed) <= 6, len(closed)
+    # From the first idle request on, every velocity is zero, and the last word is idle.
+    first_idle = next(i for i, (n, s) in enumerate(after)
+                      if n.endswith("Set_Axis_State") and s["Axis_Requested_State"] == 1)
+    assert all(s["Input_Vel"] == 0.0 for n, s in after[first_idle:] if n.endswith("Set_Input_Vel"))
+    states = [s["Axis_Requested_State"] for n, s in after if n.endswith("Set_Axis_State")]
+    assert states[-1] == 1
+    _, events = read_log(tmp_path / "robot.jsonl")
+    kinds = [e["event"] for e in events]
+    assert "driver_failed" in kinds and "driver_recovered" not in kinds
+    assert events[-1]["exit_code"] == 3
+
+
+def test_silent_axes_are_never_recovered_and_never_commanded(tmp_path):
+    # No heartbeats at all: an open() is not a recovery, so nothing but zero goes out.
+    db = odrive_dbc()
+    with PtyBridge() as cable:
+        peer = OdrivePeer(cable.peer_port, db)
+        peer.heartbeats = False
+        cfg = can_config(tmp_path, cable.robot_port)
+        cfg["drive"].update(error_exit_s=1.5, retry_initial_s=0.1, retry_max_s=0.4)
+        t0 = time.monotonic()
+        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+            rc = robot.wait(timeout=15)
+        elapsed = time.monotonic() - t0
+        time.sleep(0.3)
+        peer.close()
+    assert rc == 3, robot.stderr
+    assert elapsed < 1.5 + 2.5, elapsed
+    vels = [s["Input_Vel"] for _, s in peer.named("Set_Input_Vel")]
+    assert vels and all(v == 0.0 for v in vels)
+    assert not peer.named("Clear_Errors")
+    periods, events = read_log(tmp_path / "robot.jsonl")
+    kinds = [e["event"] for e in events]
+    assert "driver_recovered" not in kinds and "driver_ready" not in kinds
+    assert all(not p["driver"]["ok"] and p["cmd"] == {"v": 0, "omega": 0} for p in periods)
+
+
+def test_slcan_flood_keeps_the_period_and_sigterm_stops_at_once(tmp_path):
+    # Frames of another node as fast as the pty takes them. The loop keeps its period
+    # (the receive work per period is bounded) and SIGTERM ends it promptly with zero and
+    # idle sent (a 1 s flood stopped all progress for over 60 s before).
+    db = odrive_dbc()
+    flood_rec = b"t28980102030405060708\r"  # node 20, Get_Encoder_Estimates
+    with PtyBridge() as cable:
+        peer = OdrivePeer(cable.peer_port, db)
+        cfg = can_config(tmp_path, cable.robot_port)
+        log = tmp_path / "robot.jsonl"
+        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+            assert wait_for(lambda: log.exists() and any(p["driver"]["ok"]
+                                                         for p in read_log(log)[0]), 10.0), \
+                robot.stderr
+            fd = os.open(cable.peer_port, os.O_WRONLY | os.O_NOCTTY | os.O_NONBLOCK)
+            stop = threading.Event()
+
+            def flood():
+                chunk = flood_rec * 3000
+                while not stop.is_set():
+                    try:
+                        os.write(fd, chunk)
+                    except BlockingIOError:
+                        time.sleep(0.001)  # full: the robot reads a bounded amount per period
+                    except OSError:
+                        return
+
+            th = threading.Thread(target=flood, daemon=True)
+            th.start()
+            n0 = len(read_log(log)[0])
+            time.sleep(0.3)  # the log flushes every 0.2 s
+            n_start = len(read_log(log)[0])
+            time.sleep(2.0)
+            n_end = len(read_log(log)[0])
+            t0 = time.monotonic()
+            rc = robot.stop(timeout=10)
+            stopped_in = time.monotonic() - t0
+            stop.set()
+            th.join(timeout=2)
+            os.close(fd)
+        time.sleep(0.3)
+        cable.unplug()  # the backlog nobody reads any more must not block the peer's close
+        peer.close()
+    assert rc == 0, robot.stderr
+    assert n_start > n0 or n_end > n_start
+    # 2 s at 20 Hz is 40 periods; a shared 2-core machine may lose some, not most.
+    assert n_end - n_start >= 20, (n_start, n_end)
+    assert stopped_in < 2.0, stopped_in
+    # The robot's last words to each axis: zero velocity, then idle.
+    frames = slcan_frames(bytes(cable.robot_bytes))
+    for node in NODES:
+        mine = [(fid & 0x1F, d) for fid, d in frames if fid >> 5 == node]
+        vel = [d for c, d in mine if c == 0x0D]
+        assert vel and vel[-1][:4] == b"\x00\x00\x00\x00"
+        assert mine[-1] == (0x07, b"\x01\x00\x00\x00")
+    _, events = read_log(log)
+    assert events[-1]["event"] == "stop" and events[-1]["detail"] == "signal"

@@ -1,47 +1,23 @@
-"""The ODrive ASCII driver on a pseudo-terminal, decoded by a Python peer with pyserial:
-start-up (watchdog, closed loop), `v <axis> <turns/s> 0` every period matching the
-differential-drive kinematics, zero and idle on SIGTERM, and a pulled cable (driver error:
-zero, log, retries with backoff, exit 3 after drive.error_exit_s)."""
+"""The ODrive ASCII driver on a pseudo-terminal against an emulated ODrive (pyserial):
+start-up (watchdog, closed loop, state read back), `v <axis> <turns/s> 0` every period
+matching the differential-drive kinematics, zero and idle on SIGTERM, a pulled cable
+(driver error: zero, log, retries with backoff, exit 3 after drive.error_exit_s), a
+watchdog trip on the ODrive, bursts of 512 and 1024 bytes, and a peer that stops
+reading (issue 22, item 6)."""
 import math
 import re
-import threading
 import time
 
-import serial
-
-from robot_helpers import PtyBridge, Robot, leader_config, read_log, wait_for, write_config
+from robot_helpers import (OdriveAsciiEmulator, PtyBridge, Robot, leader_config, read_log,
+                           wait_for, write_config)
 
 V_LINE = re.compile(r"^v (\d) (-?\d+\.\d+) 0$")
 
 
-class AsciiPeer:
-    """Reads the ODrive side of the cable with pyserial, line by line."""
-
-    def __init__(self, port):
-        self.ser = serial.Serial(port, 115200, timeout=0.05)
-        self.lines = []
-        self._stop = threading.Event()
-        self._t = threading.Thread(target=self._run, daemon=True)
-        self._t.start()
-
-    def _run(self):
-        buf = b""
-        while not self._stop.is_set():
-            try:
-                buf += self.ser.read(4096)
-            except (serial.SerialException, OSError):
-                return
-            *done, buf = buf.split(b"\n")
-            self.lines.extend(d.decode() for d in done)
-
-    def close(self):
-        self._stop.set()
-        self._t.join(timeout=2)
-        self.ser.close()
-
-    def velocities(self, axis):
-        return [float(m.group(2)) for m in map(V_LINE.match, self.lines)
-                if m and int(m.group(1)) == axis]
+def AsciiPeer(port):
+    """The ODrive side of the cable: an emulated ODrive that answers the driver's state
+    queries (robot_helpers.OdriveAsciiEmulator)."""
+    return OdriveAsciiEmulator(port)
 
 
 def ascii_config(tmp_path, port, **drive):
@@ -120,7 +96,12 @@ def test_pulled_cable_retries_then_exits_3(tmp_path):
     assert "driver_failed" in kinds
     faulted = [p for p in periods if not p["driver"]["ok"]]
     assert faulted and all(p["cmd"] == {"v": 0, "omega": 0} for p in faulted)
-    assert all(p["mode"] == "driver_fault" for p in faulted[1:])
+    # After the fault (the first period without a working driver once it ran), every
+    # period is driver_fault; the start-up periods before the axes confirmed are too.
+    first_ok = next(i for i, p in enumerate(periods) if p["driver"]["ok"])
+    after = [p for p in periods[first_ok:] if not p["driver"]["ok"]]
+    assert all(p["mode"] == "driver_fault" for p in after[1:])
+    assert all(p["mode"] == "driver_fault" for p in periods[:first_ok])
 
 
 def test_missing_port_retries_then_exits_3(tmp_path):
@@ -134,3 +115,71 @@ def test_missing_port_retries_then_exits_3(tmp_path):
     periods, events = read_log(tmp_path / "robot.jsonl")
     assert all(p["cmd"] == {"v": 0, "omega": 0} and not p["driver"]["ok"] for p in periods)
     assert [e["event"] for e in events][-2:] == ["driver_failed", "stop"]
+
+
+def _events(tmp_path, kind):
+    log = tmp_path / "robot.jsonl"
+    if not log.exists():  # the robot has not opened it yet
+        return []
+    return [e for e in read_log(log)[1] if e["event"] == kind]
+
+
+def test_watchdog_trip_on_the_odrive_is_a_fault_then_recovers(tmp_path):
+    # The ODrive's watchdog stops an axis (idle, error 0x800): the driver reads the axis
+    # state and errors, so this is a driver fault, not "ok" with a stopped robot.
+    with PtyBridge() as cable:
+        peer = AsciiPeer(cable.peer_port)
+        cfg = write_config(tmp_path / "leader.yaml",
+                           ascii_config(tmp_path, cable.robot_port, error_exit_s=5.0,
+                                        retry_initial_s=0.1, retry_max_s=0.4))
+        with Robot(cfg) as robot:
+            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            peer.trip_watchdog(0)
+            assert wait_for(lambda: _events(tmp_path, "driver_error"), 3.0), robot.stderr
+            assert wait_for(lambda: _events(tmp_path, "driver_recovered"), 5.0), robot.stderr
+            rc = robot.stop()
+        time.sleep(0.2)
+        peer.close()
+    assert rc == 0, robot.stderr
+    err = _events(tmp_path, "driver_error")[0]["detail"]
+    assert "axis0" in err and ("0x800" in err or "current_state" in err), err
+    assert peer.lines.count("sc") == 1  # errors cleared once for the episode, not per period
+    periods, _ = read_log(tmp_path / "robot.jsonl")
+    faulted = [p for p in periods if not p["driver"]["ok"]]
+    assert faulted and all(p["cmd"] == {"v": 0, "omega": 0} for p in faulted)
+
+
+def test_bursts_of_512_and_1024_bytes_are_not_a_fault(tmp_path):
+    with PtyBridge() as cable:
+        peer = AsciiPeer(cable.peer_port)
+        cfg = write_config(tmp_path / "leader.yaml", ascii_config(tmp_path, cable.robot_port))
+        with Robot(cfg) as robot:
+            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            for n in (512, 1024, 512, 1024):
+                peer.write_raw(b"\n" * n)  # blank lines: bytes that answer nothing
+                time.sleep(0.3)
+            rc = robot.stop()
+        peer.close()
+    assert rc == 0, robot.stderr
+    assert not _events(tmp_path, "driver_error"), robot.stderr
+
+
+def test_peer_that_stops_reading_is_a_fault_within_the_reply_timeout(tmp_path):
+    with PtyBridge() as cable:
+        peer = AsciiPeer(cable.peer_port)
+        cfg = write_config(tmp_path / "leader.yaml",
+                           ascii_config(tmp_path, cable.robot_port, heartbeat_timeout_s=0.5,
+                                        error_exit_s=30.0))
+        with Robot(cfg) as robot:
+            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            t0 = time.monotonic()
+            peer.reading = False
+            assert wait_for(lambda: _events(tmp_path, "driver_error"), 5.0), robot.stderr
+            noticed = time.monotonic() - t0
+            rc = robot.stop()
+        peer.reading = True
+        peer.close()
+    assert rc == 0, robot.stderr
+    # heartbeat_timeout_s plus a period or two and the log's flush; it was 30 s before.
+    assert noticed < 3.0, noticed
+    assert "no reply" in _events(tmp_path, "driver_error")[0]["detail"]

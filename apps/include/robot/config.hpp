@@ -71,13 +71,16 @@ struct DriveConfig {
   int baud = 115200;
   int axes[2] = {0, 1};            //!< ODrive axis (motor) numbers for left, right
   bool checksum = false;           //!< append `*<xor>` to ASCII commands
-  double watchdog_timeout = 0.5;   //!< [s] ODrive watchdog set at start (0: leave as is)
+  double watchdog_timeout = 0.5;   //!< [s] ODrive watchdog set at start (> 0, >= 2 periods)
   // CAN (odrive_can).
   std::string can_interface = "socketcan";  //!< socketcan | slcan
   std::string can_channel = "can0";         //!< interface name, or the adapter's port
   int can_bitrate = 500000;                 //!< [bit/s]
   int node_ids[2] = {0, 1};                 //!< CANSimple node id per wheel (0-63)
-  double heartbeat_timeout = 0.5;           //!< [s] without a heartbeat = fault (0: off)
+  //! [s] > 0: no CAN heartbeat (odrive_can) or no reply to the state queries
+  //! (odrive_ascii) for this long is a fault; also the window after an open in which the
+  //! axes must confirm closed loop.
+  double heartbeat_timeout = 0.5;
   // Error handling, for every driver.
   double error_exit_after = 5.0;  //!< [s] of continuous driver failure before exiting non-zero
   double retry_initial = 0.2;     //!< [s] first reconnect delay; doubles up to retry_max

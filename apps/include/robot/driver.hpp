@@ -19,26 +19,39 @@ struct WheelSpeeds {
   double right = 0.0;  //!< [turns/s]
 };
 
-//! What a driver call reports. Anything but Ok is a fault that the app handles
-//! (command zero if possible, log, reconnect with backoff, exit after a while).
+//! What a driver call reports.
+//! - Ok: the link works and the motors are confirmed healthy (CAN: both axes' heartbeats
+//!   fresh, no axis error, closed loop; ASCII: the same read back): commands go through.
+//! - Starting: the link is open but the motors have not confirmed yet (just opened,
+//!   waiting for heartbeats or replies). The app sends only zero. An open() is never a
+//!   recovery by itself (issue 22, item 3).
+//! - Fail: a fault that the app handles (zero if possible, idle, reconnect with backoff,
+//!   exit 3 once faults have lasted drive.error_exit_s).
 struct DriverStatus {
-  bool ok = true;
-  std::string error;  //!< human-readable, for the log
+  bool ok = true;     //!< false: Fail
+  bool ready = true;  //!< with ok: false while Starting
+  std::string error;  //!< human-readable, for the log: the fault, or what Starting waits for
   static DriverStatus Ok() { return {}; }
-  static DriverStatus Fail(std::string e) { return {false, std::move(e)}; }
+  static DriverStatus Starting(std::string waiting_for) {
+    return {true, false, std::move(waiting_for)};
+  }
+  static DriverStatus Fail(std::string e) { return {false, false, std::move(e)}; }
 };
 
 class MotorDriver {
  public:
   virtual ~MotorDriver() = default;
   virtual const char* name() const noexcept = 0;
-  //! Connects and enables the motors (closed loop, watchdog). May be called again after a
+  //! Connects and asks for the motors enabled (closed loop, watchdog). Returns Starting
+  //! (or Fail); a driver without feedback may return Ok. May be called again after a
   //! failure or close() to reconnect.
   virtual DriverStatus open() = 0;
   //! Sends one command. `speeds` has already been checked: finite and within
-  //! drive.max_wheel_turns_s. Also feeds any watchdog and checks feedback (heartbeats).
+  //! drive.max_wheel_turns_s; while the driver is Starting the app sends only zero. Also
+  //! feeds any watchdog and checks feedback (heartbeats, replies): returns Ok once the
+  //! motors confirm they are healthy. Bounded work whatever the link delivers.
   virtual DriverStatus command(const WheelSpeeds& speeds) = 0;
-  //! Reads pending feedback without commanding (called every period even when idle).
+  //! Reads pending feedback without commanding.
   virtual DriverStatus poll() { return DriverStatus::Ok(); }
   //! Best effort: zero speed and disable the motors (CAN axes idle). Never throws.
   virtual void shutdown() noexcept = 0;

@@ -51,11 +51,25 @@ bool parse_heartbeat(const CanFrame& f, Heartbeat& hb) noexcept;
 namespace robot {
 
 //! Two ODrive axes (one per wheel) on one CAN bus.
-//! Faults: a heartbeat with a non-zero axis error, an axis leaving closed loop after it
-//! reached it, no heartbeat for drive.heartbeat_timeout_s, or a bus error.
+//!
+//! After open() the driver is Starting: it has asked for closed loop and reports Ok only
+//! once both axes have sent a heartbeat since the open that shows no axis error and the
+//! closed-loop state. If that does not happen within drive.heartbeat_timeout_s of the
+//! open, the open has failed (the reason names the axis). Once Running, any of these is
+//! a fault: a heartbeat with a non-zero axis error, an axis out of closed loop, no
+//! heartbeat for drive.heartbeat_timeout_s, more traffic than one period may read for as
+//! long (a flooded bus delays heartbeats past any timeout), or a bus error.
+//!
+//! Clear_Errors goes out at most once per fault episode: on the first open after an axis
+//! reported an error, and not again until the axes have been healthy (a persistent error
+//! is not cleared over and over, issue 22, item 3).
 class OdriveCanDriver final : public MotorDriver {
  public:
   using Clock = std::function<double()>;  //!< [s] monotonic
+  //! Frames one poll may read: a saturated 1 Mbit/s bus carries about 8000 frames/s, so
+  //! this keeps up with it at periods up to 0.1 s and bounds a flood's cost per period.
+  static constexpr int kMaxFramesPerPoll = 1024;
+
   OdriveCanDriver(const DriveConfig& cfg, std::unique_ptr<CanBus> bus, Clock clock = {});
   const char* name() const noexcept override { return "odrive_can"; }
   DriverStatus open() override;
@@ -64,21 +78,27 @@ class OdriveCanDriver final : public MotorDriver {
   void shutdown() noexcept override;
   void close() noexcept override;
   void append_state_json(std::string& out) const override;
+  //! Clear_Errors frames sent so far (for the log and the tests).
+  uint64_t clears_sent() const noexcept { return clears_sent_; }
 
  private:
   struct Axis {
     int node = 0;
-    double last_heartbeat = -1.0;  // [s], -1: none yet
+    double last_heartbeat = -1.0;  // [s], -1: none since the open
     uint32_t error = 0;
     int state = -1;
-    bool reached_closed_loop = false;
   };
+  DriverStatus health(double now);
   DriveConfig cfg_;
   std::unique_ptr<CanBus> bus_;
   Clock clock_;
   Axis axes_[2];
-  double opened_at_ = 0.0;
-  bool opened_once_ = false;
+  double opened_at_ = 0.0;     // [s]
+  bool starting_ = false;      // opened, not yet confirmed healthy
+  bool error_seen_ = false;    // an axis reported an error that was not yet cleared
+  bool cleared_ = false;       // Clear_Errors sent since the axes were last healthy
+  double saturated_since_ = -1.0;  // [s] polls hitting kMaxFramesPerPoll since; -1: none
+  uint64_t clears_sent_ = 0;
 };
 
 }  // namespace robot

@@ -78,13 +78,18 @@ OdriveCanDriver::OdriveCanDriver(const DriveConfig& cfg, std::unique_ptr<CanBus>
 DriverStatus OdriveCanDriver::open() {
   if (!bus_->open()) return DriverStatus::Fail(bus_->error());
   opened_at_ = clock_();
+  starting_ = true;
+  saturated_since_ = -1.0;
+  const bool clear = error_seen_ && !cleared_;
   for (auto& a : axes_) {
     a.last_heartbeat = -1.0;
     a.error = 0;
     a.state = -1;
-    a.reached_closed_loop = false;
-    // After a fault, the retry clears the axis errors first (the fault was logged).
-    if (opened_once_ && !bus_->send(clear_errors(a.node))) return DriverStatus::Fail(bus_->error());
+    // An axis error was logged with the fault; clear it once, then ask for closed loop.
+    if (clear) {
+      if (!bus_->send(clear_errors(a.node))) return DriverStatus::Fail(bus_->error());
+      ++clears_sent_;
+    }
     // Velocity control with the setpoint passed through (the ramp is ours), zero, then
     // closed loop.
     if (!bus_->send(set_controller_mode(a.node, kVelocityControl, kPassthrough)) ||
@@ -92,8 +97,11 @@ DriverStatus OdriveCanDriver::open() {
         !bus_->send(set_axis_state(a.node, kClosedLoop)))
       return DriverStatus::Fail(bus_->error());
   }
-  opened_once_ = true;
-  return DriverStatus::Ok();
+  if (clear) {
+    cleared_ = true;
+    error_seen_ = false;
+  }
+  return DriverStatus::Starting("waiting for both axes' heartbeats in closed loop");
 }
 
 DriverStatus OdriveCanDriver::command(const WheelSpeeds& s) {
@@ -108,33 +116,80 @@ DriverStatus OdriveCanDriver::poll() {
   CanFrame f;
   Heartbeat hb;
   const double now = clock_();
-  while (bus_->receive(f)) {
+  int frames = 0;
+  while (frames < kMaxFramesPerPoll && bus_->receive(f)) {
+    ++frames;
     if (!parse_heartbeat(f, hb)) continue;
     for (auto& a : axes_) {
       if (a.node != hb.node) continue;
       a.last_heartbeat = now;
       a.error = hb.axis_error;
       a.state = hb.axis_state;
-      if (a.state == static_cast<int>(kClosedLoop)) a.reached_closed_loop = true;
     }
   }
   if (!bus_->healthy()) return DriverStatus::Fail(bus_->error());
-  char b[160];
+  if (frames < kMaxFramesPerPoll)
+    saturated_since_ = -1.0;
+  else if (saturated_since_ < 0.0)
+    saturated_since_ = now;
+  return health(now);
+}
+
+DriverStatus OdriveCanDriver::health(double now) {
+  char b[200];
+  if (saturated_since_ >= 0.0 && now - saturated_since_ > cfg_.heartbeat_timeout) {
+    std::snprintf(b, sizeof b,
+                  "CAN input flooded: over %d frames every period for %.2f s (heartbeats "
+                  "cannot be trusted)",
+                  kMaxFramesPerPoll, now - saturated_since_);
+    return DriverStatus::Fail(b);
+  }
+  for (const auto& a : axes_)
+    if (a.error != 0) error_seen_ = true;
+  if (starting_) {
+    bool all_healthy = true;
+    const Axis* lagging = nullptr;
+    for (const auto& a : axes_) {
+      const bool healthy = a.last_heartbeat >= 0.0 && a.error == 0 &&
+                           a.state == static_cast<int>(kClosedLoop);
+      if (!healthy && !lagging) lagging = &a;
+      all_healthy = all_healthy && healthy;
+    }
+    if (all_healthy) {
+      starting_ = false;
+      cleared_ = false;  // healthy again: a later error may be cleared once more
+      return DriverStatus::Ok();
+    }
+    // Right after Clear_Errors a heartbeat sent before it may still show the old error:
+    // errors do not fail the start at once, only the start window does.
+    if (now - opened_at_ > cfg_.heartbeat_timeout) {
+      if (lagging->last_heartbeat < 0.0)
+        std::snprintf(b, sizeof b, "node %d: no heartbeat within %.2f s of opening",
+                      lagging->node, cfg_.heartbeat_timeout);
+      else
+        std::snprintf(b, sizeof b,
+                      "node %d: not healthy within %.2f s of opening: axis error 0x%08X, "
+                      "state %d (8 = closed loop)",
+                      lagging->node, cfg_.heartbeat_timeout, lagging->error, lagging->state);
+      return DriverStatus::Fail(b);
+    }
+    std::snprintf(b, sizeof b, "waiting for node %d: %s", lagging->node,
+                  lagging->last_heartbeat < 0.0 ? "no heartbeat yet" : "not in closed loop yet");
+    return DriverStatus::Starting(b);
+  }
   for (const auto& a : axes_) {
     if (a.error != 0) {
       std::snprintf(b, sizeof b, "node %d: axis error 0x%08X (state %d)", a.node, a.error, a.state);
       return DriverStatus::Fail(b);
     }
-    if (a.reached_closed_loop && a.state != static_cast<int>(kClosedLoop)) {
+    if (a.state != static_cast<int>(kClosedLoop)) {
       std::snprintf(b, sizeof b, "node %d: left closed loop, axis state %d", a.node, a.state);
       return DriverStatus::Fail(b);
     }
-    if (cfg_.heartbeat_timeout > 0.0) {
-      double since = a.last_heartbeat < 0.0 ? now - opened_at_ : now - a.last_heartbeat;
-      if (since > cfg_.heartbeat_timeout) {
-        std::snprintf(b, sizeof b, "node %d: no heartbeat for %.2f s", a.node, since);
-        return DriverStatus::Fail(b);
-      }
+    const double since = now - a.last_heartbeat;
+    if (since > cfg_.heartbeat_timeout) {
+      std::snprintf(b, sizeof b, "node %d: no heartbeat for %.2f s", a.node, since);
+      return DriverStatus::Fail(b);
     }
   }
   return DriverStatus::Ok();
@@ -162,7 +217,7 @@ void OdriveCanDriver::append_state_json(std::string& out) const {
 
 REGISTER_MOTOR_DRIVER("odrive_can", [](const DriveConfig& c) {
   return std::make_unique<OdriveCanDriver>(
-      c, make_can_bus(c.can_interface, c.can_channel, c.can_bitrate, c.baud));
+      c, make_can_bus(c.can_interface, c.can_channel, c.can_bitrate, c.baud, c.heartbeat_timeout));
 });
 
 }  // namespace robot
