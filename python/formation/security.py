@@ -17,7 +17,8 @@ The CA keys stay on the machine that made them: a robot gets its own folder only
 are the robots' namespaces (robot.namespace, ``robot<ID>`` by default). A robot <ns> may
 publish ``rt/<ns>/formation/*`` only (its velocity, and what joins it there), and
 subscribe to ``rt/*/formation/*`` and its own ``rt/<ns>/cmd_vel``; an operator may publish
-``rt/<robot>/cmd_vel`` for every robot of the team and subscribe to their velocities.
+``rt/<robot>/cmd_vel`` for every robot of the team and subscribe to their velocities (and
+use the topics every ROS 2 node creates: ros_discovery_info, rosout, parameters).
 The governance refuses unauthenticated participants and protects discovery, liveliness
 and the data (``--protection encrypt``, the default, or ``sign``). docs/deployment.md,
 "DDS security", says how to use the files and what an attacker can still do.
@@ -161,7 +162,11 @@ def permissions_xml(name: str, publish: list[str], subscribe: list[str], domain:
 def grants(name: str, team: list[str], operator: bool) -> tuple[list[str], list[str]]:
     """(publish, subscribe) DDS topic expressions of a member."""
     if operator:
-        return [f"rt/{r}/cmd_vel" for r in team], ["rt/*/formation/*"]
+        # Besides cmd_vel, what every ROS 2 node's rmw_cyclonedds creates (its graph topic,
+        # rosout, parameter events and services), so that a teleop node can start at all.
+        ros = ["ros_discovery_info", "rt/rosout", "rt/parameter_events", "rq/*", "rr/*"]
+        return ([f"rt/{r}/cmd_vel" for r in team] + ros,
+                ["rt/*/formation/*", "ros_discovery_info", "rt/parameter_events", "rq/*", "rr/*"])
     return [f"rt/{name}/formation/*"], ["rt/*/formation/*", f"rt/{name}/cmd_vel"]
 
 

@@ -40,7 +40,7 @@ def test_init_writes_a_verifiable_team(tmp_path, capsys):
     teleop = (out / "teleop" / "permissions.xml").read_text()
     publish = teleop.split("<publish>")[1].split("</publish>")[0]
     assert "rt/robot1/cmd_vel" in publish and "rt/robot2/cmd_vel" in publish
-    assert "formation" not in publish  # an operator cannot pose as a robot
+    assert "formation" not in publish and "rt/*" not in publish  # cannot pose as a robot
     gov = (out / "governance.xml").read_text()
     assert "<allow_unauthenticated_participants>false" in gov
     assert "<data_protection_kind>ENCRYPT" in gov
