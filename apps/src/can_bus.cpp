@@ -171,6 +171,7 @@ class SlcanBus final : public CanBus {
   }
   bool healthy() const noexcept override { return healthy_; }
   const std::string& error() const noexcept override { return error_; }
+  int raw_stream_fd() const noexcept override { return port_.fd(); }
 
  private:
   bool set_error(std::string e) {

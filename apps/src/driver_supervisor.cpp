@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "robot/signals.hpp"
+
 namespace robot {
 
 DriverSupervisor::DriverSupervisor(MotorDriver& driver, const DriveConfig& cfg, EventSink sink)
@@ -40,6 +42,11 @@ void DriverSupervisor::try_open(double t) {
 }
 
 void DriverSupervisor::became_ready(double t) {
+  // A crash from here on still gets zero out of the link (signals.hpp); only while the
+  // link is open and known good.
+  std::string zero;
+  const int fd = driver_.emergency_zero(zero);
+  if (fd >= 0) arm_emergency_stop(fd, zero.data(), zero.size());
   state_ = State::Running;
   running_since_ = t;
   error_.clear();
@@ -50,6 +57,7 @@ void DriverSupervisor::became_ready(double t) {
 }
 
 void DriverSupervisor::fault(double t, const std::string& why) {
+  disarm_emergency_stop();  // the descriptor is about to close (and may be reused)
   ++faults_;
   error_ = why;
   (void)driver_.command(WheelSpeeds{});  // zero, if the link still takes it
@@ -95,6 +103,7 @@ WheelSpeeds DriverSupervisor::step(double t, const WheelSpeeds& w) {
     std::snprintf(b, sizeof b, "motors not confirmed healthy for %.2f s (drive.error_exit_s %.2f): ",
                   t - episode_since_, cfg_.error_exit_after);
     if (state_ == State::Starting) {
+      disarm_emergency_stop();
       (void)driver_.command(WheelSpeeds{});
       driver_.shutdown();
       driver_.close();
@@ -106,6 +115,7 @@ WheelSpeeds DriverSupervisor::step(double t, const WheelSpeeds& w) {
 }
 
 void DriverSupervisor::stop() noexcept {
+  disarm_emergency_stop();
   if (state_ != State::Down) (void)driver_.command(WheelSpeeds{});
   driver_.shutdown();
   driver_.close();

@@ -320,3 +320,22 @@ def test_slcan_flood_keeps_the_period_and_sigterm_stops_at_once(tmp_path):
         assert mine[-1] == (0x07, b"\x01\x00\x00\x00")
     _, events = read_log(log)
     assert events[-1]["event"] == "stop" and events[-1]["detail"] == "signal"
+
+
+def test_a_crash_still_sends_zero_over_slcan(tmp_path):
+    import signal
+    db = odrive_dbc()
+    with PtyBridge() as cable:
+        peer = OdrivePeer(cable.peer_port, db)
+        cfg = write_config(tmp_path / "leader.yaml", can_config(tmp_path, cable.robot_port))
+        with Robot(cfg) as robot:
+            assert wait_for(lambda: any(s["Input_Vel"] > 0.3
+                                        for _, s in peer.named("Set_Input_Vel", NODES[0])),
+                            10.0), robot.stderr
+            rc = robot.stop(sig=signal.SIGSEGV)
+        time.sleep(0.3)
+        peer.close()
+    assert rc == -signal.SIGSEGV, (rc, robot.stderr)
+    for node in NODES:
+        vels = [s["Input_Vel"] for _, s in peer.named("Set_Input_Vel", node)]
+        assert vels[-1] == 0.0, vels[-5:]

@@ -183,3 +183,19 @@ def test_peer_that_stops_reading_is_a_fault_within_the_reply_timeout(tmp_path):
     # heartbeat_timeout_s plus a period or two and the log's flush; it was 30 s before.
     assert noticed < 3.0, noticed
     assert "no reply" in _events(tmp_path, "driver_error")[0]["detail"]
+
+
+def test_a_crash_still_sends_zero(tmp_path):
+    # SIGSEGV: the crash handler writes the zero command the driver prepared once the
+    # axes were confirmed (DriverSupervisor arms it), then the process dies by the signal.
+    import signal
+    with PtyBridge() as cable:
+        peer = AsciiPeer(cable.peer_port)
+        cfg = write_config(tmp_path / "leader.yaml", ascii_config(tmp_path, cable.robot_port))
+        with Robot(cfg) as robot:
+            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            rc = robot.stop(sig=signal.SIGSEGV)
+        time.sleep(0.3)
+        peer.close()
+    assert rc == -signal.SIGSEGV, (rc, robot.stderr)
+    assert peer.velocities(0)[-1] == 0.0 and peer.velocities(1)[-1] == 0.0, peer.lines[-6:]

@@ -33,6 +33,9 @@ class CanBus {
   //! False after a hard error (adapter unplugged); error() says why.
   virtual bool healthy() const noexcept = 0;
   virtual const std::string& error() const noexcept = 0;
+  //! A descriptor to which slcan::encode() bytes can be written as they are (SLCAN), for
+  //! the crash handler; -1 otherwise.
+  virtual int raw_stream_fd() const noexcept { return -1; }
 };
 
 //! `interface` is "socketcan" (channel: can0) or "slcan" (channel: serial port). For SLCAN,

@@ -60,6 +60,13 @@ class MotorDriver {
   //! Appends a short JSON object of driver-specific state for the log (or `null`) to
   //! `out`, which the log reserved once: the loop allocates nothing.
   virtual void append_state_json(std::string& out) const { out += "null"; }
+  //! For the crash handler (signals.hpp, arm_emergency_stop): the open file descriptor
+  //! and the bytes that, written to it as they are with one write(2), command zero on
+  //! every axis. -1 if this driver has no such link (SocketCAN: one frame per write).
+  virtual int emergency_zero(std::string& bytes) const {
+    (void)bytes;
+    return -1;
+  }
 };
 
 using DriverFactory = std::function<std::unique_ptr<MotorDriver>(const DriveConfig&)>;

@@ -78,6 +78,7 @@ class OdriveCanDriver final : public MotorDriver {
   void shutdown() noexcept override;
   void close() noexcept override;
   void append_state_json(std::string& out) const override;
+  int emergency_zero(std::string& bytes) const override;
   //! Clear_Errors frames sent so far (for the log and the tests).
   uint64_t clears_sent() const noexcept { return clears_sent_; }
 

@@ -37,6 +37,8 @@ class SerialPort {
   void close() noexcept;
   bool is_open() const noexcept { return fd_ >= 0; }
   bool is_tty() const noexcept { return tty_; }
+  //! The descriptor, for the crash handler's one last write (-1 when closed).
+  int fd() const noexcept { return fd_; }
   //! Drops whatever input is waiting (stale bytes from before a reconnect).
   void discard_input() noexcept;
   //! Writes all of `data` within `timeout_s` in total; false on error, on timeout (the

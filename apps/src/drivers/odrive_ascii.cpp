@@ -157,6 +157,12 @@ class OdriveAsciiDriver final : public MotorDriver {
 
   void close() noexcept override { port_.close(); }
 
+  int emergency_zero(std::string& bytes) const override {
+    if (!port_.is_open()) return -1;
+    bytes = velocity(cfg_.axes[0], 0.0, cfg_.checksum) + velocity(cfg_.axes[1], 0.0, cfg_.checksum);
+    return port_.fd();
+  }
+
   void append_state_json(std::string& out) const override {
     char b[200];
     std::snprintf(b, sizeof b,

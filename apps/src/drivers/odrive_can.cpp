@@ -204,6 +204,14 @@ void OdriveCanDriver::shutdown() noexcept {
 
 void OdriveCanDriver::close() noexcept { bus_->close(); }
 
+int OdriveCanDriver::emergency_zero(std::string& bytes) const {
+  const int fd = bus_->raw_stream_fd();
+  if (fd < 0) return -1;
+  bytes.clear();
+  for (const auto& a : axes_) bytes += slcan::encode(set_input_vel(a.node, 0.0f));
+  return fd;
+}
+
 void OdriveCanDriver::append_state_json(std::string& out) const {
   char b[200];
   std::snprintf(b, sizeof b,
