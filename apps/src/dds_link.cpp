@@ -207,6 +207,17 @@ class Inbox {
   double newest_stamp_ = -1.0;          // [s] of the accepted writer (take() thread only)
 };
 
+//! The stamp rule of every stamped input (safety.hpp check_stamp): a refused stamp is
+//! counted. `newest` [s]: the newest stamp taken from the accepted writer (-1: none).
+bool stamp_fresh(const builtin_interfaces_msg_dds__Time_& st, double now, const CommConfig& cfg,
+                 double newest, DdsCounters& c) {
+  if (check_stamp(st.sec, st.nanosec, now, cfg.lifespan, cfg.max_stamp_skew, newest) ==
+      StampCheck::Ok)
+    return true;
+  ++c.stamp_rejected;
+  return false;
+}
+
 //! DDS Security plugins and documents as participant QoS properties (the DDS Security
 //! specification's names, which Cyclone reads at participant creation).
 void set_security(dds_qos_t* q, const CommConfig::Security& s) {
@@ -309,11 +320,7 @@ bool DdsLink::take_leader_velocity(formation::Twist2& out) {
   impl_->leader_velocity.take(counters_, [&](const void* s, double& newest) {
     const auto* m = static_cast<const geometry_msgs_msg_dds__TwistStamped_*>(s);
     const auto& st = m->header.stamp;
-    if (check_stamp(st.sec, st.nanosec, now, cfg_.lifespan, cfg_.max_stamp_skew, newest) !=
-        StampCheck::Ok) {
-      ++counters_.stamp_rejected;
-      return;
-    }
+    if (!stamp_fresh(st, now, cfg_, newest, counters_)) return;
     const auto& tw = m->twist;
     const double others[4] = {tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y};
     if (!accept(tw.linear.x, tw.angular.z, others, 4)) return;

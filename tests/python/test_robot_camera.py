@@ -341,7 +341,7 @@ def test_stale_leader_velocity_stops_the_follower(tmp_path, monkeypatch):
     from cyclonedds.topic import Topic
     from cyclonedds.util import duration
 
-    from ros2_types import Twist_, TwistStamped_, Vector3_
+    from ros2_types import Header_, Time_, Twist_, TwistStamped_, Vector3_
 
     spec = fc.MarkSpec.from_json(str(EXAMPLE_CONFIG_DIR / "mark.json"))
     frames = tmp_path / "frames"
@@ -352,7 +352,10 @@ def test_stale_leader_velocity_stops_the_follower(tmp_path, monkeypatch):
     writer = DataWriter(dp, Topic(dp, "rt/robot1/formation/velocity", TwistStamped_),
                         qos=Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
                                 Policy.Durability.TransientLocal, Policy.History.KeepLast(1),
-                                Policy.Liveliness.Automatic(duration(seconds=1))))
+                                Policy.Liveliness.Automatic(duration(seconds=1)),
+                                # What the leader's own writer carries (docs/deployment.md,
+                                # section 8): the follower reads no other writer.
+                                Policy.Userdata(data=b"formation:ns=robot1")))
     cfg = follower_config(tmp_path, frames, xml)
     cfg["safety"]["velocity_stale_s"] = 1.0
     cfg["communication"]["republish_interval_s"] = 0.5
@@ -365,7 +368,8 @@ def test_stale_leader_velocity_stops_the_follower(tmp_path, monkeypatch):
     with Robot(write_config(tmp_path / "follower.yaml", cfg)) as follower:
         end = time.monotonic() + 20.0
         while time.monotonic() < end:  # publish until the follower runs on it
-            writer.write(TwistStamped_(twist=Twist_(linear=Vector3_(x=0.15))))
+            writer.write(TwistStamped_(header=Header_(stamp=Time_(sec=int(time.time()))),
+                                       twist=Twist_(linear=Vector3_(x=0.15))))
             p = last()
             if p and p["mode"] == "ok" and p["cmd"]["v"] > 0.1:
                 break
