@@ -346,3 +346,100 @@ TEST(DriveConfig, ZeroWatchdogAndHeartbeatTimeoutsAreRefused) {
   refuses("drive: {driver: odrive_ascii, port: /dev/ttyACM0, heartbeat_timeout_s: 0}",
           "drive.heartbeat_timeout_s");
 }
+
+TEST(Cansimple, EndpointWritesAndReadBack) {
+  // Node 3 RxSdo (0x04): id 0x064; opcode 1 (write), endpoint 0x1234 LE, 0, float32 0.5.
+  CanFrame w = cansimple::write_endpoint_f32(3, 0x1234, 0.5f);
+  EXPECT_EQ(slcan::encode(w), "t064801341200" "0000003F\r");
+  EXPECT_EQ(slcan::encode(cansimple::write_endpoint_bool(3, 0x1235, true)),
+            "t064801351200" "01000000\r");
+  EXPECT_EQ(slcan::encode(cansimple::read_endpoint(3, 0x1234)), "t064800341200" "00000000\r");
+  CanFrame r;
+  ASSERT_TRUE(slcan::decode("t0658" "00341200" "0000003F", r));  // TxSdo 0x05
+  cansimple::SdoReply sr;
+  ASSERT_TRUE(cansimple::parse_tx_sdo(r, sr));
+  EXPECT_EQ(sr.node, 3);
+  EXPECT_EQ(sr.endpoint, 0x1234);
+  EXPECT_EQ(sr.raw, 0x3F000000u);
+}
+
+namespace {
+struct QueueBus : CanBus {
+  std::vector<CanFrame> sent;
+  std::deque<CanFrame> inbox;
+  bool open() override { return true; }
+  void close() noexcept override {}
+  bool send(const CanFrame& f) override {
+    sent.push_back(f);
+    return true;
+  }
+  bool receive(CanFrame& f) override {
+    if (inbox.empty()) return false;
+    f = inbox.front();
+    inbox.pop_front();
+    return true;
+  }
+  bool healthy() const noexcept override { return true; }
+  const std::string& error() const noexcept override { return err; }
+  std::string err;
+};
+CanFrame hb(int node, uint32_t err, uint8_t state) {
+  CanFrame f;
+  f.id = cansimple::frame_id(node, cansimple::kHeartbeat);
+  f.len = 8;
+  for (int i = 0; i < 4; ++i) f.data[i] = static_cast<uint8_t>(err >> (8 * i));
+  f.data[4] = state;
+  return f;
+}
+CanFrame tx_sdo(int node, uint16_t ep, uint32_t raw) {
+  CanFrame f;
+  f.id = cansimple::frame_id(node, cansimple::kTxSdo);
+  f.len = 8;
+  f.data[1] = static_cast<uint8_t>(ep & 0xFF);
+  f.data[2] = static_cast<uint8_t>(ep >> 8);
+  for (int i = 0; i < 4; ++i) f.data[4 + i] = static_cast<uint8_t>(raw >> (8 * i));
+  return f;
+}
+}  // namespace
+
+TEST(OdriveCan, WatchdogOverCanMustReadBackBeforeTheMotorsMove) {
+  DriveConfig cfg;
+  cfg.node_ids[0] = 3;
+  cfg.node_ids[1] = 4;
+  cfg.heartbeat_timeout = 0.5;
+  cfg.watchdog_timeout = 0.5;
+  auto owned = std::make_unique<QueueBus>();
+  QueueBus* bus = owned.get();
+  double now = 0.0;
+  OdriveCanDriver drv(cfg, std::move(owned), [&] { return now; }, {271, 272});
+  ASSERT_TRUE(drv.open().ok);
+  int writes = 0, reads = 0;
+  for (const auto& f : bus->sent)
+    if (cansimple::cmd_of(f.id) == cansimple::kRxSdo) (f.data[0] == 1 ? writes : reads)++;
+  EXPECT_EQ(writes, 4);  // timeout and enable, both axes
+  EXPECT_EQ(reads, 4);
+  bus->inbox.push_back(hb(3, 0, 8));
+  bus->inbox.push_back(hb(4, 0, 8));
+  DriverStatus st = drv.poll();
+  EXPECT_TRUE(st.ok && !st.ready) << "heartbeats alone do not confirm the watchdog";
+  uint32_t half;
+  const float h = 0.5f;
+  std::memcpy(&half, &h, 4);
+  for (int node : {3, 4}) {
+    bus->inbox.push_back(tx_sdo(node, 271, half));
+    bus->inbox.push_back(tx_sdo(node, 272, 1));
+  }
+  st = drv.poll();
+  EXPECT_TRUE(st.ok && st.ready) << st.error;
+
+  // A reconnect whose read-back is wrong fails at the end of the start window.
+  ASSERT_TRUE(drv.open().ok);
+  bus->inbox.push_back(hb(3, 0, 8));
+  bus->inbox.push_back(hb(4, 0, 8));
+  bus->inbox.push_back(tx_sdo(3, 271, 0));  // watchdog timeout 0: not what was written
+  bus->inbox.push_back(tx_sdo(3, 272, 1));
+  now += 0.6;
+  st = drv.poll();
+  EXPECT_FALSE(st.ok);
+  EXPECT_NE(st.error.find("watchdog not confirmed"), std::string::npos) << st.error;
+}

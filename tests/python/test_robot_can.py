@@ -5,6 +5,7 @@ heartbeats, and an axis error on demand."""
 import glob
 import math
 import os
+import struct
 import threading
 import time
 
@@ -12,7 +13,8 @@ import can
 import cantools
 import pytest
 
-from robot_helpers import PtyBridge, Robot, leader_config, read_log, wait_for, write_config
+from robot_helpers import (PtyBridge, Robot, leader_config, read_log, run_check, wait_for,
+                           write_config)
 
 NODES = (3, 4)  # left, right
 
@@ -42,6 +44,8 @@ class OdrivePeer:
         self.axis_error = {n: 0 for n in NODES}
         self.persistent_error = {n: 0 for n in NODES}
         self.axis_state = {n: 1 for n in NODES}
+        self.endpoints = {n: {} for n in NODES}  # RxSdo writes (firmware 0.6): id -> raw u32
+        self.answer_sdo = True
         self.heartbeats = True
         self._stop = threading.Event()
         self._t = threading.Thread(target=self._run, daemon=True)
@@ -57,9 +61,18 @@ class OdrivePeer:
                            "Procedure_Result": 0, "Trajectory_Done_Flag": 0})
         self.bus.send(can.Message(arbitration_id=msg.frame_id, data=data, is_extended_id=False))
 
-    def _react(self, name, sig):
+    def _react(self, name, sig, data=b""):
         node = int(name[4:name.index("_")])
         if node not in NODES:
+            return
+        if name.endswith("_RxSdo") and len(data) == 8:
+            opcode, ep, _, raw = struct.unpack("<BHBI", data)
+            if opcode == 1:
+                self.endpoints[node][ep] = raw
+            elif opcode == 0 and self.answer_sdo:
+                reply = struct.pack("<BHBI", 0, ep, 0, self.endpoints[node].get(ep, 0))
+                self.bus.send(can.Message(arbitration_id=node << 5 | 0x05, data=reply,
+                                          is_extended_id=False))
             return
         if name.endswith("Set_Axis_State"):
             want = sig["Axis_Requested_State"]
@@ -88,7 +101,7 @@ class OdrivePeer:
             sig = self.db.decode_message(m.arbitration_id, bytes(m.data), decode_choices=False,
                                          allow_truncated=True)
             self.frames.append((msg.name, sig))
-            self._react(msg.name, sig)
+            self._react(msg.name, sig, bytes(m.data))
 
     def close(self):
         self._stop.set()
@@ -339,3 +352,52 @@ def test_a_crash_still_sends_zero_over_slcan(tmp_path):
     for node in NODES:
         vels = [s["Input_Vel"] for _, s in peer.named("Set_Input_Vel", node)]
         assert vels[-1] == 0.0, vels[-5:]
+
+
+WATCHDOG_EP = {"watchdog_timeout_endpoint": 271, "enable_watchdog_endpoint": 272}
+
+
+def test_odrive_watchdog_is_set_over_can_and_read_back(tmp_path):
+    # Firmware 0.6: the endpoint ids given, every open writes the watchdog timeout and
+    # enables it on both axes, and the motors move only once both read back.
+    db = odrive_dbc()
+    with PtyBridge() as cable:
+        peer = OdrivePeer(cable.peer_port, db)
+        cfg = can_config(tmp_path, cable.robot_port)
+        cfg["drive"].update(watchdog_timeout_s=0.3, options=WATCHDOG_EP)
+        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+            assert wait_for(lambda: any(s["Input_Vel"] > 0.3
+                                        for _, s in peer.named("Set_Input_Vel", NODES[0])),
+                            10.0), robot.stderr
+            rc = robot.stop()
+        time.sleep(0.3)
+        peer.close()
+    assert rc == 0, robot.stderr
+    assert "warning" not in robot.stderr
+    for node in NODES:
+        assert struct.unpack("<f", struct.pack("<I", peer.endpoints[node][271]))[0] == \
+            pytest.approx(0.3)
+        assert peer.endpoints[node][272] == 1
+
+
+def test_unconfirmed_can_watchdog_is_never_driven_and_no_endpoints_warn(tmp_path):
+    # An ODrive that does not answer the read-back (firmware 0.5, wrong ids) is never
+    # commanded; without the endpoint options the robot warns that nothing sets it.
+    db = odrive_dbc()
+    with PtyBridge() as cable:
+        peer = OdrivePeer(cable.peer_port, db)
+        peer.answer_sdo = False
+        cfg = can_config(tmp_path, cable.robot_port)
+        cfg["drive"].update(options=WATCHDOG_EP, error_exit_s=1.0, retry_initial_s=0.1,
+                            retry_max_s=0.4)
+        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+            rc = robot.wait(timeout=15)
+        time.sleep(0.3)
+        peer.close()
+    assert rc == 3, robot.stderr
+    assert "watchdog not confirmed" in robot.stderr
+    assert all(s["Input_Vel"] == 0.0 for _, s in peer.named("Set_Input_Vel"))
+    cfg = can_config(tmp_path, "/dev/null")
+    check = run_check(write_config(tmp_path / "plain.yaml", cfg))
+    assert check.returncode == 0, check.stderr
+    assert "warning" in check.stderr and "watchdog" in check.stderr

@@ -17,6 +17,8 @@ namespace robot::cansimple {
 enum Cmd : uint32_t {
   kHeartbeat = 0x01,        //!< ODrive -> host: axis_error u32, axis_state u8, ...
   kEstop = 0x02,
+  kRxSdo = 0x04,            //!< firmware 0.6: u8 opcode (0 read, 1 write), u16 endpoint, u8 0, value
+  kTxSdo = 0x05,            //!< firmware 0.6, the answer to a read: u8 0, u16 endpoint, u8 0, value
   kSetAxisState = 0x07,     //!< u32 requested state
   kGetEncoderEstimates = 0x09,
   kSetControllerMode = 0x0B,  //!< u32 control mode, u32 input mode
@@ -37,6 +39,18 @@ CanFrame set_input_vel(int node, float turns_s, float torque_ff = 0.0f) noexcept
 CanFrame set_axis_state(int node, uint32_t state) noexcept;
 CanFrame set_controller_mode(int node, uint32_t control_mode, uint32_t input_mode) noexcept;
 CanFrame clear_errors(int node) noexcept;
+//! RxSdo writes and reads of one endpoint (firmware 0.6; ids from its flat_endpoints.json).
+CanFrame write_endpoint_f32(int node, uint16_t endpoint, float value) noexcept;
+CanFrame write_endpoint_bool(int node, uint16_t endpoint, bool value) noexcept;
+CanFrame read_endpoint(int node, uint16_t endpoint) noexcept;
+
+//! An endpoint value read back (TxSdo): the raw 4 value bytes, little-endian.
+struct SdoReply {
+  int node = 0;
+  uint16_t endpoint = 0;
+  uint32_t raw = 0;
+};
+bool parse_tx_sdo(const CanFrame& f, SdoReply& r) noexcept;
 
 struct Heartbeat {
   int node = 0;
@@ -50,6 +64,12 @@ bool parse_heartbeat(const CanFrame& f, Heartbeat& hb) noexcept;
 
 namespace robot {
 
+//! Endpoint ids of the ODrive's watchdog settings (firmware 0.6), or both -1: not set.
+struct OdriveWatchdogEndpoints {
+  int timeout = -1;  //!< axis0.config.watchdog_timeout (float32)
+  int enable = -1;   //!< axis0.config.enable_watchdog (bool)
+};
+
 //! Two ODrive axes (one per wheel) on one CAN bus.
 //!
 //! After open() the driver is Starting: it has asked for closed loop and reports Ok only
@@ -59,6 +79,14 @@ namespace robot {
 //! a fault: a heartbeat with a non-zero axis error, an axis out of closed loop, no
 //! heartbeat for drive.heartbeat_timeout_s, more traffic than one period may read for as
 //! long (a flooded bus delays heartbeats past any timeout), or a bus error.
+//!
+//! The ODrive's own watchdog over CAN: CANSimple has no message for it on firmware 0.5.
+//! On 0.6, with `drive.options: {watchdog_timeout_endpoint: N, enable_watchdog_endpoint:
+//! M}` (the ids of axis0.config.watchdog_timeout and axis0.config.enable_watchdog in the
+//! firmware's flat_endpoints.json), every open writes drive.watchdog_timeout_s and
+//! enables it on both axes, reads both back, and the driver stays Starting until both
+//! axes have answered with those values. Without the options the factory warns on
+//! stderr at --check and at start: the watchdog must then be set with odrivetool.
 //!
 //! Clear_Errors goes out at most once per fault episode: on the first open after an axis
 //! reported an error, and not again until the axes have been healthy (a persistent error
@@ -70,7 +98,9 @@ class OdriveCanDriver final : public MotorDriver {
   //! this keeps up with it at periods up to 0.1 s and bounds a flood's cost per period.
   static constexpr int kMaxFramesPerPoll = 1024;
 
-  OdriveCanDriver(const DriveConfig& cfg, std::unique_ptr<CanBus> bus, Clock clock = {});
+  using WatchdogEndpoints = OdriveWatchdogEndpoints;
+  OdriveCanDriver(const DriveConfig& cfg, std::unique_ptr<CanBus> bus, Clock clock = {},
+                  WatchdogEndpoints watchdog = {});
   const char* name() const noexcept override { return "odrive_can"; }
   DriverStatus open() override;
   DriverStatus command(const WheelSpeeds& s) override;
@@ -88,11 +118,14 @@ class OdriveCanDriver final : public MotorDriver {
     double last_heartbeat = -1.0;  // [s], -1: none since the open
     uint32_t error = 0;
     int state = -1;
+    bool watchdog_confirmed = false;  // both settings read back as written, since the open
+    bool timeout_ok = false, enable_ok = false;
   };
   DriverStatus health(double now);
   DriveConfig cfg_;
   std::unique_ptr<CanBus> bus_;
   Clock clock_;
+  WatchdogEndpoints watchdog_;
   Axis axes_[2];
   double opened_at_ = 0.0;     // [s]
   bool starting_ = false;      // opened, not yet confirmed healthy

@@ -1,6 +1,7 @@
 #include "robot/odrive_can.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -52,6 +53,41 @@ CanFrame clear_errors(int node) noexcept {
   return f;
 }
 
+namespace {
+CanFrame sdo(int node, uint8_t opcode, uint16_t endpoint) noexcept {
+  CanFrame f;
+  f.id = frame_id(node, kRxSdo);
+  f.len = 8;
+  f.data[0] = opcode;
+  f.data[1] = static_cast<uint8_t>(endpoint & 0xFF);
+  f.data[2] = static_cast<uint8_t>(endpoint >> 8);
+  return f;
+}
+}  // namespace
+
+CanFrame write_endpoint_f32(int node, uint16_t endpoint, float value) noexcept {
+  CanFrame f = sdo(node, 1, endpoint);
+  put_f32(f.data + 4, value);
+  return f;
+}
+
+CanFrame write_endpoint_bool(int node, uint16_t endpoint, bool value) noexcept {
+  CanFrame f = sdo(node, 1, endpoint);
+  f.data[4] = value ? 1 : 0;
+  return f;
+}
+
+CanFrame read_endpoint(int node, uint16_t endpoint) noexcept { return sdo(node, 0, endpoint); }
+
+bool parse_tx_sdo(const CanFrame& f, SdoReply& r) noexcept {
+  if (f.rtr || cmd_of(f.id) != kTxSdo || f.len < 8) return false;
+  r.node = node_of(f.id);
+  r.endpoint = static_cast<uint16_t>(f.data[1] | f.data[2] << 8);
+  r.raw = static_cast<uint32_t>(f.data[4]) | static_cast<uint32_t>(f.data[5]) << 8 |
+          static_cast<uint32_t>(f.data[6]) << 16 | static_cast<uint32_t>(f.data[7]) << 24;
+  return true;
+}
+
 bool parse_heartbeat(const CanFrame& f, Heartbeat& hb) noexcept {
   if (f.rtr || cmd_of(f.id) != kHeartbeat || f.len < 5) return false;
   hb.node = node_of(f.id);
@@ -65,8 +101,9 @@ bool parse_heartbeat(const CanFrame& f, Heartbeat& hb) noexcept {
 
 using namespace cansimple;
 
-OdriveCanDriver::OdriveCanDriver(const DriveConfig& cfg, std::unique_ptr<CanBus> bus, Clock clock)
-    : cfg_(cfg), bus_(std::move(bus)), clock_(std::move(clock)) {
+OdriveCanDriver::OdriveCanDriver(const DriveConfig& cfg, std::unique_ptr<CanBus> bus, Clock clock,
+                                 WatchdogEndpoints watchdog)
+    : cfg_(cfg), bus_(std::move(bus)), clock_(std::move(clock)), watchdog_(watchdog) {
   if (!clock_)
     clock_ = [] {
       return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
@@ -85,6 +122,7 @@ DriverStatus OdriveCanDriver::open() {
     a.last_heartbeat = -1.0;
     a.error = 0;
     a.state = -1;
+    a.timeout_ok = a.enable_ok = false;
     // An axis error was logged with the fault; clear it once, then ask for closed loop.
     if (clear) {
       if (!bus_->send(clear_errors(a.node))) return DriverStatus::Fail(bus_->error());
@@ -93,9 +131,18 @@ DriverStatus OdriveCanDriver::open() {
     // Velocity control with the setpoint passed through (the ramp is ours), zero, then
     // closed loop.
     if (!bus_->send(set_controller_mode(a.node, kVelocityControl, kPassthrough)) ||
-        !bus_->send(set_input_vel(a.node, 0.0f)) ||
-        !bus_->send(set_axis_state(a.node, kClosedLoop)))
+        !bus_->send(set_input_vel(a.node, 0.0f)))
       return DriverStatus::Fail(bus_->error());
+    // The ODrive's own watchdog, then read it back: the open is confirmed only with it.
+    if (watchdog_.timeout >= 0) {
+      const auto t_ep = static_cast<uint16_t>(watchdog_.timeout);
+      const auto e_ep = static_cast<uint16_t>(watchdog_.enable);
+      if (!bus_->send(write_endpoint_f32(a.node, t_ep, static_cast<float>(cfg_.watchdog_timeout))) ||
+          !bus_->send(write_endpoint_bool(a.node, e_ep, true)) ||
+          !bus_->send(read_endpoint(a.node, t_ep)) || !bus_->send(read_endpoint(a.node, e_ep)))
+        return DriverStatus::Fail(bus_->error());
+    }
+    if (!bus_->send(set_axis_state(a.node, kClosedLoop))) return DriverStatus::Fail(bus_->error());
   }
   if (clear) {
     cleared_ = true;
@@ -119,6 +166,20 @@ DriverStatus OdriveCanDriver::poll() {
   int frames = 0;
   while (frames < kMaxFramesPerPoll && bus_->receive(f)) {
     ++frames;
+    SdoReply sr;
+    if (watchdog_.timeout >= 0 && parse_tx_sdo(f, sr)) {
+      for (auto& a : axes_) {
+        if (a.node != sr.node) continue;
+        if (sr.endpoint == watchdog_.timeout) {
+          float v;
+          std::memcpy(&v, &sr.raw, 4);
+          a.timeout_ok = std::fabs(v - static_cast<float>(cfg_.watchdog_timeout)) < 1e-4f;
+        } else if (sr.endpoint == watchdog_.enable) {
+          a.enable_ok = (sr.raw & 0xFFu) == 1u;
+        }
+      }
+      continue;
+    }
     if (!parse_heartbeat(f, hb)) continue;
     for (auto& a : axes_) {
       if (a.node != hb.node) continue;
@@ -150,8 +211,9 @@ DriverStatus OdriveCanDriver::health(double now) {
     bool all_healthy = true;
     const Axis* lagging = nullptr;
     for (const auto& a : axes_) {
+      const bool watchdog_set = watchdog_.timeout < 0 || (a.timeout_ok && a.enable_ok);
       const bool healthy = a.last_heartbeat >= 0.0 && a.error == 0 &&
-                           a.state == static_cast<int>(kClosedLoop);
+                           a.state == static_cast<int>(kClosedLoop) && watchdog_set;
       if (!healthy && !lagging) lagging = &a;
       all_healthy = all_healthy && healthy;
     }
@@ -166,6 +228,12 @@ DriverStatus OdriveCanDriver::health(double now) {
       if (lagging->last_heartbeat < 0.0)
         std::snprintf(b, sizeof b, "node %d: no heartbeat within %.2f s of opening",
                       lagging->node, cfg_.heartbeat_timeout);
+      else if (lagging->error == 0 && lagging->state == static_cast<int>(kClosedLoop))
+        std::snprintf(b, sizeof b,
+                      "node %d: watchdog not confirmed within %.2f s (read back: timeout %s, "
+                      "enable %s; check drive.options.*_endpoint against the firmware)",
+                      lagging->node, cfg_.heartbeat_timeout, lagging->timeout_ok ? "ok" : "wrong or none",
+                      lagging->enable_ok ? "ok" : "wrong or none");
       else
         std::snprintf(b, sizeof b,
                       "node %d: not healthy within %.2f s of opening: axis error 0x%08X, "
@@ -223,9 +291,56 @@ void OdriveCanDriver::append_state_json(std::string& out) const {
   out += b;
 }
 
+namespace {
+
+//! drive.options for odrive_can: watchdog_timeout_endpoint and enable_watchdog_endpoint
+//! (both or neither, 0-65535). Without them: a loud warning, since nothing then sets the
+//! ODrive's own watchdog.
+OdriveCanDriver::WatchdogEndpoints watchdog_options(const DriveConfig& c) {
+  OdriveCanDriver::WatchdogEndpoints w;
+  if (c.options && c.options.IsMap()) {
+    for (const auto& kv : c.options) {
+      const std::string key = kv.first.as<std::string>();
+      int* dst = key == "watchdog_timeout_endpoint" ? &w.timeout
+                 : key == "enable_watchdog_endpoint" ? &w.enable
+                                                     : nullptr;
+      if (!dst)
+        throw ConfigError("drive.options." + key, YAML::Dump(kv.second),
+                          "unknown key for driver odrive_can (known: watchdog_timeout_endpoint, "
+                          "enable_watchdog_endpoint)");
+      long v = -1;
+      try {
+        v = kv.second.IsScalar() ? kv.second.as<long>() : -1;
+      } catch (const YAML::Exception&) {
+        v = -1;
+      }
+      if (v < 0 || v > 65535)
+        throw ConfigError("drive.options." + key, YAML::Dump(kv.second),
+                          "must be an endpoint id 0-65535 from the firmware's flat_endpoints.json");
+      *dst = static_cast<int>(v);
+    }
+  }
+  if ((w.timeout < 0) != (w.enable < 0))
+    throw ConfigError(w.timeout < 0 ? "drive.options.watchdog_timeout_endpoint"
+                                    : "drive.options.enable_watchdog_endpoint",
+                      "", "is needed too: give both watchdog endpoints or neither");
+  if (w.timeout < 0)
+    std::fprintf(stderr,
+                 "formation-robot: warning: drive.driver odrive_can does not set the ODrive's own "
+                 "watchdog (drive.options.watchdog_timeout_endpoint and enable_watchdog_endpoint "
+                 "unset, firmware 0.6 only): set axis.config.watchdog_timeout and "
+                 "enable_watchdog with odrivetool, or the motors keep their last speed if this "
+                 "process dies (docs/deployment.md, section 9)\n");
+  return w;
+}
+
+}  // namespace
+
 REGISTER_MOTOR_DRIVER("odrive_can", [](const DriveConfig& c) {
+  const auto watchdog = watchdog_options(c);
   return std::make_unique<OdriveCanDriver>(
-      c, make_can_bus(c.can_interface, c.can_channel, c.can_bitrate, c.baud, c.heartbeat_timeout));
+      c, make_can_bus(c.can_interface, c.can_channel, c.can_bitrate, c.baud, c.heartbeat_timeout),
+      OdriveCanDriver::Clock{}, watchdog);
 });
 
 }  // namespace robot
