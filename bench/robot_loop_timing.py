@@ -17,7 +17,6 @@ import math
 import os
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -71,7 +70,6 @@ def print_summary(s: dict):
 
 def run(seconds: float, out_dir: Path):
     import formation_cpp as fc
-    import serial
 
     import robot_helpers as rh
     from test_robot_camera import POSES, follower_config, render_sequence
@@ -87,18 +85,9 @@ def run(seconds: float, out_dir: Path):
     fol_dir.mkdir()
     with rh.PtyBridge() as can_cable, rh.PtyBridge() as ser_cable:
         peer = OdrivePeer(can_cable.peer_port, odrive_dbc())
-        drain = serial.Serial(ser_cable.peer_port, 115200, timeout=0.05)
-        stop = threading.Event()
-
-        def drain_loop():  # the ODrive side of the follower's cable: read and discard
-            while not stop.is_set():
-                try:
-                    drain.read(4096)
-                except (serial.SerialException, OSError, TypeError):
-                    return
-
-        reader = threading.Thread(target=drain_loop, daemon=True)
-        reader.start()
+        # The ODrive side of the follower's cable: an emulated ODrive, since the driver
+        # moves the wheels only once both axes read back closed loop (H1, issue 22).
+        drain = rh.OdriveAsciiEmulator(ser_cable.peer_port)
         lcfg = can_config(lead_dir, can_cable.robot_port)
         lcfg["robot"]["period_s"] = 0.1
         lcfg["leader"] = {"source": "script", "loop": True,
@@ -117,8 +106,6 @@ def run(seconds: float, out_dir: Path):
                             "--duration", str(seconds))
         rc_f = follower.wait(seconds + 30)
         rc_l = leader.wait(30)
-        stop.set()
-        reader.join(timeout=2)
         peer.close()
         drain.close()
     print(f"exit codes: leader {rc_l}, follower {rc_f}")
