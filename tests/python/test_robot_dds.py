@@ -164,15 +164,15 @@ def test_cmd_vel_drives_a_leader_and_bad_samples_are_dropped(tmp_path, participa
 
 def test_a_second_cmd_vel_writer_cannot_override_the_operator(tmp_path, participant):
     """The first cmd_vel writer is the operator until it goes: a second writer's samples
-    (here at v_max and omega_max) are refused, also while the operator commands a stop."""
+    (here at v_max and omega_max) are refused, also while the operator commands a stop.
+    Once the operator has gone, the other writer may take the seat."""
     dp, xml = participant
     cfg = write_config(tmp_path / "leader.yaml", dds_leader(
         tmp_path, xml, leader={"source": "cmd_vel"}, safety={"cmd_vel_timeout_s": 0.5}))
-    topic = Topic(dp, "rt/robot1/cmd_vel", Twist_)
     qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
-    operator = DataWriter(dp, topic, qos=qos)
-    intruder_dp = DomainParticipant(dds_domain())
-    intruder = DataWriter(intruder_dp, Topic(intruder_dp, "rt/robot1/cmd_vel", Twist_), qos=qos)
+    op_dp = DomainParticipant(dds_domain())
+    operator = DataWriter(op_dp, Topic(op_dp, "rt/robot1/cmd_vel", Twist_), qos=qos)
+    intruder = DataWriter(dp, Topic(dp, "rt/robot1/cmd_vel", Twist_), qos=qos)
     log = tmp_path / "robot.jsonl"
 
     def last():
@@ -191,13 +191,21 @@ def test_a_second_cmd_vel_writer_cannot_override_the_operator(tmp_path, particip
             send(intruder, 0.5, 1.0)
             time.sleep(0.05)
         p = last()
+        n_before = read_log(log)[0][-1]["k"]
+        # The operator goes (its last samples may still be waiting): the seat is free.
+        send(operator, 0.0, 0.0)
+        close(op_dp)
+        assert wait_for(lambda: send(intruder, 0.3, 0.0) or (
+            abs(last()["cmd"]["v"] - 0.3) < 1e-9), 10.0), last()
         rc = robot.stop()
     assert rc == 0, robot.stderr
     periods, _ = read_log(log)
+    held = [q for q in periods if q["k"] <= n_before]
     assert p["cmd"]["v"] == 0.0 and p["cmd"]["omega"] == 0.0, p["cmd"]
-    assert max(q["cmd"]["v"] for q in periods) <= 0.2 + 1e-9
-    assert max(abs(q["cmd"]["omega"]) for q in periods) < 1e-9
-    assert periods[-1]["dds"]["n_foreign"] >= 30, periods[-1]["dds"]
+    assert max(q["cmd"]["v"] for q in held) <= 0.2 + 1e-9
+    assert max(abs(q["cmd"]["omega"]) for q in held) < 1e-9
+    assert p["dds"]["n_foreign"] >= 30, p["dds"]
+    assert periods[-1]["dds"]["n_liveliness_lost"] >= 1  # the operator's seat was freed
 
 
 def blank_camera(tmp_path):

@@ -83,6 +83,8 @@ def test_secured_robots_talk_and_others_cannot_inject(tmp_path, monkeypatch):
                 assert wait_for(following, 20.0), (last(), f.stderr, lead.stderr)
                 time.sleep(1.0)
                 assert lead.stop() == 0, lead.stderr
+            # The leader's last sample (its zero, written as it stops) still counts.
+            assert wait_for(lambda: last()["leader"]["v"] == 0.0, 5.0), last()["leader"]
             rc_f = f.stop()
             assert foreign.stop() == 0, foreign.stderr
     finally:
@@ -91,7 +93,5 @@ def test_secured_robots_talk_and_others_cannot_inject(tmp_path, monkeypatch):
     periods, _ = read_log(log)
     assert all(p["leader"]["v"] != 0.45 for p in periods)
     assert periods[-1]["dds"]["n_received"] >= 1
-    # The leader's last sample (its zero, written as it stops) still counts.
-    assert periods[-1]["leader"]["v"] == 0.0, periods[-1]["leader"]
     # The plain peer never even matched the secured follower: no foreign sample either.
     assert periods[-1]["dds"]["n_foreign"] == 0
