@@ -94,6 +94,17 @@ def slcan_stream():
     put("slcan_stream", "garbage", bytes([13, 15]) + b"T0000000118\rr0213\rt02\rt7FF8" + b"G" * 40 + b"\r" + healthy)
 
 
+def odrive_ascii():
+    # Byte 0: chunk size - 1. The target calls poll() then command() in turn, one chunk
+    # each; command() sends the queries (axis0/axis1 current_state, then their errors), so
+    # the first chunk arrives before any question and the answers follow in order.
+    healthy = b"8\n8\n0\n0\n"
+    put("odrive_ascii", "healthy", bytes([3]) + b"\n" * 4 + healthy * 6)
+    put("odrive_ascii", "checksums", bytes([12]) + b"\n" * 13 + b"8 *14\n8 *14\n0 *0\n0 *0\n" * 3)
+    put("odrive_ascii", "watchdog_trip", bytes([3]) + b"\n" * 4 + healthy * 2 + b"1\n8\n2048\n0\n" + healthy)
+    put("odrive_ascii", "garbage", bytes([0]) + b"invalid property\n\r\n" + b"9" * 120 + b"\n-1\n8\n \n0x8\n" + healthy)
+
+
 def cdr_twist_stamped(sec, nsec, frame, lin, ang) -> bytes:
     s = frame.encode() + b"\0"
     body = struct.pack("<iiI", sec, nsec, len(s)) + s
@@ -132,7 +143,7 @@ def scenario_yaml():
 
 if __name__ == "__main__":
     which = sys.argv[1:] or ["robot_config", "camera_info", "mark_sidecar", "detector_image", "slcan_stream",
-                             "dds_sample", "scenario_yaml"]
+                             "odrive_ascii", "dds_sample", "scenario_yaml"]
     for w in which:
         globals()[w]()
         print(f"{w}: {len(list((CORPUS / w).glob('seed_*')))} seeds")
