@@ -48,12 +48,18 @@ double mono_s() {
 
 }  // namespace
 
+bool SerialPort::baud_supported(int baud) noexcept { return baud_flag(baud) != B0; }
+
+const char* SerialPort::supported_bauds() noexcept {
+  return "9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600, 1000000, 2000000";
+}
+
 bool SerialPort::open(const std::string& path, int baud) {
   close();
   const speed_t speed = baud_flag(baud);
   if (speed == B0) {
-    error_ = "open " + path + ": unsupported baud " + std::to_string(baud) +
-             " (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600, 1000000, 2000000)";
+    error_ = "open " + path + ": unsupported baud " + std::to_string(baud) + " (" +
+             supported_bauds() + ")";
     return false;
   }
   fd_ = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);

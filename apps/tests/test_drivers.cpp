@@ -443,3 +443,19 @@ TEST(OdriveCan, WatchdogOverCanMustReadBackBeforeTheMotorsMove) {
   EXPECT_FALSE(st.ok);
   EXPECT_NE(st.error.find("watchdog not confirmed"), std::string::npos) << st.error;
 }
+
+TEST(DriveConfig, BaudsTheSerialPortCannotSetAreRefusedAtCheck) {
+  // A rate termios has no flag for used to become 115200 silently; now --check names it.
+  const std::string base = "robot: {id: 1, role: leader}\nleader: {source: script, script: [{v: 0.1, duration_s: 1}]}\n";
+  for (const std::string drive :
+       {"drive: {driver: odrive_ascii, port: /dev/ttyACM0, baud: 250000}",
+        "drive: {driver: odrive_can, can: {interface: slcan, channel: /dev/ttyACM0}, baud: 250000}"}) {
+    RobotConfig cfg = parse_config(base + drive);
+    try {
+      (void)make_driver(cfg.drive);
+      ADD_FAILURE() << "accepted: " << drive;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.key(), "drive.baud") << e.what();
+    }
+  }
+}

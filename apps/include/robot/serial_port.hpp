@@ -32,6 +32,10 @@ class SerialPort {
   SerialPort(const SerialPort&) = delete;
   SerialPort& operator=(const SerialPort&) = delete;
 
+  //! True for the rates open() can set (termios has no arbitrary rates).
+  static bool baud_supported(int baud) noexcept;
+  //! The supported rates, for error messages.
+  static const char* supported_bauds() noexcept;
   //! Opens `path` raw 8N1 at `baud`. Returns false and sets error() on failure.
   bool open(const std::string& path, int baud);
   void close() noexcept;

@@ -317,6 +317,11 @@ std::string error_property_option(const DriveConfig& c) {
 }  // namespace
 
 REGISTER_MOTOR_DRIVER("odrive_ascii", [](const DriveConfig& c) {
+  // Refused here, so --check says what the run would find only at open().
+  if (!SerialPort::baud_supported(c.baud))
+    throw ConfigError("drive.baud", std::to_string(c.baud),
+                      std::string("not a rate the serial port can set: ") +
+                          SerialPort::supported_bauds());
   return std::make_unique<OdriveAsciiDriver>(c, error_property_option(c));
 });
 

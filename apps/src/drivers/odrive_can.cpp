@@ -1,4 +1,5 @@
 #include "robot/odrive_can.hpp"
+#include "robot/serial_port.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -337,6 +338,10 @@ OdriveCanDriver::WatchdogEndpoints watchdog_options(const DriveConfig& c) {
 }  // namespace
 
 REGISTER_MOTOR_DRIVER("odrive_can", [](const DriveConfig& c) {
+  if (c.can_interface == "slcan" && !SerialPort::baud_supported(c.baud))
+    throw ConfigError("drive.baud", std::to_string(c.baud),
+                      std::string("not a rate the SLCAN adapter's serial port can set: ") +
+                          SerialPort::supported_bauds());
   const auto watchdog = watchdog_options(c);
   return std::make_unique<OdriveCanDriver>(
       c, make_can_bus(c.can_interface, c.can_channel, c.can_bitrate, c.baud, c.heartbeat_timeout),
