@@ -203,7 +203,6 @@ class Inbox {
   dds_instance_handle_t released_ = 0;  // the last accepted writer, after its loss
   bool had_writer_ = false;
   uint64_t lost_ = 0;                   // releases not yet counted
- public:
   double newest_stamp_ = -1.0;          // [s] of the accepted writer (take() thread only)
 };
 
@@ -242,6 +241,13 @@ void set_security(dds_qos_t* q, const CommConfig::Security& s) {
 
 }  // namespace
 
+// A new per-robot topic next to the velocity (a leader's plan, say) is: its type in
+// apps/idl/RosMsgs.idl with a std_msgs Header; an Outbox here, opened in the constructor
+// on rt/<ns>/formation/<name>; an Inbox, opened with Inbox::Kind::State and
+// claim_of(leader_ns); and a take_*() whose visitor calls stamp_fresh() and checks the
+// values, as take_leader_velocity() does. QoS, liveliness, the one accepted writer and
+// the stamp window then follow, and `formation security init` already lets robot <ns>
+// publish rt/<ns>/formation/*.
 struct DdsLink::Impl {
   dds_entity_t participant = 0;
   Outbox velocity;
