@@ -96,7 +96,10 @@ WheelSpeeds DriverSupervisor::step(double t, const WheelSpeeds& w) {
     episode_since_ = -1.0;  // healthy long enough: the next fault starts afresh
     backoff_ = cfg_.retry_initial;
   }
-  if (state_ != State::Running && episode_since_ >= 0.0 &&
+  // Only an episode with a fault in it can fail: waiting for the axes at start-up is no
+  // fault by itself (the driver's own start window turns a silent axis into one), so
+  // error_exit_s: 0 still lets a healthy robot start.
+  if (state_ != State::Running && episode_since_ >= 0.0 && faults_ > 0 &&
       t - episode_since_ > cfg_.error_exit_after) {
     failed_ = true;
     char b[96];

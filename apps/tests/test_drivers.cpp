@@ -459,3 +459,48 @@ TEST(DriveConfig, BaudsTheSerialPortCannotSetAreRefusedAtCheck) {
     }
   }
 }
+
+TEST(DriverSupervisor, ZeroErrorExitStillLetsAHealthyDriverStart) {
+  // drive.error_exit_s: 0 means "exit at the first fault", not "exit while the axes
+  // confirm at start-up".
+  ScriptedDriver d;
+  d.ready_after = 3;
+  SupervisedRun r = run_supervisor(d, 0.0, 1.0);
+  EXPECT_LT(r.failed_at, 0.0);
+  ScriptedDriver f;
+  f.ready_after = 1;
+  f.fail_after = 5;
+  r = run_supervisor(f, 0.0, 2.0);
+  EXPECT_GE(r.failed_at, 0.0);  // and the first fault ends it
+  EXPECT_LT(r.failed_at, 0.5);
+}
+
+TEST(OdriveCan, ClearErrorsOnlyForAnErrorSeenSinceTheLastHealthyStart) {
+  // A heartbeat from before Clear_Errors still shows the old error; once the axes are
+  // healthy that is forgotten, so a later fault without an error clears nothing.
+  DriveConfig cfg;
+  cfg.node_ids[0] = 3;
+  cfg.node_ids[1] = 4;
+  cfg.heartbeat_timeout = 0.5;
+  auto owned = std::make_unique<QueueBus>();
+  QueueBus* bus = owned.get();
+  double now = 0.0;
+  OdriveCanDriver drv(cfg, std::move(owned), [&] { return now; });
+  ASSERT_TRUE(drv.open().ok);
+  bus->inbox.push_back(hb(3, 0, 8));
+  bus->inbox.push_back(hb(4, 0x40, 1));
+  EXPECT_TRUE(drv.poll().ok);  // starting: an error is not yet a verdict
+  now += 0.6;
+  EXPECT_FALSE(drv.poll().ok);  // the window ended with the error
+  ASSERT_TRUE(drv.open().ok);   // clears once
+  EXPECT_EQ(drv.clears_sent(), 2u);
+  bus->inbox.push_back(hb(4, 0x40, 1));  // sent before the clear reached it
+  EXPECT_TRUE(drv.poll().ok);
+  bus->inbox.push_back(hb(3, 0, 8));
+  bus->inbox.push_back(hb(4, 0, 8));
+  EXPECT_TRUE(drv.poll().ready);
+  now += 1.0;  // heartbeats stop: a fault without an axis error
+  EXPECT_FALSE(drv.poll().ok);
+  ASSERT_TRUE(drv.open().ok);
+  EXPECT_EQ(drv.clears_sent(), 2u);  // nothing new to clear
+}

@@ -237,6 +237,7 @@ class OdriveAsciiDriver final : public MotorDriver {
           axis_[1].state == 8) {
         starting_ = false;
         cleared_ = false;
+        error_seen_ = false;
         return DriverStatus::Ok();
       }
       if (t - opened_at_ > cfg_.heartbeat_timeout) {

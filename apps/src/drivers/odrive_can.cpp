@@ -220,7 +220,8 @@ DriverStatus OdriveCanDriver::health(double now) {
     }
     if (all_healthy) {
       starting_ = false;
-      cleared_ = false;  // healthy again: a later error may be cleared once more
+      cleared_ = false;     // healthy again: a later error may be cleared once more
+      error_seen_ = false;  // what a heartbeat from before the clear still showed
       return DriverStatus::Ok();
     }
     // Right after Clear_Errors a heartbeat sent before it may still show the old error:
