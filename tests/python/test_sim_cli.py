@@ -126,3 +126,76 @@ def test_progress_bar_on_request_only(tmp_path):
     assert r.returncode == 0 and "100%" in r.stderr and "exp1/refined" in r.stderr
     r = run("simulate", "exp1", "--out", str(tmp_path), "--no-plots")
     assert r.returncode == 0 and r.stderr == ""
+
+
+# --- Mistakes found before the run, as one line and exit 2 (issue 22, item 10).
+
+SMALL = """\
+duration_s: {duration}
+leader: {{id: 1, path: [{{type: line, speed_m_s: 0.3, duration_s: 5}}]}}
+formation: [{{follower: 2, leader: 1, l_m: 0.8, phi_deg: 150}}]
+initial: {{in_formation: {{}}}}
+"""
+
+
+def _one_line_error(r):
+    assert r.returncode == 2, (r.returncode, r.stderr[-2000:])
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("formation: error: "), r.stderr[-2000:]
+    return lines[0]
+
+
+def test_an_unwritable_out_is_found_before_the_run(tmp_path):
+    (tmp_path / "s.yaml").write_text(SMALL.format(duration=5))
+    (tmp_path / "file").write_text("")
+    (tmp_path / "busy").mkdir()
+    (tmp_path / "busy" / "metrics.json").mkdir()  # where the run would write a file
+    for out, needle in [("/proc/self", "/proc/self: cannot write in the output directory"),
+                        ("/proc/self/new", "cannot create the output directory"),
+                        (str(tmp_path / "file"), "cannot create the output directory"),
+                        (str(tmp_path / "busy"), "metrics.json: exists and is not a file")]:
+        r = run("simulate", str(tmp_path / "s.yaml"), "--out", out)
+        assert needle in _one_line_error(r)
+        assert "formed" not in r.stdout  # refused before simulating, not after
+    r = run("compare", str(tmp_path / "s.yaml"), "--out", "/proc/self")
+    assert "/proc/self: cannot write" in _one_line_error(r)
+
+
+def test_a_run_too_long_is_refused_and_a_long_one_announced(tmp_path):
+    # A rendered camera costs about 0.13 s a period: 10^6 periods would take a day and a half.
+    (tmp_path / "s.yaml").write_text(SMALL.format(duration=1e5) + "sensor: {model: vision}\n")
+    line = _one_line_error(run("simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")))
+    assert ("duration_s: 100000 s simulated (1e+06 periods) with 2 robots, rendered cameras would take "
+            "about 36.4 h here (the limit is 24.0 h)") in line
+    # Records beyond the memory available: refused before numpy is asked for them.
+    (tmp_path / "big.yaml").write_text(SMALL.format(duration=1e9))
+    line = _one_line_error(run("simulate", str(tmp_path / "big.yaml"), "--out", str(tmp_path / "o")))
+    assert "duration_s: 1e+09 s is 1e+10 control periods of 2 robots: about" in line
+    assert "GiB available; shorten the run" in line
+    # duration_s: 1e6 (hours of noise-model simulation) goes ahead, saying first how long.
+    import io
+    import yaml
+    from formation.sim import limits, scenario
+    sc = scenario.parse(yaml.safe_load(SMALL.format(duration=1e6)), "s.yaml")
+    note = io.StringIO()
+    assert 3600 < limits.check_time(sc, [None], out=note) < 24 * 3600
+    assert note.getvalue() == ("formation: note: 1e+06 s simulated (1e+07 periods) with 2 robots: "
+                               "expect about 3.0 h\n")
+
+
+def test_hostile_scenarios_are_one_line_errors(tmp_path):
+    import os
+    os.mkfifo(tmp_path / "fifo.yaml")
+    (tmp_path / "deep.yaml").write_text("duration_s: " + "[" * 100_000 + "]" * 100_000 + "\n")
+    (tmp_path / "id.yaml").write_text(SMALL.format(duration=5).replace("id: 1,", "id: 1000000000000000000000000000000,"))
+    (tmp_path / "dup.yaml").write_text(SMALL.format(duration=5) + "duration_s: 6\n")
+    (tmp_path / "grid.yaml").write_text(SMALL.format(duration=5).replace(
+        "[{follower: 2, leader: 1, l_m: 0.8, phi_deg: 150}]", "{shape: grid, n: 1000000}"))
+    for name, needle in [("fifo.yaml", "is a FIFO, not a regular file"), ("deep.yaml", "nested too deeply"),
+                         ("id.yaml", "leader.id: must be <= 255, got 1e+30"),
+                         ("dup.yaml", "key 'duration_s' given twice (first on line 1)"),
+                         ("grid.yaml", "formation.n: must be <= 255, got 1000000")]:
+        r = run("simulate", str(tmp_path / name), "--out", str(tmp_path / "o"))
+        assert needle in _one_line_error(r), name
+    assert "/dev/zero: is a device" in _one_line_error(run("simulate", "/dev/zero", "--out", str(tmp_path / "o")))

@@ -145,3 +145,90 @@ def test_bad_yaml_syntax_and_missing_files(tmp_path):
     (tmp_path / "empty.yaml").write_text("")
     with pytest.raises(UserError, match="empty.yaml: the file is empty"):
         scn.load(str(tmp_path / "empty.yaml"))
+
+
+# --- Hostile scenario files (issue 22, items 8 and 10): one line naming the file and key,
+# never a traceback, a hang or an allocation that cannot succeed.
+
+def _load_text(tmp_path, text, name="t.yaml"):
+    f = tmp_path / name
+    f.write_text(text)
+    with pytest.raises(UserError) as e:
+        scn.load(str(f))
+    msg = str(e.value).replace(str(tmp_path) + "/", "")
+    assert "\n" not in msg
+    return msg
+
+
+def _patched(patch):
+    data = yaml.safe_load(GOOD)
+    data.update(yaml.safe_load(patch))
+    return yaml.safe_dump(data)
+
+
+def test_a_key_given_twice_is_refused(tmp_path):
+    msg = _load_text(tmp_path, GOOD + "limits: {v_max_m_s: 0.5, v_max_m_s: 9.0}\n")
+    assert "t.yaml: line 12, column 26: invalid YAML: key 'v_max_m_s' given twice (first on line 12)" in msg
+    msg = _load_text(tmp_path, GOOD.replace("name: t\n", "name: t\nname: u\n"))
+    assert "key 'name' given twice (first on line 1)" in msg
+
+
+def test_merge_keys_may_override(tmp_path):
+    f = tmp_path / "m.yaml"
+    f.write_text(GOOD.replace("formation:\n  - {follower: 2, leader: 1, l_m: 0.8, phi_deg: 150}",
+                              "slot: &s {leader: 1, l_m: 0.8, phi_deg: 150}\n"
+                              "formation:\n  - {<<: *s, follower: 2, l_m: 0.9}").replace("name: t\n", ""))
+    with pytest.raises(UserError, match="slot: unknown key"):  # parsed fine, then the key is unknown
+        scn.load(str(f))
+
+
+@pytest.mark.parametrize("nesting", ["[" * 100_000 + "]" * 100_000, "{a: " * 20_000 + "1" + "}" * 20_000,
+                                     "\n" + "- " * 20_000 + "1"])
+def test_deep_nesting_is_one_line_not_a_recursion_error(tmp_path, nesting):
+    assert "t.yaml: nested too deeply" in _load_text(tmp_path, GOOD + "description: " + nesting + "\n")
+
+
+@pytest.mark.parametrize("patch, message", [
+    ("leader: {id: 1000000000000000000000000000000, path: [{type: line, speed_m_s: 0.3, duration_s: 10}]}",
+     "leader.id: must be <= 255, got 1e+30"),
+    ("formation: [{follower: 256, leader: 1, l_m: 0.8, phi_deg: 150}]", "formation[0].follower: must be <= 255"),
+    ("formation: {shape: column, ids: [1, 100000000000000000000]}", "formation.ids: expected a list of robot IDs, integers 0..255"),
+    ("formation: {shape: grid, n: 1000000}", "formation.n: must be <= 255"),
+    ("seed: 1.0e+30", "seed: 1e+30 is out of range"),
+    ("formation: [{follower: 2, leader: 1, l_m: 1.0e+300, phi_deg: 150}]", "formation[0].l_m: 1e+300 is out of range"),
+    ("initial: {poses: [{id: 2, x_m: -1.0e+200, y_m: 0.5}]}", "initial.poses[0].x_m: -1e+200 is out of range (at most 1e+09 in size)"),
+])
+def test_huge_numbers_are_refused_by_key(tmp_path, patch, message):
+    assert message in _load_text(tmp_path, _patched(patch))
+
+
+def test_a_run_that_cannot_fit_in_memory_is_refused_before_allocating(tmp_path):
+    msg = _load_text(tmp_path, _patched("duration_s: 1.0e+9"))
+    assert "t.yaml: duration_s: 1e+09 s is 1e+10 control periods of 2 robots: about" in msg
+    assert "GiB available; shorten the run" in msg
+
+
+def test_files_that_are_not_regular_are_refused_at_once(tmp_path):
+    import os
+    import threading
+    fifo = tmp_path / "s.yaml"
+    os.mkfifo(fifo)
+    for path, kind in [("/dev/zero", "a device"), (str(fifo), "a FIFO"), (str(tmp_path), "a directory")]:
+        result = {}
+        t = threading.Thread(target=lambda p=path: result.update(e=_err(p)), daemon=True)
+        t.start()
+        t.join(timeout=10)
+        assert not t.is_alive(), f"{path}: load hangs"
+        assert result["e"] == f"{path}: is {kind}, not a regular file"
+    big = tmp_path / "big.yaml"
+    big.write_text(GOOD + "#" * (1 << 20))
+    assert _err(str(big)).endswith("big.yaml: larger than 1048576 bytes (the limit for this file)")
+
+
+def _err(path):
+    try:
+        scn.load(path)
+    except UserError as exc:
+        return str(exc)
+    return "(no error)"
+

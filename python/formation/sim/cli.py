@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -47,7 +48,13 @@ def _common(p):
     g.add_argument("--no-progress", dest="progress", action="store_false")
 
 
-def _outdir(path) -> Path:
+SIMULATE_FILES = ("metrics.json", "scenario.yaml", "timeseries.csv", "overview.png", "run.gif")
+COMPARE_FILES = ("compare.md", "compare.json", "compare.csv", "compare.png")
+
+
+def _outdir(path, files=()) -> Path:
+    """The output directory, created, and proven writable before the run: a read-only
+    directory or one under /proc used to fail only after the whole simulation."""
     if not path:
         raise UserError("--out DIR is required")
     out = Path(path)
@@ -55,6 +62,21 @@ def _outdir(path) -> Path:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UserError(f"{out}: cannot create the output directory: {exc.strerror or exc}") from None
+    if not out.is_dir():
+        raise UserError(f"{out}: not a directory")
+    import tempfile  # noqa: PLC0415
+
+    try:  # permission bits do not tell (root passes them; /proc and read-only mounts refuse)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise UserError(f"{out}: cannot write in the output directory: {exc.strerror or exc}") from None
+    for name in files:
+        f = out / name
+        if f.exists() and not f.is_file():
+            raise UserError(f"{f}: exists and is not a file (the run writes it)")
+        if f.exists() and not os.access(f, os.W_OK):
+            raise UserError(f"{f}: exists and is not writable (the run replaces it)")
     return out
 
 
@@ -74,7 +96,10 @@ def cmd_simulate(args) -> int:
     if not args.scenario:
         raise UserError("simulate: give a scenario (a built-in name or a YAML file), or --list")
     sc = scn.load(args.scenario)
-    out = _outdir(args.out)
+    out = _outdir(args.out, SIMULATE_FILES)
+    from formation.sim.limits import check_time  # noqa: PLC0415
+
+    check_time(sc, [args.controller])
     import yaml  # noqa: PLC0415
 
     from formation.sim.metrics import run_metrics  # noqa: PLC0415
@@ -172,7 +197,10 @@ def cmd_compare(args) -> int:
         parse_spec(s, "--controllers")
     if len(set(specs)) != len(specs):
         raise UserError("--controllers: a controller is listed twice")
-    out = _outdir(args.out)
+    out = _outdir(args.out, COMPARE_FILES)
+    from formation.sim.limits import check_time  # noqa: PLC0415
+
+    check_time(sc, specs)
     from formation import plot  # noqa: PLC0415
     from formation.sim.metrics import run_metrics  # noqa: PLC0415
     from formation.sim.run import simulate  # noqa: PLC0415

@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from formation.errors import UserError
+from formation.user_yaml import load_yaml, read_user_text
 from formation.sim.comms import CommsConfig
 from formation.sim.controllers import parse_spec
 from formation.sim.sensors import MarkSensorConfig
@@ -23,6 +24,13 @@ from formation.sim.world import ActuatorLimits
 from formation.sim.agents import TrackerConfig
 
 _MISSING = object()
+
+#: Robot IDs are mark IDs: the mark's 8 data bits (formation_cpp.MarkSpec.max_id), as the
+#: robot's robot.id. This also bounds a team to 256 robots.
+MAX_ROBOT_ID = 255
+#: Bound of any number without bounds of its own: no length, time or gain of a scenario
+#: comes near it, and beyond it float arithmetic (and int64 arrays) stop being exact.
+MAX_MAGNITUDE = 1e9
 
 
 class Reader:
@@ -60,14 +68,16 @@ class Reader:
             return v
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.fail(f"expected {'an integer' if integer else 'a number'}, got {_show(v)}", k)
-        if integer and int(v) != v:
-            self.fail(f"expected an integer, got {v}", k)
         if not math.isfinite(v):
             self.fail(f"expected a finite number, got {v}", k)
+        if integer and int(v) != v:
+            self.fail(f"expected an integer, got {v}", k)
+        if abs(v) > MAX_MAGNITUDE and (hi is None or lo is None):
+            self.fail(f"{_short(v)} is out of range (at most {MAX_MAGNITUDE:g} in size)", k)
         if lo is not None and (v <= lo if lo_open else v < lo):
-            self.fail(f"must be {'>' if lo_open else '>='} {lo}, got {v}", k)
+            self.fail(f"must be {'>' if lo_open else '>='} {lo}, got {_short(v)}", k)
         if hi is not None and v > hi:
-            self.fail(f"must be <= {hi}, got {v}", k)
+            self.fail(f"must be <= {hi}, got {_short(v)}", k)
         return int(v) if integer else float(v)
 
     def boolean(self, k, default=_MISSING):
@@ -107,6 +117,15 @@ class Reader:
         extra = [k for k in self.data if k not in self.used]
         if extra:
             self.fail(f"unknown key (known here: {', '.join(sorted(self.used)) or 'none'})", extra[0])
+
+
+def _short(v) -> str:
+    """A number as a message shows it: 10^30 as 1e+30, not thirty-one digits."""
+    return f"{v:.6g}" if abs(v) >= 1e15 else str(v)
+
+
+def _robot_id(r: Reader, k):
+    return r.num(k, integer=True, lo=0, hi=MAX_ROBOT_ID)
 
 
 def _show(v) -> str:
@@ -239,8 +258,8 @@ def _formation(value, file: str, key: str, ids_hint: list[int] | None) -> list[E
         edges = []
         for k, item in enumerate(value):
             r = Reader(item, file, f"{key}[{k}]")
-            f = r.num("follower", integer=True)
-            ld = r.num("leader", integer=True)
+            f = _robot_id(r, "follower")
+            ld = _robot_id(r, "leader")
             if f == ld:
                 r.fail("a robot cannot follow itself", "leader")
             edges.append(Edge(f, ld, r.num("l_m", lo=0, lo_open=True), math.radians(r.num("phi_deg")) % (2 * math.pi)))
@@ -252,10 +271,10 @@ def _formation(value, file: str, key: str, ids_hint: list[int] | None) -> list[E
     shape = r.text("shape", choices=list(SHAPES))
     if r.has("ids"):
         ids = r.items("ids")
-        if not all(isinstance(i, int) and not isinstance(i, bool) for i in ids):
-            r.fail("expected a list of integer robot IDs", "ids")
+        if not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i <= MAX_ROBOT_ID for i in ids):
+            r.fail(f"expected a list of robot IDs, integers 0..{MAX_ROBOT_ID}", "ids")
     elif r.has("n"):
-        ids = list(range(1, r.num("n", integer=True, lo=2) + 1))
+        ids = list(range(1, r.num("n", integer=True, lo=2, hi=MAX_ROBOT_ID) + 1))
     elif ids_hint:
         ids = list(ids_hint)
     else:
@@ -273,8 +292,10 @@ def _formation(value, file: str, key: str, ids_hint: list[int] | None) -> list[E
 
 
 def _check_tree(edges: list[Edge], root: int, robots: set[int], file: str, key: str):
-    followers = [e.follower for e in edges]
-    dup = {f for f in followers if followers.count(f) > 1}
+    from collections import Counter  # noqa: PLC0415
+
+    dup = {f for f, count in Counter(e.follower for e in edges).items() if count > 1}
+    followers = {e.follower for e in edges}
     if dup:
         raise UserError(f"{file}: {key}: robot {min(dup)} has more than one leader")
     if root in followers:
@@ -428,7 +449,7 @@ def parse(data, file: str = "<scenario>") -> Scenario:
     lr.done()
 
     le = top.sub("leader")
-    leader_id = le.num("id", integer=True)
+    leader_id = _robot_id(le, "id")
     path_items = le.items("path")
     if not path_items:
         le.fail("the path has no segments", "path")
@@ -468,7 +489,7 @@ def parse(data, file: str = "<scenario>") -> Scenario:
     init = Initial()
     for k, it in enumerate(ir.items("poses", [])):
         pr = Reader(it, file, f"initial.poses[{k}]")
-        rid = pr.num("id", integer=True)
+        rid = _robot_id(pr, "id")
         if rid not in robots:
             pr.fail(f"robot {rid} is not in the formation", "id")
         if rid in init.poses:
@@ -557,6 +578,9 @@ def parse(data, file: str = "<scenario>") -> Scenario:
                        outline_every=orr.num("outline_every_s", 5.0, lo=0, lo_open=True))
     orr.done()
     top.done()
+    from formation.sim.limits import check_size  # noqa: PLC0415
+
+    check_size(duration, period, len(robots), file)
     return Scenario(name=name, description=desc, file=file, duration=duration, period=period,
                     substeps=substeps, seed=seed, controller=controller, limits=lim, leader_id=leader_id,
                     leader_path=LeaderPath(segs), leader_accel=accel, leader_alpha=alpha, edges=edges,
@@ -590,20 +614,9 @@ def load(name_or_path: str) -> Scenario:
         text = (builtin_dir() / f"{name_or_path}.yaml").read_text()
         file = f"{name_or_path} (built-in)"
     else:
-        if not p.is_file():
-            raise UserError(f"{name_or_path}: no such file")
-        try:
-            text = p.read_text()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise UserError(f"{name_or_path}: cannot read: {exc}") from None
+        text = read_user_text(p)  # a regular file of bounded size: no FIFO or /dev/zero hang
         file = str(p)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise UserError(f"{file}: {where}invalid YAML: {problem}") from None
+    data = load_yaml(text, file)  # each key once, bounded nesting
     if data is None:
         raise UserError(f"{file}: the file is empty")
     return parse(data, file)
