@@ -12,8 +12,8 @@
 //! - A fault episode starts at the first fault (or at start-up) and ends only after the
 //!   driver has been Running for drive.error_exit_s without a break. Neither an open() nor
 //!   a short recovery resets its clock or the backoff, so a persistent fault and a
-//!   repeated one both end the same way: once the episode is older than
-//!   drive.error_exit_s and the driver is not Running, failed() is true (exit code 3).
+//!   repeated one both end the same way: once an episode with a fault in it is older
+//!   than drive.error_exit_s and the driver is not Running, failed() is true (exit 3).
 
 #include <cstdint>
 #include <functional>
