@@ -347,3 +347,16 @@ def test_deep_nesting_is_an_error_not_a_crash(tmp_path):
     data["cameras"][0]["camera_info"] = str(info)
     cfg.write_text(json.dumps(data))
     assert "nested more than 64 levels" in _refused(cfg, "cameras[0].camera_info")
+
+
+CRASH_SIGNALS = [signal.SIGSEGV, signal.SIGBUS, signal.SIGFPE, signal.SIGILL, signal.SIGABRT]
+
+
+@pytest.mark.parametrize("sig", CRASH_SIGNALS, ids=[signal.Signals(s).name for s in CRASH_SIGNALS])
+def test_a_crash_signal_still_writes_zero_to_the_odrive(tmp_path, sig):
+    # The process cannot be trusted after a fault: its handler writes the driver's armed
+    # zero command with write(2) on its own stack, then dies by the same signal.
+    rc, robot, lines = _run_until_moving_then(tmp_path, sig)
+    assert lines[-2:] == ["v 0 0.0000 0", "v 1 0.0000 0"], (lines[-6:], robot.stderr)
+    assert rc == -sig, robot.stderr
+    assert f"fatal {signal.Signals(sig).name}: zero command written to the driver" in robot.stderr
