@@ -82,6 +82,10 @@ class NumpyConfig:
     phi_as_arc: bool = True
     terminal_weight: float = 1.0
     weight_omega: float = 0.0
+    #: the heading term of a robot with no followers (the core's weight_heading_leaf): its
+    #: reference is the slot's direction of motion under the leader's velocity
+    weight_heading_leaf: float = 0.01
+    heading_band: float = 0.3   #: [m] the heading term fades with the current slot error
     refine_levels: int = 5
     refine_samples: int = 5
 
@@ -93,12 +97,42 @@ class NumpyConfig:
         """Weight of (omega_F - omega_L)^2 actually used (0 for the paper's method)."""
         return 0.0 if self.is_paper else float(self.weight_omega)
 
+    def effective_heading(self) -> float:
+        """Weight of (l_d (theta_F - theta_ref))^2 actually used (0 for the paper's method)."""
+        return 0.0 if self.is_paper else float(self.weight_heading_leaf)
+
     def effective(self):
         """(wl, wp, phi_scale_is_l_d, tw, refine_levels) actually used by the search."""
         if self.is_paper:
             return 1.0, 1.0, False, 1.0, 0
         return (float(self.weight_l), float(self.weight_phi), bool(self.phi_as_arc),
                 float(self.terminal_weight), int(self.refine_levels))
+
+
+#: [m/s] the core's floor on the slot's forward speed in the heading reference
+REF_MIN_SPEED = 0.02
+
+
+def heading_band_factor(leader, slot, band):
+    """band^2 / (band^2 + e^2), e = the current distance from the slot (the core's fade)."""
+    xl, yl, thl = (float(q) for q in leader)
+    # the follower (origin) seen from the leader
+    fx = -(math.cos(thl) * xl + math.sin(thl) * yl)
+    fy = math.sin(thl) * xl - math.cos(thl) * yl
+    l_d, phi_d = float(slot[0]), float(slot[1])
+    l = math.hypot(fx, fy)
+    e_l = l_d - l
+    e_phi = float(wrap_pi(phi_d - math.atan2(fy, fx)))
+    return band * band / (band * band + e_l * e_l + (l_d * e_phi) ** 2)
+
+
+def heading_reference(slot, leader_twist, leader_theta):
+    """theta_ref at each step: the leader's heading plus the direction of the slot's
+    motion when the formation turns rigidly at the leader's rate (the core's kernel)."""
+    l_d, phi_d = float(slot[0]), float(slot[1])
+    vl, wlr = float(leader_twist[0]), float(leader_twist[1])
+    xs, ys = l_d * math.cos(phi_d), l_d * math.sin(phi_d)
+    return leader_theta + math.atan2(wlr * xs, max(vl - wlr * ys, REF_MIN_SPEED))
 
 
 _LIMIT_FIELDS = ("v_min", "v_max", "omega_max", "a_max", "alpha_max")
@@ -208,7 +242,7 @@ class _Frame:
     """
 
     __slots__ = ("cfg", "v0", "w0", "l_d", "wl", "wp2", "levels", "steps_dt", "neg_off_x", "neg_off_y",
-                 "rot_tri", "step_w", "wo", "omega_l")
+                 "rot_tri", "step_w", "wo", "omega_l", "wh", "th_ref")
 
     def __init__(self, leader, leader_twist, own_twist, slot, cfg: NumpyConfig):
         self.cfg = cfg
@@ -221,6 +255,10 @@ class _Frame:
         self.wl, self.wp2, self.levels = wl, wp * s * s, levels
         self.steps_dt, tri, self.step_w = _horizon_constants(m, cfg.period, tw)
         lx, ly, lth = leader_trajectory(leader, leader_twist, cfg.period, m)
+        self.wh = cfg.effective_heading() * self.l_d * self.l_d
+        if self.wh:
+            self.wh *= heading_band_factor(leader, slot, cfg.heading_band)
+        self.th_ref = heading_reference(slot, leader_twist, lth)
         rot = np.exp(-1j * (lth + phi_d))          # R(-thL_i - phi_d) as a complex factor
         off = rot * (lx + 1j * ly)                 # (m,)
         self.neg_off_x, self.neg_off_y = -off.real, -off.imag
@@ -289,6 +327,10 @@ class _Frame:
         if self.wo:
             dw = self.w_seq(alphas) - self.omega_l        # (n_w, m)
             e_l += self.wo * dw * dw
+        if self.wh:
+            th = np.cumsum(self.w_seq(alphas), axis=-1) * self.cfg.period   # (n_w, m)
+            dth = wrap_pi(th - self.th_ref)
+            e_l += self.wh * dth * dth
         return e_l @ self.step_w
 
 
@@ -405,6 +447,9 @@ def numpy_cost(leader, leader_twist, own_twist, slot, accel, alpha, cfg=None) ->
     l_d, phi_d = float(slot[0]), float(slot[1])
     wl, wp, arc, tw, _ = c.effective()
     wo = c.effective_omega()
+    wh = c.effective_heading() * l_d * l_d
+    if wh:
+        wh *= heading_band_factor(leader, slot, c.heading_band)
     s = l_d if arc else 1.0
     xl, yl, thl = (float(q) for q in leader)
     vl, wlr = (float(q) for q in leader_twist)
@@ -426,7 +471,8 @@ def numpy_cost(leader, leader_twist, own_twist, slot, accel, alpha, cfg=None) ->
         qy = -math.sin(thl) * dx + math.cos(thl) * dy
         e_l = l_d - math.hypot(qx, qy)
         e_phi = float(wrap_pi(phi_d - math.atan2(qy, qx)))
-        terms.append(wl * e_l * e_l + wp * (s * e_phi) ** 2 + wo * (w - wlr) ** 2)
+        dth = float(wrap_pi(thf - heading_reference(slot, leader_twist, thl)))
+        terms.append(wl * e_l * e_l + wp * (s * e_phi) ** 2 + wo * (w - wlr) ** 2 + wh * dth * dth)
     if m == 1:
         return tw * terms[0]
     return tw * terms[-1] + math.fsum(terms[:-1]) / (m - 1)
@@ -472,6 +518,7 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
     n = L.shape[0]
     wl, wp, arc, tw, levels = c.effective()
     wo = c.effective_omega()
+    wh = c.effective_heading()
     l_d = S[:, 0, None, None]                        # (n,1,1)
     wp2 = (wp * (S[:, 0] ** 2 if arc else np.ones(n)))[:, None, None]
     steps_dt, tri, step_w = _horizon_constants(m, delta, tw)
@@ -488,6 +535,12 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
     rot_tri = (rot[:, None, :] * tri)[:, :, None, :]              # (n, m, 1, m)
     v0 = OT[:, 0:1, None]
     w0 = OT[:, 1:2, None]
+    if wh:
+        lth = th0 + LT[:, 1:2] * delta                              # (n, m) leader heading at k+i
+        xs, ys = S[:, 0:1] * np.cos(S[:, 1:2]), S[:, 0:1] * np.sin(S[:, 1:2])
+        th_ref = lth + np.arctan2(LT[:, 1:2] * xs, np.maximum(LT[:, 0:1] - LT[:, 1:2] * ys, REF_MIN_SPEED))
+        band = np.array([heading_band_factor(L[i], S[i], c.heading_band) for i in range(n)])
+        wh_n = (wh * S[:, 0] ** 2 * band)[:, None, None]
 
     def cost(accels, alphas):  # accels (n, na), alphas (n, nw) -> (n, na, nw)
         na, nw = accels.shape[1], alphas.shape[1]
@@ -533,6 +586,9 @@ def _search_batch(L, LT, OT, S, c: NumpyConfig):
         if wo:
             dw = w - LT[:, 1, None, None]                           # (n, nw, m)
             e4 += wo * (dw * dw)[:, None]
+        if wh:
+            dth = wrap_pi(np.cumsum(w, axis=-1) * delta - th_ref[:, None, :])   # (n, nw, m)
+            e4 += (wh_n * dth * dth)[:, None]
         return e4 @ step_w
 
     a_max, al_max = float(c.a_max), float(c.alpha_max)
@@ -572,7 +628,8 @@ def to_cpp_config(fc, cfg=None):
                          a_max=c.a_max, alpha_max=c.alpha_max),
         method=getattr(fc.Method, c.method), weight_l=c.weight_l, weight_phi=c.weight_phi,
         phi_as_arc=c.phi_as_arc, terminal_weight=c.terminal_weight,
-        weight_omega=c.weight_omega,
+        weight_omega=c.weight_omega, weight_heading_leaf=c.weight_heading_leaf,
+        heading_band=c.heading_band,
         refine_levels=c.refine_levels, refine_samples=c.refine_samples)
 
 

@@ -6,6 +6,7 @@ add_library(formation_core STATIC
   src/predictor.cpp
   src/geometry.cpp
   src/controller.cpp
+  src/plan.cpp
   src/controller_kernel_generic.cpp
   src/camera.cpp src/mark.cpp src/detector.cpp src/colour_blobs.cpp
   src/text_file.cpp src/file_storage.cpp

@@ -4,12 +4,14 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <string>
 
 #include "formation/controller.hpp"
 #include "formation/geometry.hpp"
 #include "formation/kernels.hpp"
+#include "formation/plan.hpp"
 #include "formation/predictor.hpp"
 #include "formation/types.hpp"
 
@@ -39,6 +41,33 @@ const double* checked_rows(const py::array& a, const char* name, py::ssize_t n, 
   if (!(a.flags() & py::array::c_style))
     throw py::value_error(std::string(name) + ": array must be C-contiguous (use np.ascontiguousarray)");
   return static_cast<const double*>(a.data());
+}
+
+// A plan as one float64 row (step_batch): v, omega, accel, alpha, v_lo, v_hi, omega_lo,
+// omega_hi, period, steps, lag.
+constexpr py::ssize_t kPlanColumns = 11;
+
+bool plan_from_row(const double* r, Plan* p) {
+  if (!(r[9] >= 1.0)) return false;  // steps < 1 or NaN: no plan in this row
+  p->twist = Twist2{r[0], r[1]};
+  p->accel = r[2];
+  p->alpha = r[3];
+  p->v_lo = r[4];
+  p->v_hi = r[5];
+  p->omega_lo = r[6];
+  p->omega_hi = r[7];
+  p->period = r[8];
+  p->steps = r[9] < 10000.0 ? static_cast<int>(r[9]) : 10001;  // too many: invalid below
+  p->lag = r[10];
+  return true;  // an invalid plan is passed on: the step reports InvalidInput
+}
+
+void plan_to_row(const Plan& p, double* r) {
+  const bool ok = p.valid();
+  const double v[kPlanColumns] = {p.twist.v, p.twist.omega, p.accel, p.alpha, p.v_lo,
+                                  p.v_hi, p.omega_lo, p.omega_hi, p.period,
+                                  ok ? double(p.steps) : 0.0, p.lag};
+  for (py::ssize_t k = 0; k < kPlanColumns; ++k) r[k] = v[k];
 }
 
 double finite_arg(double v, const char* name) {
@@ -182,7 +211,8 @@ void bind_core(py::module_& m) {
       .def(py::init([](double period, int horizon, int samples_v, int samples_omega, const Limits& limits,
                        Method method, double weight_l, double weight_phi, bool phi_as_arc,
                        double terminal_weight, double weight_omega, int refine_levels,
-                       int refine_samples) {
+                       int refine_samples, double weight_heading, double heading_own_rate, double weight_heading_leaf,
+                       double heading_band) {
              ControllerConfig c;
              c.period = period;
              c.horizon = horizon;
@@ -197,6 +227,10 @@ void bind_core(py::module_& m) {
              c.weight_omega = weight_omega;
              c.refine_levels = refine_levels;
              c.refine_samples = refine_samples;
+             c.weight_heading = weight_heading;
+             c.heading_own_rate = heading_own_rate;
+             c.weight_heading_leaf = weight_heading_leaf;
+             c.heading_band = heading_band;
              c.validate();
              return c;
            }),
@@ -209,7 +243,11 @@ void bind_core(py::module_& m) {
            py::arg("terminal_weight") = ControllerConfig{}.terminal_weight,
            py::arg("weight_omega") = ControllerConfig{}.weight_omega,
            py::arg("refine_levels") = ControllerConfig{}.refine_levels,
-           py::arg("refine_samples") = ControllerConfig{}.refine_samples)
+           py::arg("refine_samples") = ControllerConfig{}.refine_samples,
+           py::arg("weight_heading") = ControllerConfig{}.weight_heading,
+           py::arg("heading_own_rate") = ControllerConfig{}.heading_own_rate,
+           py::arg("weight_heading_leaf") = ControllerConfig{}.weight_heading_leaf,
+           py::arg("heading_band") = ControllerConfig{}.heading_band)
       .def_readwrite("period", &ControllerConfig::period)
       .def_readwrite("horizon", &ControllerConfig::horizon)
       .def_readwrite("samples_v", &ControllerConfig::samples_v)
@@ -223,7 +261,86 @@ void bind_core(py::module_& m) {
       .def_readwrite("weight_omega", &ControllerConfig::weight_omega)
       .def_readwrite("refine_levels", &ControllerConfig::refine_levels)
       .def_readwrite("refine_samples", &ControllerConfig::refine_samples)
+      .def_readwrite("weight_heading", &ControllerConfig::weight_heading)
+      .def_readwrite("heading_own_rate", &ControllerConfig::heading_own_rate)
+      .def_readwrite("weight_heading_leaf", &ControllerConfig::weight_heading_leaf)
+      .def_readwrite("heading_band", &ControllerConfig::heading_band)
       .def("validate", &ControllerConfig::validate);
+
+  py::class_<Plan>(m, "Plan",
+                   "What a robot shares beyond its velocity: its chosen plan (eq. 10), compact. "
+                   "Period j has twist + (accel, alpha) * period * j, each clipped to its [lo, hi].")
+      .def(py::init([](const Twist2& twist, double accel, double alpha, double v_lo, double v_hi,
+                       double omega_lo, double omega_hi, double period, int steps, double lag) {
+             Plan p;
+             p.twist = twist;
+             p.accel = accel;
+             p.alpha = alpha;
+             p.v_lo = v_lo;
+             p.v_hi = v_hi;
+             p.omega_lo = omega_lo;
+             p.omega_hi = omega_hi;
+             p.period = period;
+             p.steps = steps;
+             p.lag = lag;
+             if (!p.valid())
+               throw py::value_error("Plan: fields must be finite with v_lo <= v_hi, omega_lo <= "
+                                     "omega_hi, period > 0, 1 <= steps <= 10000 and 0 <= lag < 1e6");
+             return p;
+           }),
+           py::arg("twist"), py::arg("accel") = 0.0, py::arg("alpha") = 0.0,
+           py::arg("v_lo") = -std::numeric_limits<double>::max(),
+           py::arg("v_hi") = std::numeric_limits<double>::max(),
+           py::arg("omega_lo") = -std::numeric_limits<double>::max(),
+           py::arg("omega_hi") = std::numeric_limits<double>::max(), py::arg("period") = 0.1,
+           py::arg("steps") = 1, py::arg("lag") = 0.1)
+      .def_readwrite("twist", &Plan::twist)
+      .def_readwrite("accel", &Plan::accel)
+      .def_readwrite("alpha", &Plan::alpha)
+      .def_readwrite("v_lo", &Plan::v_lo)
+      .def_readwrite("v_hi", &Plan::v_hi)
+      .def_readwrite("omega_lo", &Plan::omega_lo)
+      .def_readwrite("omega_hi", &Plan::omega_hi)
+      .def_readwrite("period", &Plan::period)
+      .def_readwrite("steps", &Plan::steps)
+      .def_readwrite("lag", &Plan::lag)
+      .def("at", &Plan::at, py::arg("j"), "Velocity of the plan's period j (clipped, held after the last)")
+      .def("at_time", &Plan::at_time, py::arg("t"), "Velocity t [s] after the start of the first period")
+      .def("valid", &Plan::valid)
+      .def(
+          "to_row",
+          [](const Plan& p) {
+            py::array_t<double> a(kPlanColumns);
+            plan_to_row(p, a.mutable_data());
+            return a;
+          },
+          "The plan as a step_batch row [v, omega, accel, alpha, v_lo, v_hi, omega_lo, "
+          "omega_hi, period, steps, lag]")
+      .def(
+          "to_bytes",
+          [](const Plan& p) {
+            std::uint8_t buf[kPlanWireBytes];
+            encode_plan(p, buf);
+            return py::bytes(reinterpret_cast<const char*>(buf), kPlanWireBytes);
+          },
+          "The wire form (38 bytes; lag is not sent)")
+      .def_static(
+          "from_bytes",
+          [](const py::bytes& b, double lag) {
+            const std::string s = b;
+            Plan p;
+            if (!decode_plan(reinterpret_cast<const std::uint8_t*>(s.data()), s.size(), lag, &p))
+              throw py::value_error("Plan.from_bytes: not a valid plan (" + std::to_string(s.size()) +
+                                    " bytes; expected " + std::to_string(kPlanWireBytes) +
+                                    ", version " + std::to_string(kPlanWireVersion) + ")");
+            return p;
+          },
+          py::arg("data"), py::arg("lag") = 0.1, "Decodes the wire form; lag [s] as received")
+      .def("__repr__", [](const Plan& p) {
+        return "Plan(twist=Twist2(v=" + fmt(p.twist.v) + ", omega=" + fmt(p.twist.omega) + "), accel=" +
+               fmt(p.accel) + ", alpha=" + fmt(p.alpha) + ", steps=" + std::to_string(p.steps) +
+               ", lag=" + fmt(p.lag) + ")";
+      });
 
   py::class_<StepResult>(m, "StepResult", "Outcome of one control step")
       .def_readonly("twist", &StepResult::twist)
@@ -233,6 +350,13 @@ void bind_core(py::module_& m) {
       .def_readonly("status", &StepResult::status)
       .def_readonly("evaluations", &StepResult::evaluations)
       .def_readonly("solve_time", &StepResult::solve_time)
+      .def_property_readonly(
+          "plan",
+          [](const StepResult& r) -> py::object {
+            if (!r.plan.valid()) return py::none();
+            return py::cast(r.plan);
+          },
+          "What this robot sends its own followers (None when the step was not OK)")
       .def("__repr__", [](const StepResult& r) {
         return "StepResult(twist=Twist2(v=" + fmt(r.twist.v) + ", omega=" + fmt(r.twist.omega) +
                "), cost=" + fmt(r.cost) + ", status=" + to_string(r.status) + ")";
@@ -244,12 +368,45 @@ void bind_core(py::module_& m) {
       .def_property_readonly("config", &FormationController::config)
       .def_property_readonly("last_command", &FormationController::last_command)
       .def("reset", &FormationController::reset)
-      .def("step", &FormationController::step, py::arg("leader"), py::arg("leader_twist"),
-           py::arg("own_twist"), py::arg("slot"), py::call_guard<py::gil_scoped_release>(),
-           "One control period: L's pose in F's frame, L's velocity, F's velocity, desired slot")
-      .def("plan_cost", &FormationController::plan_cost, py::arg("leader"), py::arg("leader_twist"),
-           py::arg("own_twist"), py::arg("slot"), py::arg("accel"), py::arg("alpha"),
-           "Cost V of eq. (8) for one constant-acceleration plan (double precision, libm)")
+      .def(
+          "step",
+          [](FormationController& c, const Pose2& leader, const Twist2& leader_twist,
+             const Twist2& own_twist, const Slot& slot, const py::object& leader_plan, bool leads) {
+            Plan plan;
+            const bool has_plan = !leader_plan.is_none();
+            if (has_plan) {
+              if (!py::isinstance<Plan>(leader_plan))
+                throw py::type_error("leader_plan: expected formation_cpp.Plan or None, got " +
+                                     py::str(leader_plan.get_type()).cast<std::string>());
+              plan = leader_plan.cast<Plan>();
+            }
+            py::gil_scoped_release release;
+            return c.step(leader, leader_twist, own_twist, slot, has_plan ? &plan : nullptr, leads);
+          },
+          py::arg("leader"), py::arg("leader_twist"), py::arg("own_twist"), py::arg("slot"),
+          py::kw_only(), py::arg("leader_plan") = py::none(), py::arg("leads") = false,
+          "One control period: L's pose in F's frame, L's velocity, F's velocity, desired slot; "
+          "leader_plan: the leader's StepResult.plan as received (None: velocity only); leads: "
+          "this robot has followers of its own (the heading term applies)")
+      .def(
+          "plan_cost",
+          [](const FormationController& c, const Pose2& leader, const Twist2& leader_twist,
+             const Twist2& own_twist, const Slot& slot, double accel, double alpha,
+             const py::object& leader_plan, bool leads) {
+            Plan plan;
+            const bool has_plan = !leader_plan.is_none();
+            if (has_plan) {
+              if (!py::isinstance<Plan>(leader_plan))
+                throw py::type_error("leader_plan: expected formation_cpp.Plan or None");
+              plan = leader_plan.cast<Plan>();
+            }
+            return c.plan_cost(leader, leader_twist, own_twist, slot, accel, alpha,
+                               has_plan ? &plan : nullptr, leads);
+          },
+          py::arg("leader"), py::arg("leader_twist"), py::arg("own_twist"), py::arg("slot"),
+          py::arg("accel"), py::arg("alpha"), py::kw_only(), py::arg("leader_plan") = py::none(),
+          py::arg("leads") = false,
+          "Cost V of eq. (8) for one constant-acceleration plan (double precision, libm)")
       .def(
           "velocity_sequence",
           [](const FormationController& c, const Twist2& own, double accel, double alpha) {
@@ -262,12 +419,38 @@ void bind_core(py::module_& m) {
       .def(
           "step_batch",
           [](FormationController& c, const py::array& leaders, const py::array& leader_twists,
-             const py::array& own_twists, const py::array& slots) {
+             const py::array& own_twists, const py::array& slots, const py::object& leader_plans,
+             const py::object& plans_out, const py::object& leads) {
             const double* L = checked_rows(leaders, "leaders", -1, 3);
             const py::ssize_t n = leaders.shape(0);
             const double* LT = checked_rows(leader_twists, "leader_twists", n, 2);
             const double* OT = checked_rows(own_twists, "own_twists", n, 2);
             const double* S = checked_rows(slots, "slots", n, 2);
+            const double* LP = nullptr;
+            if (!leader_plans.is_none()) {
+              if (!py::isinstance<py::array>(leader_plans))
+                throw py::type_error("leader_plans: expected a float64 array or None");
+              LP = checked_rows(leader_plans.cast<py::array>(), "leader_plans", n, kPlanColumns);
+            }
+            const bool* LD = nullptr;
+            py::array_t<bool> leads_arr;
+            if (!leads.is_none()) {
+              if (!py::isinstance<py::array>(leads) || py::array(leads).dtype().kind() != 'b')
+                throw py::type_error("leads: expected a bool array of shape (N,) or None");
+              leads_arr = leads.cast<py::array_t<bool>>();
+              if (leads_arr.ndim() != 1 || leads_arr.shape(0) != n)
+                throw py::value_error("leads: expected shape (" + std::to_string(n) + ",)");
+              LD = leads_arr.data();
+            }
+            double* PO = nullptr;
+            if (!plans_out.is_none()) {
+              if (!py::isinstance<py::array>(plans_out))
+                throw py::type_error("plans_out: expected a writable float64 array or None");
+              py::array po = plans_out.cast<py::array>();
+              checked_rows(po, "plans_out", n, kPlanColumns);
+              if (!po.writeable()) throw py::value_error("plans_out: array is read-only");
+              PO = static_cast<double*>(po.mutable_data());
+            }
             py::array_t<double> twists({n, static_cast<py::ssize_t>(2)});
             py::array_t<double> costs(n);
             py::array_t<int> status(n);
@@ -280,20 +463,29 @@ void bind_core(py::module_& m) {
                 // Each row is its own follower: the fallback must not carry one row's
                 // last command into the next.
                 c.reset();
+                Plan plan;
+                const bool has_plan = LP && plan_from_row(LP + kPlanColumns * i, &plan);
                 const StepResult r =
                     c.step(Pose2{L[3 * i], L[3 * i + 1], L[3 * i + 2]}, Twist2{LT[2 * i], LT[2 * i + 1]},
-                           Twist2{OT[2 * i], OT[2 * i + 1]}, Slot{S[2 * i], S[2 * i + 1]});
+                           Twist2{OT[2 * i], OT[2 * i + 1]}, Slot{S[2 * i], S[2 * i + 1]},
+                           has_plan ? &plan : nullptr, LD && LD[i]);
                 tw[2 * i] = r.twist.v;
                 tw[2 * i + 1] = r.twist.omega;
                 co[i] = r.cost;
                 st[i] = static_cast<int>(r.status);
+                if (PO) plan_to_row(r.plan, PO + kPlanColumns * i);
               }
             }
             return py::make_tuple(twists, costs, status);
           },
           py::arg("leaders"), py::arg("leader_twists"), py::arg("own_twists"), py::arg("slots"),
+          py::kw_only(), py::arg("leader_plans") = py::none(), py::arg("plans_out") = py::none(),
+          py::arg("leads") = py::none(),
           "Step N followers at once (same config). Arrays float64 C-contiguous: leaders (N,3) "
           "[x, y, theta] of each leader in its follower's frame, leader_twists (N,2) [v, omega], "
           "own_twists (N,2), slots (N,2) [l, phi]. Returns (twists (N,2), costs (N,), status (N,) "
-          "int32, 0 = OK). Releases the GIL.");
+          "int32, 0 = OK). Releases the GIL. leader_plans (N,11): each leader's plan as a row "
+          "[v, omega, accel, alpha, v_lo, v_hi, omega_lo, omega_hi, period, steps, lag] (steps "
+          "< 1 or NaN: velocity only); plans_out (N,11): filled with each row's own plan (steps 0 when "
+          "the step was not OK); leads (N,) bool: the rows that have followers of their own.");
 }

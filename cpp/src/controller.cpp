@@ -84,6 +84,14 @@ void ControllerConfig::validate() const {
     throw Error(describe("terminal_weight", terminal_weight, "must be finite and >= 0"));
   if (!(std::isfinite(weight_omega) && weight_omega >= 0.0))
     throw Error(describe("weight_omega", weight_omega, "must be finite and >= 0"));
+  if (!(std::isfinite(weight_heading) && weight_heading >= 0.0))
+    throw Error(describe("weight_heading", weight_heading, "must be finite and >= 0"));
+  if (!(std::isfinite(weight_heading_leaf) && weight_heading_leaf >= 0.0))
+    throw Error(describe("weight_heading_leaf", weight_heading_leaf, "must be finite and >= 0"));
+  if (!(std::isfinite(heading_band) && heading_band > 0.0))
+    throw Error(describe("heading_band", heading_band, "must be finite and > 0 [m]"));
+  if (!(std::isfinite(heading_own_rate) && heading_own_rate >= 0.0 && heading_own_rate <= 1.0))
+    throw Error(describe("heading_own_rate", heading_own_rate, "must be in [0, 1]"));
   if (refine_levels < 0 || refine_levels > 20)
     throw Error(describe("refine_levels", refine_levels, "must be in [0, 20]"));
   if (refine_samples < 3 || refine_samples > 101 || refine_samples % 2 == 0)
@@ -98,6 +106,8 @@ FormationController::FormationController(const ControllerConfig& config) : confi
     config_.phi_as_arc = false;
     config_.terminal_weight = 1.0;
     config_.weight_omega = 0.0;
+    config_.weight_heading = 0.0;
+    config_.weight_heading_leaf = 0.0;
     config_.refine_levels = 0;
   }
   const int m = config_.horizon;
@@ -107,6 +117,9 @@ FormationController::FormationController(const ControllerConfig& config) : confi
   leader_y_.assign(m, 0.0f);
   leader_c_.assign(m, 0.0f);
   leader_s_.assign(m, 0.0f);
+  leader_v_.assign(m, 0.0f);
+  leader_w_.assign(m, 0.0f);
+  leader_th_.assign(m, 0.0f);
   step_w_.assign(m, 0.0f);
   // eq. (8): the terminal term plus the mean of the m - 1 intermediate ones.
   for (int i = 0; i + 1 < m; ++i) step_w_[i] = static_cast<float>(1.0 / (m - 1));
@@ -158,22 +171,40 @@ void FormationController::velocity_sequence(const Twist2& own_twist, double acce
 
 double FormationController::plan_cost(const Pose2& leader, const Twist2& leader_twist,
                                       const Twist2& own_twist, const Slot& slot, double accel,
-                                      double alpha) const noexcept {
+                                      double alpha, const Plan* leader_plan,
+                                      bool leads) const noexcept {
   const int m = config_.horizon;
   const double dt = config_.period;
   const double s = config_.phi_as_arc ? slot.l : 1.0;
+  const bool paper = config_.method == Method::Paper;
+  double w_heading = paper ? 0.0 : (leads ? config_.weight_heading : config_.weight_heading_leaf);
+  {
+    const SlotError e0 = slot_error(slot, slot_from_relative(leader));
+    const double e2 = e0.e_l * e0.e_l + (slot.l * e0.e_phi) * (slot.l * e0.e_phi);
+    const double b2 = config_.heading_band * config_.heading_band;
+    w_heading *= b2 / (b2 + e2);
+  }
+  const double own_mix = leads ? config_.heading_own_rate : 0.0;
+  const double phi_d = wrap_2pi(slot.phi);
+  const double x_s = slot.l * std::cos(phi_d), y_s = slot.l * std::sin(phi_d);
   double cost = 0.0;
   Pose2 f{}, l = leader;
   for (int i = 1; i <= m; ++i) {
     const Twist2 u = velocity_at(own_twist, accel, alpha, i);
+    const Twist2 ul =
+        leader_plan ? leader_plan->at_time(leader_plan->lag + (i - 0.5) * dt) : leader_twist;
     f = predict(f, u, dt);
-    l = predict(l, leader_twist, dt);
+    l = predict(l, ul, dt);
     const Slot meas = slot_from_relative(relative(f, l));
     const SlotError e = slot_error(slot, meas);
-    const double dw = u.omega - leader_twist.omega;
+    const double dw = u.omega - ul.omega;
+    // The heading term (see the kernel): the slot's direction of motion in a rigid turn.
+    const double w_ref = own_mix * u.omega + (1.0 - own_mix) * ul.omega;
+    const double dth = wrap_pi(f.theta - l.theta -
+                               std::atan2(w_ref * x_s, std::max(ul.v - w_ref * y_s, 0.02)));
     const double term = config_.weight_l * e.e_l * e.e_l +
                         config_.weight_phi * (s * e.e_phi) * (s * e.e_phi) +
-                        config_.weight_omega * dw * dw;
+                        config_.weight_omega * dw * dw + w_heading * slot.l * slot.l * dth * dth;
     cost += (i == m ? config_.terminal_weight : 1.0 / (m - 1)) * term;
   }
   return cost;
@@ -227,7 +258,14 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
   p.dy = plan_dy_.data();
   p.wt = plan_wt_.data();
   p.w_omega = static_cast<float>(config_.weight_omega);
-  p.omega_l = static_cast<float>(omega_l_);
+  p.w_heading = static_cast<float>(w_heading_ * l_d_ * l_d_);
+  p.omega_l = leader_w_.data();
+  p.lead_v = leader_v_.data();
+  p.lead_th = leader_th_.data();
+  p.slot_x = static_cast<float>(slot_x_);
+  p.slot_y = static_cast<float>(slot_y_);
+  p.own_mix = static_cast<float>(own_mix_);
+
   p.head = head_.data();
   kernel::fill_plans(p);
 
@@ -263,9 +301,15 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
 
 StepResult FormationController::step(const Pose2& leader, const Twist2& leader_twist,
                                      const Twist2& own_twist, const Slot& slot) noexcept {
+  return step(leader, leader_twist, own_twist, slot, nullptr);
+}
+
+StepResult FormationController::step(const Pose2& leader, const Twist2& leader_twist,
+                                     const Twist2& own_twist, const Slot& slot,
+                                     const Plan* leader_plan, bool leads) noexcept {
   const auto t0 = std::chrono::steady_clock::now();
   if (!is_finite(leader) || !is_finite(leader_twist) || !is_finite(own_twist) ||
-      !is_finite(slot) || !(slot.l >= 0.0)) {
+      !is_finite(slot) || !(slot.l >= 0.0) || (leader_plan && !leader_plan->valid())) {
     StepResult r = fallback(own_twist);
     r.solve_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return r;
@@ -277,7 +321,18 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
   l_d_ = slot.l;
   phi_d_ = wrap_2pi(slot.phi);
   wl_ = config_.weight_l;
-  omega_l_ = leader_twist.omega;
+  // A robot that leads others turns like a trailer (its own rate in the reference); one
+  // with no followers follows the slot's own direction of motion (the leader's rate).
+  w_heading_ = leads ? config_.weight_heading : config_.weight_heading_leaf;
+  own_mix_ = leads ? config_.heading_own_rate : 0.0;
+  if (w_heading_ > 0.0) {
+    const SlotError e0 = slot_error(slot, slot_from_relative(leader));
+    const double e2 = e0.e_l * e0.e_l + (slot.l * e0.e_phi) * (slot.l * e0.e_phi);
+    const double b2 = config_.heading_band * config_.heading_band;
+    w_heading_ *= b2 / (b2 + e2);
+  }
+  slot_x_ = slot.l * std::cos(phi_d_);
+  slot_y_ = slot.l * std::sin(phi_d_);
   const double s = config_.phi_as_arc ? slot.l : 1.0;
   phi_scale2_ = config_.weight_phi * s * s;
   ud_c_ = static_cast<float>(std::cos(phi_d_));
@@ -295,27 +350,26 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
     }
   }
 
-  // The leader's received velocity held over the horizon: constant heading increment,
-  // so its poses follow from one rotation applied repeatedly (exact arcs, 3 trig calls).
+  // The leader over the horizon: its shared plan, or its received velocity held constant
+  // (paper step 2). Each period is an exact arc (eq. 4) in chord form along the period's
+  // mean heading.
   {
-    const double half = 0.5 * leader_twist.omega * dt;
-    const double chord = leader_twist.v * dt * sinc(half);
-    const double cr = std::cos(2.0 * half), sr = std::sin(2.0 * half);
-    double c = std::cos(leader.theta), sn = std::sin(leader.theta);
-    const double ch = std::cos(half), sh = std::sin(half);
-    double x = leader.x, y = leader.y;
+    double x = leader.x, y = leader.y, th = leader.theta;
     for (int i = 0; i < m; ++i) {
-      // mean heading of the period: theta + half
-      const double cm = c * ch - sn * sh, sm = sn * ch + c * sh;
-      x += chord * cm;
-      y += chord * sm;
-      const double c2 = c * cr - sn * sr, s2 = sn * cr + c * sr;
-      c = c2;
-      sn = s2;
+      const Twist2 u = leader_plan ? leader_plan->at_time(leader_plan->lag + (i + 0.5) * dt)
+                                   : leader_twist;
+      const double half = 0.5 * u.omega * dt;
+      const double chord = u.v * dt * sinc(half);
+      x += chord * std::cos(th + half);
+      y += chord * std::sin(th + half);
+      th += 2.0 * half;
       leader_x_[i] = static_cast<float>(x);
       leader_y_[i] = static_cast<float>(y);
-      leader_c_[i] = static_cast<float>(c);
-      leader_s_[i] = static_cast<float>(sn);
+      leader_c_[i] = static_cast<float>(std::cos(th));
+      leader_s_[i] = static_cast<float>(std::sin(th));
+      leader_v_[i] = static_cast<float>(u.v);
+      leader_w_[i] = static_cast<float>(u.omega);
+      leader_th_[i] = static_cast<float>(wrap_pi(th));
     }
   }
 
@@ -365,6 +419,17 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
     r.alpha = w_best;
     r.status = Status::Ok;
     last_ = r.twist;
+    Plan& p = r.plan;
+    p.twist = r.twist;
+    p.accel = a_best;
+    p.alpha = w_best;
+    p.v_lo = config_.limits.v_min;
+    p.v_hi = config_.limits.v_max;
+    p.omega_lo = -config_.limits.omega_max;
+    p.omega_hi = config_.limits.omega_max;
+    p.period = dt;
+    p.steps = m;
+    p.lag = dt;
   }
   r.evaluations = evaluations;
   r.solve_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -25,11 +25,21 @@ struct PlanArgs {
   const float* w_lo = nullptr;
   const float* w_hi = nullptr;
   float v0 = 0, w0 = 0, dt = 0;
-  float w_omega = 0, omega_l = 0;  // weight and leader's omega of the (omega - omega_l)^2 term
+  // Per-row terms (they depend on the angular acceleration only), with weights already
+  // scaled by the step weights' caller: w_omega * (omega - omega_l)^2 and
+  // w_heading * wrap(theta - theta_ref)^2, theta_ref = the leader's heading plus the
+  // heading of the slot's motion in a rigid turn at the candidate's own rate
+  // (controller.cpp, "heading reference").
+  float w_omega = 0, w_heading = 0;
+  const float* omega_l = nullptr;  // [step] leader's angular speed during period k+i [rad/s]
+  const float* lead_v = nullptr;   // [step] leader's speed during period k+i [m/s]
+  const float* lead_th = nullptr;  // [step] leader's heading at k+i in F's frame [rad]
+  float slot_x = 0, slot_y = 0;    // the slot in the leader's frame [m]
+  float own_mix = 1;               // share of the candidate's own rate in the reference's
   float* v = nullptr;     // out [step][pad(n_a)] speed of period k+i
   float* dx = nullptr;    // out [step][pad(n_w)] displacement of period k+i per unit speed
   float* dy = nullptr;
-  float* wt = nullptr;    // out [step][pad(n_w)] w_omega * (omega(k+i) - omega_l)^2
+  float* wt = nullptr;    // out [step][pad(n_w)] the per-row terms above
   float* head = nullptr;  // scratch [pad(n_w)]
 };
 

@@ -11,11 +11,20 @@
 namespace formation {
 namespace kernel {
 
+namespace {
+constexpr float kTwoPi = 6.28318530717958647692f;
+constexpr float kInvTwoPi = 0.15915494309189533577f;
+//! [m/s] below this the slot's direction of motion is taken along the leader's heading
+//! (a stopped leader: the follower keeps the leader's heading rather than spinning).
+constexpr float kRefMinSpeed = 0.02f;
+}  // namespace
+
 void FORMATION_CAT(fill_plans_, FORMATION_KERNEL_SUFFIX)(const PlanArgs& p) noexcept {
   // Locals first: the float stores below could otherwise alias p's own float fields,
   // which stops the vectoriser.
   const int steps = p.steps, n_a = p.n_a, n_w = p.n_w;
-  const float v0 = p.v0, w0 = p.w0, dt = p.dt, w_omega = p.w_omega, omega_l = p.omega_l;
+  const float v0 = p.v0, w0 = p.w0, dt = p.dt, w_omega = p.w_omega, w_heading = p.w_heading;
+  const float slot_x = p.slot_x, slot_y = p.slot_y, own_mix = p.own_mix;
   const float* __restrict accels = p.accels;
   const float* __restrict alphas = p.alphas;
   float* __restrict vs = p.v;
@@ -43,6 +52,7 @@ void FORMATION_CAT(fill_plans_, FORMATION_KERNEL_SUFFIX)(const PlanArgs& p) noex
   for (int i = 0; i < steps; ++i) {
     const float t = dt * static_cast<float>(i + 1);
     const float lo = p.w_lo[i], hi = p.w_hi[i];
+    const float omega_l = p.omega_l[i], lead_v = p.lead_v[i], lead_th = p.lead_th[i];
     // Fixed blocks of kBlock: a known trip count that the compiler turns into straight
     // vector code, without the run-time guards that sent this loop to its scalar copy.
     for (int j0 = 0; j0 < pw; j0 += kBlock) {
@@ -61,8 +71,15 @@ void FORMATION_CAT(fill_plans_, FORMATION_KERNEL_SUFFIX)(const PlanArgs& p) noex
         const float chord = dt * fast::sinc(half);
         bx[jj] = chord * c;
         by[jj] = chord * s;
-        bt[jj] = w_omega * (w - omega_l) * (w - omega_l);
         hb[jj] += 2.0f * half;
+        // Heading reference: in a rigid turn at rate w the slot moves at
+        // (v_L - w y_s, w x_s) in the leader's frame; a robot in its slot heads that way.
+        const float w_ref = own_mix * w + (1.0f - own_mix) * omega_l;
+        const float fwd = lead_v - w_ref * slot_y;
+        const float ref_x = fwd > kRefMinSpeed ? fwd : kRefMinSpeed;
+        float dth = hb[jj] - lead_th - fast::atan2(w_ref * slot_x, ref_x);
+        dth -= kTwoPi * std::floor(dth * kInvTwoPi + 0.5f);
+        bt[jj] = w_omega * (w - omega_l) * (w - omega_l) + w_heading * dth * dth;
       }
     }
   }

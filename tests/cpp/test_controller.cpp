@@ -328,12 +328,13 @@ TEST(ClosedLoop, LeaderTurningInStepsIsTrackedWithBoundedError) {
 }
 
 TEST(ClosedLoop, WeightOmegaStopsSpinningBehindAStoppedLeader) {
-  // F 8 cm too close behind a stopped leader, forward-only: with weight_omega = 0 the
+  // F 8 cm too close behind a stopped leader, forward-only: with the slot terms alone the
   // best plan turns away to creep back (a spin that swings the slots of F's own
-  // followers); a small weight_omega keeps it still.
-  auto heading_after = [](double weight_omega) {
+  // followers); a small weight_omega keeps it still, and so does the default heading term.
+  auto heading_after = [](double weight_omega, double weight_heading_leaf = 0.0) {
     ControllerConfig cfg;
     cfg.weight_omega = weight_omega;
+    cfg.weight_heading_leaf = weight_heading_leaf;
     FormationController ctrl(cfg);
     Pose2 F{0, 0, 0};
     const Pose2 L{0.72, 0, 0};
@@ -346,4 +347,5 @@ TEST(ClosedLoop, WeightOmegaStopsSpinningBehindAStoppedLeader) {
   };
   EXPECT_GT(heading_after(0.0), 30 * kDeg);
   EXPECT_LT(heading_after(0.001), 1 * kDeg);
+  EXPECT_LT(heading_after(0.0, ControllerConfig{}.weight_heading_leaf), 1 * kDeg);
 }

@@ -43,6 +43,7 @@ def make_inputs(seed: int, n: int = N_INPUTS):
 def euler_cost(leader, lt, ot, slot, accel, alpha, c, sub=400):
     """V by fine midpoint integration of both unicycles (no arc formula)."""
     wl, wp, arc, tw, _ = c.effective()
+    wh = c.effective_heading() * slot[0] ** 2 * nc.heading_band_factor(leader, slot, c.heading_band)
     s = slot[0] if arc else 1.0
     xf = yf = tf = 0.0
     xl, yl, tl = leader
@@ -63,7 +64,8 @@ def euler_cost(leader, lt, ot, slot, accel, alpha, c, sub=400):
         qy = -math.sin(tl) * dx + math.cos(tl) * dy
         e_l = slot[0] - math.hypot(qx, qy)
         e_phi = (slot[1] - math.atan2(qy, qx) + math.pi) % (2 * math.pi) - math.pi
-        terms.append(wl * e_l ** 2 + wp * (s * e_phi) ** 2)
+        dth = (tf - nc.heading_reference(slot, lt, tl) + math.pi) % (2 * math.pi) - math.pi
+        terms.append(wl * e_l ** 2 + wp * (s * e_phi) ** 2 + wh * dth ** 2)
     if c.horizon == 1:
         return tw * terms[0]
     return tw * terms[-1] + sum(terms[:-1]) / (c.horizon - 1)

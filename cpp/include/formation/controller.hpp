@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "formation/plan.hpp"
 #include "formation/types.hpp"
 
 namespace formation {
@@ -55,6 +56,30 @@ struct ControllerConfig {
   //! for 125 more plans; docs/controller.md has the measurements behind it.
   int refine_levels = 5;
   int refine_samples = 5;  //!< points per axis of a refinement level (odd, >= 3)
+  //! Weight of the heading term (l_d * (theta_F - theta_ref))^2 in every term of eq. (8)
+  //! [cost units per m^2 of arc], for a robot that leads others (step()'s `leads`; a robot
+  //! with no followers of its own tracks its slot alone). theta_ref is the heading a robot sitting in its slot
+  //! would have if the formation turned rigidly at the candidate's own rate: the leader's
+  //! predicted heading plus the direction of the slot's motion (see "Teams" in
+  //! docs/controller.md). A robot is its followers' reference frame, so its heading swings
+  //! are their errors; this term makes it turn like a trailer hitched at its slot rather
+  //! than chase every lateral wobble of the slot point, which keeps errors from growing
+  //! down a chain, and it is exact in a steady turn and behind a stopped leader.
+  //! docs/controller.md, "Teams", has the measurements behind the default. The paper: 0.
+  double weight_heading = 0.03;
+  //! The heading term's weight for a robot with no followers (`leads` false), whose
+  //! reference is the slot's own direction of motion (the leader's rate, as if the
+  //! formation turned rigidly with it): it keeps a robot that stops a little off its slot
+  //! from spinning on the spot to creep back. The paper: 0.
+  double weight_heading_leaf = 0.01;
+  //! The turn rate of the heading reference's rigid turn: heading_own_rate * the
+  //! candidate's own rate + (1 - heading_own_rate) * the leader's. 1 makes the reference
+  //! lag like a trailer's (attenuating), 0.5 an all-pass (docs/controller.md, "Teams").
+  double heading_own_rate = 0.6;
+  //! [m] The heading term holds a formation, it does not form one: its weight is scaled by
+  //! heading_band^2 / (heading_band^2 + e^2), e the robot's current distance from its slot,
+  //! so a robot far from its slot (at start, after a formation switch) goes straight to it.
+  double heading_band = 0.3;
 
   //! Throws formation::Error naming the first invalid field and its value.
   void validate() const;
@@ -69,6 +94,8 @@ struct StepResult {
   Status status = Status::Ok;
   int evaluations = 0;   //!< candidate plans scored
   double solve_time = 0.0;  //!< [s] wall time of the step
+  //! What this robot sends its own followers (valid when status is Ok).
+  Plan plan;
 };
 
 //! The predictive controller. Construction validates the config and sizes every buffer;
@@ -87,11 +114,20 @@ class FormationController {
   //! within the acceleration limits.
   StepResult step(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
                   const Slot& slot) noexcept;
+  //! The same, with the leader's shared plan (nullptr: velocity only, as above). With a
+  //! valid plan the leader is predicted along it instead of at constant leader_twist; an
+  //! invalid one (non-finite, steps < 1) gives Status::InvalidInput like any bad input.
+  //! `leads`: this robot has followers of its own, so the heading term (weight_heading)
+  //! applies: it is their reference frame (docs/controller.md, "Teams").
+  StepResult step(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
+                  const Slot& slot, const Plan* leader_plan, bool leads = false) noexcept;
 
   //! The cost V of eq. (8) of one constant-acceleration plan (accel [m/s^2],
-  //! alpha [rad/s^2]), in double precision with libm. For tests and diagnostics.
+  //! alpha [rad/s^2]), in double precision with libm, with the same terms as step() given
+  //! the same leader_plan and leads. For tests and diagnostics.
   double plan_cost(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
-                   const Slot& slot, double accel, double alpha) const noexcept;
+                   const Slot& slot, double accel, double alpha,
+                   const Plan* leader_plan = nullptr, bool leads = false) const noexcept;
 
   //! The velocity sequence of eq. (10) for a plan: out[i] = velocity during period k+1+i.
   //! Each component is clipped to its own limit (the paper's eq. (10) clips omega against
@@ -128,7 +164,10 @@ class FormationController {
   std::vector<float> grid_a_, grid_w_, ref_a_, ref_w_;
   // Per-step context of the current solve.
   double v0_ = 0.0, w0_ = 0.0, l_d_ = 0.0, phi_d_ = 0.0, phi_scale2_ = 0.0, wl_ = 1.0;
-  double omega_l_ = 0.0;  // leader's angular speed of the current solve
+  std::vector<float> leader_v_, leader_w_, leader_th_;  // [step] leader speed, rate, heading
+  double slot_x_ = 0.0, slot_y_ = 0.0;  // the slot in the leader's frame [m]
+  double w_heading_ = 0.0;  // weight of the heading term in the current solve
+  double own_mix_ = 1.0;    // share of the own rate in its reference's turn rate
   float ud_c_ = 1.0f, ud_s_ = 0.0f;
 };
 
