@@ -193,9 +193,9 @@ def test_hostile_scenarios_are_one_line_errors(tmp_path):
     (tmp_path / "grid.yaml").write_text(SMALL.format(duration=5).replace(
         "[{follower: 2, leader: 1, l_m: 0.8, phi_deg: 150}]", "{shape: grid, n: 1000000}"))
     for name, needle in [("fifo.yaml", "is a FIFO, not a regular file"), ("deep.yaml", "nested too deeply"),
-                         ("id.yaml", "leader.id: must be <= 255, got 1e+30"),
+                         ("id.yaml", "leader.id: must be <= 2147483647, got 1e+30"),
                          ("dup.yaml", "key 'duration_s' given twice (first on line 1)"),
-                         ("grid.yaml", "formation.n: must be <= 255, got 1000000")]:
+                         ("grid.yaml", "formation.n: must be <= 10000, got 1000000")]:
         r = run("simulate", str(tmp_path / name), "--out", str(tmp_path / "o"))
         assert needle in _one_line_error(r), name
     assert "/dev/zero: is a device" in _one_line_error(run("simulate", "/dev/zero", "--out", str(tmp_path / "o")))

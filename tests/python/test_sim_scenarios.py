@@ -190,10 +190,14 @@ def test_deep_nesting_is_one_line_not_a_recursion_error(tmp_path, nesting):
 
 @pytest.mark.parametrize("patch, message", [
     ("leader: {id: 1000000000000000000000000000000, path: [{type: line, speed_m_s: 0.3, duration_s: 10}]}",
-     "leader.id: must be <= 255, got 1e+30"),
-    ("formation: [{follower: 256, leader: 1, l_m: 0.8, phi_deg: 150}]", "formation[0].follower: must be <= 255"),
-    ("formation: {shape: column, ids: [1, 100000000000000000000]}", "formation.ids: expected a list of robot IDs, integers 0..255"),
-    ("formation: {shape: grid, n: 1000000}", "formation.n: must be <= 255"),
+     "leader.id: must be <= 2147483647, got 1e+30"),
+    ("formation: [{follower: 2147483648, leader: 1, l_m: 0.8, phi_deg: 150}]",
+     "formation[0].follower: must be <= 2147483647, got 2147483648"),
+    ("formation: {shape: column, ids: [1, 100000000000000000000]}",
+     "formation.ids: expected a list of robot IDs, integers 0..2147483647"),
+    ("formation: {shape: grid, n: 1000000}", "formation.n: must be <= 10000, got 1000000"),
+    ("{formation: [{follower: 300, leader: 1, l_m: 0.8, phi_deg: 150}], initial: {in_formation: {}},"
+     " sensor: {model: vision}}", "sensor.model: robot 300: with model: vision every robot ID is a mark ID, 0..255"),
     ("seed: 1.0e+30", "seed: 1e+30 is out of range"),
     ("formation: [{follower: 2, leader: 1, l_m: 1.0e+300, phi_deg: 150}]", "formation[0].l_m: 1e+300 is out of range"),
     ("initial: {poses: [{id: 2, x_m: -1.0e+200, y_m: 0.5}]}", "initial.poses[0].x_m: -1e+200 is out of range (at most 1e+09 in size)"),

@@ -25,9 +25,14 @@ from formation.sim.agents import TrackerConfig
 
 _MISSING = object()
 
-#: Robot IDs are mark IDs: the mark's 8 data bits (formation_cpp.MarkSpec.max_id), as the
-#: robot's robot.id. This also bounds a team to 256 robots.
-MAX_ROBOT_ID = 255
+#: Robot IDs fit the int32 arrays of a run (10^30 overflowed numpy).
+MAX_ROBOT_ID = 2**31 - 1
+#: With ``sensor: {model: vision}`` robots are told apart by their marks: the mark's 8
+#: data bits (formation_cpp.MarkSpec.max_id), as the robot's robot.id.
+MAX_MARK_ID = 255
+#: Most robots in one scenario: bench/bench_sim_scale.py's 1000-robot grid runs at about
+#: real time on 2 cores, so 10,000 is hours; more is a typo (n: 1000000).
+MAX_TEAM = 10_000
 #: Bound of any number without bounds of its own: no length, time or gain of a scenario
 #: comes near it, and beyond it float arithmetic (and int64 arrays) stop being exact.
 MAX_MAGNITUDE = 1e9
@@ -273,8 +278,10 @@ def _formation(value, file: str, key: str, ids_hint: list[int] | None) -> list[E
         ids = r.items("ids")
         if not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i <= MAX_ROBOT_ID for i in ids):
             r.fail(f"expected a list of robot IDs, integers 0..{MAX_ROBOT_ID}", "ids")
+        if len(ids) > MAX_TEAM:
+            r.fail(f"{len(ids)} robots: at most {MAX_TEAM} in one scenario", "ids")
     elif r.has("n"):
-        ids = list(range(1, r.num("n", integer=True, lo=2, hi=MAX_ROBOT_ID) + 1))
+        ids = list(range(1, r.num("n", integer=True, lo=2, hi=MAX_TEAM) + 1))
     elif ids_hint:
         ids = list(ids_hint)
     else:
@@ -294,6 +301,8 @@ def _formation(value, file: str, key: str, ids_hint: list[int] | None) -> list[E
 def _check_tree(edges: list[Edge], root: int, robots: set[int], file: str, key: str):
     from collections import Counter  # noqa: PLC0415
 
+    if len(robots) > MAX_TEAM:
+        raise UserError(f"{file}: {key}: {len(robots)} robots: at most {MAX_TEAM} in one scenario")
     dup = {f for f, count in Counter(e.follower for e in edges).items() if count > 1}
     followers = {e.follower for e in edges}
     if dup:
@@ -301,18 +310,19 @@ def _check_tree(edges: list[Edge], root: int, robots: set[int], file: str, key: 
     if root in followers:
         raise UserError(f"{file}: {key}: the leader robot {root} cannot follow anyone")
     parent = {e.follower: e.leader for e in edges}
-    for rb in robots:
-        if rb == root:
-            continue
-        if rb not in parent:
+    connected = {root}  # robots whose chain of leaders is known to reach the root
+    for rb in sorted(robots):
+        if rb not in parent and rb != root:
             raise UserError(f"{file}: {key}: robot {rb} has no leader (every robot but {root} needs one)")
-        seen, x = set(), rb
-        while x != root:
+        path, seen, x = [], set(), rb
+        while x not in connected:  # each robot is walked once: linear in the team
             if x in seen or x not in parent:
                 raise UserError(f"{file}: {key}: robot {rb} is not connected to the leader {root} "
                                 "(a loop or a missing link)")
             seen.add(x)
+            path.append(x)
             x = parent[x]
+        connected.update(path)
 
 
 # --------------------------------------------------------------------------------------
@@ -542,6 +552,9 @@ def parse(data, file: str = "<scenario>") -> Scenario:
         outlier_prob=sr.num("outlier_prob", 0.002, lo=0, hi=1))
     if cams is not None:
         sensor.cameras = cams
+    if vision is not None and max(robots) > MAX_MARK_ID:
+        sr.fail(f"robot {max(robots)}: with model: vision every robot ID is a mark ID, 0..{MAX_MARK_ID}",
+                "model")
     sr.done()
 
     cr = top.sub("comms", {})
