@@ -293,23 +293,34 @@ def test_slcan_flood_keeps_the_period_and_sigterm_stops_at_once(tmp_path):
             fd = os.open(cable.peer_port, os.O_WRONLY | os.O_NOCTTY | os.O_NONBLOCK)
             stop = threading.Event()
 
-            def flood():
-                chunk = flood_rec * 3000
+            def flood(chunk, pause_s):
                 while not stop.is_set():
                     try:
                         os.write(fd, chunk)
+                        time.sleep(pause_s)
                     except BlockingIOError:
                         time.sleep(0.001)  # full: the robot reads a bounded amount per period
                     except OSError:
                         return
 
-            th = threading.Thread(target=flood, daemon=True)
+            # 1. As fast as the pty takes it: far more than a period may read.
+            th = threading.Thread(target=flood, args=(flood_rec * 3000, 0.0), daemon=True)
             th.start()
             n0 = len(read_log(log)[0])
             time.sleep(0.3)  # the log flushes every 0.2 s
             n_start = len(read_log(log)[0])
             time.sleep(2.0)
             n_end = len(read_log(log)[0])
+            stop.set()
+            th.join(timeout=2)
+            # 2. Then a steady 1000 frames per 0.1 s (under the per-period budget, so the
+            # harness's one-thread bridge never blocks the robot's output), and SIGTERM
+            # in the middle of it.
+            assert wait_for(lambda: read_log(log)[0][-1]["driver"]["ok"], 10.0), robot.stderr
+            stop.clear()
+            th = threading.Thread(target=flood, args=(flood_rec * 1000, 0.1), daemon=True)
+            th.start()
+            time.sleep(0.5)
             t0 = time.monotonic()
             rc = robot.stop(timeout=10)
             stopped_in = time.monotonic() - t0
