@@ -64,6 +64,16 @@ communication:
   republish_interval_s: 1.0
   lifespan_s: 2.0
   liveliness_lease_s: 1.0
+  max_stamp_skew_s: 0.5    # [s] the leader's header.stamp vs this clock (keep clocks in sync)
+  # DDS Security (docs/deployment.md, section 8): files from `formation security init`.
+  # security:
+  #   enabled: true
+  #   identity_ca: security/identity_ca.pem
+  #   identity_certificate: security/identity.pem
+  #   private_key: security/identity.key
+  #   permissions_ca: security/permissions_ca.pem
+  #   governance: security/governance.p7s
+  #   permissions: security/permissions.p7s
 
 log:
   path: /var/log/formation/robot2.jsonl   # one JSON line per period; "-" is stdout
