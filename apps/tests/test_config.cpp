@@ -299,3 +299,57 @@ TEST(Config, StampSkewAndSecurityKeys) {
   EXPECT_EQ(parse_config(robot::to_yaml(d)).comm.security.enabled, false);
 }
 // --- end H3 ---
+
+// --- H2: what the parser refuses for issue 22, items 7 and 8 (the end-to-end cases are in
+// tests/python/test_robot_cli.py) ---
+
+TEST(Config, KeysGivenTwiceAreRefused) {
+  EXPECT_EQ(error_key(kLeader + "limits: {v_max: 0.5, v_max: 9.0}\n"), "limits.v_max");
+  EXPECT_EQ(error_key(kLeader + "drive: {driver: odrive_ascii}\n"), "drive");  // kLeader has one
+  EXPECT_EQ(error_key(kLeader + "log:\n  path: a\n  path: b\n"), "log.path");
+}
+
+TEST(Config, NamespacesAreRos2Names) {
+  const auto leader_ns = [](const std::string& ns) {
+    return error_key("robot: {id: 1, role: leader, namespace: '" + ns + "'}\n"
+                     "leader: {script: [{v: 0.1, duration_s: 1}]}\n");
+  };
+  for (const char* bad : {"a#b", "a:b", "..", "a b", "9a", "a__b", "/a", "a/", "a//b", ""})
+    EXPECT_EQ(leader_ns(bad), "robot.namespace") << bad;
+  EXPECT_EQ(leader_ns("rob\xC3\xB4t"), "robot.namespace");
+  EXPECT_EQ(leader_ns(std::string(234, 'a')), "robot.namespace");
+  EXPECT_EQ(leader_ns(std::string(233, 'a')), "(no error)");
+  EXPECT_EQ(leader_ns("team_a/robot1"), "(no error)");
+}
+
+TEST(Config, ImagePatternsTakeOneNumberField) {
+  const auto with_source = [](const std::string& source) {
+    return error_key("robot: {id: 2, role: follower}\n"
+                     "follower: {leader_id: 1, slot: {l_m: 1, phi_deg: 180}, mark_spec: mark.json}\n"
+                     "cameras: [{source: '" + source + "', camera_info: camera_front.yaml}]\n");
+  };
+  for (const char* bad : {"f/%s.png", "f/%n.png", "f/%d%d.png", "f/%x.png", "f/%-4d.png", "f/%04d%%.png"})
+    EXPECT_EQ(with_source(bad), "cameras[0].source") << bad;
+  for (const char* good : {"f/%d.png", "f/%04d.png", "f/%4d.png", "f/*.png", "/dev/video0"})
+    EXPECT_EQ(with_source(good), "(no error)") << good;
+}
+
+TEST(Config, CycloneConfigMustBeCycloneXml) {
+  const std::string dir = ::testing::TempDir();
+  const auto with_xml = [&](const std::string& text) {
+    const std::string path = dir + "/h2_cyclone_test.xml";
+    std::ofstream(path) << text;
+    return error_key(kLeader + "communication: {cyclone_config: " + path + "}\n");
+  };
+  EXPECT_EQ(with_xml(""), "communication.cyclone_config");
+  EXPECT_EQ(with_xml("<Foo/>"), "communication.cyclone_config");
+  EXPECT_EQ(with_xml("<CycloneDDS><Domain></CycloneDDS>"), "communication.cyclone_config");
+  EXPECT_EQ(with_xml("<CycloneDDS/>trailing"), "communication.cyclone_config");
+  EXPECT_EQ(with_xml("<!DOCTYPE x [<!ENTITY a 'b'>]><CycloneDDS/>"), "communication.cyclone_config");
+  EXPECT_EQ(with_xml("<?xml version=\"1.0\"?>\n<!-- c -->\n<CycloneDDS a=\"x>y\"><D><![CDATA[<]]></D>"
+                     "</CycloneDDS>\n"),
+            "(no error)");
+  EXPECT_EQ(error_key(kLeader + "communication: {cyclone_config: " + dir + "}\n"),
+            "communication.cyclone_config");  // a directory
+}
+// --- end H2 ---
