@@ -6,6 +6,7 @@
 #   bash tools/fuzz.sh                      60 s per target, every target
 #   bash tools/fuzz.sh --time 300 slcan_stream dds_sample
 #   bash tools/fuzz.sh --no-merge --time 10 leave the corpus as it is (a smoke run)
+#   bash tools/fuzz.sh --max-corpus 80      keep up to 80 found inputs per target (40)
 #
 # Needs Debian's clang-14 and libclang-rt-14-dev (libFuzzer, ASan, UBSan), installed here
 # if missing, and PyPI's atheris in .venv for the scenario target. Builds in build/fuzz
@@ -19,6 +20,7 @@ root=$(pwd)
 seconds=60
 jobs=1
 merge=1
+max_corpus=40
 targets=()
 all_targets=(robot_config camera_info mark_sidecar detector_image slcan_stream odrive_ascii dds_sample scenario_yaml)
 while [ $# -gt 0 ]; do
@@ -26,6 +28,7 @@ while [ $# -gt 0 ]; do
     --time) seconds=$2; shift 2 ;;
     --jobs) jobs=$2; shift 2 ;;
     --no-merge) merge=0; shift ;;
+    --max-corpus) max_corpus=$2; shift 2 ;;
     -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     -*) echo "fuzz.sh: unknown option $1" >&2; exit 2 ;;
     *) targets+=("$1"); shift ;;
@@ -114,18 +117,28 @@ for t in "${targets[@]}"; do
     "${cmd[@]}" -merge=1 -timeout=10 -rss_limit_mb=2048 "$merged" "$corpus" "$work/$t" >"$work/$t.merge.log" 2>&1 || true
     if [ -n "$(ls -A "$merged")" ]; then
       find "$corpus" -maxdepth 1 -type f ! -name 'seed_*' ! -name 'regress_*' -delete
-      for f in "$merged"/*; do
+      # At most --max-corpus found inputs, the smallest first: the corpus stays small
+      # enough to keep in the repository and to replay in CI (a few features of the
+      # largest inputs may be dropped; the run's own numbers are in the results).
+      kept=0
+      dups=0
+      while IFS= read -r f; do
+        [ "$kept" -lt "$max_corpus" ] || break
         dup=0
         for s in "$corpus"/seed_* "$corpus"/regress_*; do [ -f "$s" ] && cmp -s "$f" "$s" && { dup=1; break; }; done
-        [ $dup = 1 ] || cp "$f" "$corpus/"
-      done
+        if [ $dup = 1 ]; then dups=$((dups + 1)); continue; fi
+        cp "$f" "$corpus/"
+        kept=$((kept + 1))
+      done < <(find "$merged" -maxdepth 1 -type f -printf '%s %p\n' | sort -n | cut -d' ' -f2-)
+      dropped=$(( $(find "$merged" -maxdepth 1 -type f | wc -l) - kept - dups ))
     fi
   fi
   files=$(find "$corpus" -maxdepth 1 -type f | wc -l)
+  [ "$merge" = 1 ] || dropped=0
   bytes=$(du -sb "$corpus" | cut -f1)
   verdict=ok
   [ $rc -eq 0 ] || verdict="stopped (exit $rc)"
-  rows+=("| $t | $seconds | ${execs:-?} | ${eps:-?} | ${cov:-?} | ${ft:-?} | ${rss:-?} | $files ($bytes B) | $found | $verdict |")
+  rows+=("| $t | $seconds | ${execs:-?} | ${eps:-?} | ${cov:-?} | ${ft:-?} | ${rss:-?} | $files ($bytes B; ${dropped:-0} more found) | $found | $verdict |")
 done
 
 # 4. The results file (generated; do not edit by hand). Rows of targets not run this
@@ -146,7 +159,7 @@ cpu=$(lscpu | sed -nE 's/^Model name: *//p' | head -n 1)
   echo "(edges with hit counts); Cyclone DDS, OpenCV and yaml-cpp are Debian builds, not"
   echo "instrumented, so their code counts in neither. Execs/s includes each input's checks."
   echo
-  echo "| target | s | execs | execs/s | cov | ft | peak RSS [MB] | corpus after merge | crashes kept | run |"
+  echo "| target | s | execs | execs/s | cov | ft | peak RSS [MB] | corpus kept (minimised; beyond --max-corpus) | crashes kept | run |"
   echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
   printf '%s\n' "${rows[@]}"
 } >"$results"
