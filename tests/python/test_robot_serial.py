@@ -199,3 +199,23 @@ def test_a_crash_still_sends_zero(tmp_path):
         peer.close()
     assert rc == -signal.SIGSEGV, (rc, robot.stderr)
     assert peer.velocities(0)[-1] == 0.0 and peer.velocities(1)[-1] == 0.0, peer.lines[-6:]
+
+
+def test_state_queries_are_rate_bounded_at_short_periods(tmp_path):
+    # A 100 Hz loop would otherwise send 400 queries (10 kB) a second, most of a
+    # 115200-baud UART: once running, one group of four per 0.04 s at most.
+    with PtyBridge() as cable:
+        peer = AsciiPeer(cable.peer_port)
+        cfg = ascii_config(tmp_path, cable.robot_port)
+        cfg["robot"]["period_s"] = 0.01
+        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            n0, v0 = sum(line.startswith("r ") for line in peer.lines), len(peer.velocities(0))
+            time.sleep(1.0)
+            n1, v1 = sum(line.startswith("r ") for line in peer.lines), len(peer.velocities(0))
+            rc = robot.stop()
+        peer.close()
+    assert rc == 0, robot.stderr
+    assert v1 - v0 > 40  # the loop itself runs fast (loosely: 100 Hz nominal)
+    assert n1 - n0 <= 4 * 27, n1 - n0
+    assert not _events(tmp_path, "driver_error")

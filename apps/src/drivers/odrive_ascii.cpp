@@ -7,7 +7,8 @@
 //! The ODrive answers nothing to `v`, `u` and `w`, so the driver also reads each axis's
 //! state and error (`r axis<N>.current_state`, `r axis<N>.error`; firmware 0.6 calls the
 //! latter `active_errors`: drive.options.error_property). One group of four queries is in
-//! flight at a time, sent with a period's command once the previous group is answered:
+//! flight at a time, sent with a period's command once the previous group is answered
+//! (and, once running, no more often than every kQueryInterval):
 //! the queries cost at most one group per period, and a silent ODrive gets no more. A
 //! watchdog trip (the axis goes idle with an error) or any other error is then a driver
 //! fault, not `ok` (issue 22, item 6); no reply within drive.heartbeat_timeout_s is one
@@ -64,6 +65,10 @@ class OdriveAsciiDriver final : public MotorDriver {
   static constexpr std::size_t kReadBudget = 1024;
   //! [B] longest reply line kept; longer ones are not the ODrive's answers.
   static constexpr std::size_t kMaxLine = 96;
+  //! [s] shortest time between two groups of queries once running: at most 25 groups
+  //! (about 2.6 kB) per second, under a quarter of a 115200-baud UART, however short the
+  //! control period; a 20 Hz loop still reads back every period.
+  static constexpr double kQueryInterval = 0.04;
 
   OdriveAsciiDriver(const DriveConfig& c, std::string error_property)
       : cfg_(c), error_property_(std::move(error_property)) {
@@ -113,7 +118,8 @@ class OdriveAsciiDriver final : public MotorDriver {
     const double t = now();
     out_ = velocity(cfg_.axes[0], s.left, cfg_.checksum);
     out_ += velocity(cfg_.axes[1], s.right, cfg_.checksum);
-    if (pending_ == 0) {  // the next group of queries, once the last one is answered
+    // The next group of queries, once the last one is answered and not too soon.
+    if (pending_ == 0 && (starting_ || t - asked_at_ >= kQueryInterval)) {
       for (int q = 0; q < kQueries; ++q) out_ += query_line(q);
       pending_ = kQueries;
       answered_ = 0;
