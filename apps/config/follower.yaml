@@ -47,7 +47,12 @@ drive:
     channel: /dev/ttyACM0
     bitrate: 500000
   node_ids: [0, 1]         # CANSimple node ids of the left and right axes
-  heartbeat_timeout_s: 0.5 # [s] no heartbeat from an axis this long: fault
+  heartbeat_timeout_s: 0.5 # [s] no heartbeat this long, or axes not confirmed this soon after a connect: fault
+  # The ODrive's own watchdog: set it with odrivetool (the app warns that it does not),
+  # or on firmware 0.6 give the endpoint ids from its flat_endpoints.json so that the
+  # app writes drive.watchdog_timeout_s and reads it back (docs/deployment.md, section 2):
+  # watchdog_timeout_s: 0.5
+  # options: {watchdog_timeout_endpoint: <id>, enable_watchdog_endpoint: <id>}
   error_exit_s: 5.0        # [s] of driver failure before exiting with code 3
   retry_initial_s: 0.2     # [s] reconnect backoff, doubling up to retry_max_s
   retry_max_s: 2.0
