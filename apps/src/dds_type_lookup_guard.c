@@ -18,6 +18,14 @@
  * still answered by the library, from a type library in which no type is resolved: the
  * answer is empty.
  *
+ * The same way, ddsi_type_ref_proxy (through the PLT too) leaves every remote endpoint
+ * without a type: the type identifiers a peer announces in discovery never enter the
+ * type library. Its callers accept that (ddsi_proxy_endpoint.c: the type pair then has no
+ * identifier, and unreg/unref take NULL), matching then goes by type name, and libddsc
+ * never builds a type from a peer's identifiers (ddsi_type_new, which a crafted
+ * discovery message could reach with an identifier that is not a hash). The type library
+ * stays empty, so even a reply that got through would find nothing to add.
+ *
  * A Cyclone DDS built without type discovery (-DENABLE_TYPE_DISCOVERY=OFF) has no such
  * path; this file then defines nothing. */
 #include <stdint.h>
@@ -32,6 +40,17 @@ uint64_t formation_dds_type_replies_dropped(void) {
 
 #if defined(DDS_HAS_TYPE_DISCOVERY) && __has_include("dds/ddsi/ddsi_typelookup.h")
 #include "dds/ddsi/ddsi_typelookup.h"
+
+dds_return_t ddsi_type_ref_proxy(struct ddsi_domaingv *gv, struct ddsi_type **type,
+                                 const ddsi_typeinfo_t *type_info, ddsi_typeid_kind_t kind,
+                                 const ddsi_guid_t *proxy_guid) {
+  (void)gv;
+  (void)type_info;
+  (void)kind;
+  (void)proxy_guid;
+  if (type) *type = NULL;
+  return DDS_RETCODE_OK;
+}
 
 void ddsi_tl_handle_reply(struct ddsi_domaingv *gv, struct ddsi_serdata *sample_common) {
   (void)gv;
