@@ -1,4 +1,4 @@
-/* The robot's guard against XTypes type lookup replies (Cyclone DDS 0.10.x).
+/* The robot's guard against peers' XTypes types (Cyclone DDS 0.10.x).
  *
  * Debian 12's libddsc 0.10.2 crashes (SIGSEGV in ddsi_xt_type_init_impl) while it adds
  * the type objects of a TypeLookup reply to its type library, when a type there has
@@ -6,7 +6,7 @@
  * (for example {std_msgs Header header; sequence<uint8> blob}). Any participant on the
  * domain can cause such a reply: by announcing that type itself (the robot then asks
  * for it), or by being asked for it by a third participant (replies are sent to every
- * participant, and the robot's library holds the type of every remote endpoint).
+ * participant, and libddsc keeps the type of every remote endpoint in its library).
  *
  * The robot needs no remote type: its topic descriptors are generated without type
  * information (NO_TYPE_INFO in apps/CMakeLists.txt), so its readers and writers match
