@@ -44,8 +44,8 @@ const double* checked_rows(const py::array& a, const char* name, py::ssize_t n, 
 }
 
 // A plan as one float64 row (step_batch): v, omega, accel, alpha, v_lo, v_hi, omega_lo,
-// omega_hi, period, steps, lag.
-constexpr py::ssize_t kPlanColumns = 11;
+// omega_hi, period, steps, lag, hold.
+constexpr py::ssize_t kPlanColumns = 12;
 
 bool plan_from_row(const double* r, Plan* p) {
   if (!(r[9] >= 1.0)) return false;  // steps < 1 or NaN: no plan in this row
@@ -59,6 +59,7 @@ bool plan_from_row(const double* r, Plan* p) {
   p->period = r[8];
   p->steps = r[9] < 10000.0 ? static_cast<int>(r[9]) : 10001;  // too many: invalid below
   p->lag = r[10];
+  p->hold = r[11] >= 0.0 && r[11] < 10000.0 ? static_cast<int>(r[11]) : -1;  // bad: invalid
   return true;  // an invalid plan is passed on: the step reports InvalidInput
 }
 
@@ -66,7 +67,7 @@ void plan_to_row(const Plan& p, double* r) {
   const bool ok = p.valid();
   const double v[kPlanColumns] = {p.twist.v, p.twist.omega, p.accel, p.alpha, p.v_lo,
                                   p.v_hi, p.omega_lo, p.omega_hi, p.period,
-                                  ok ? double(p.steps) : 0.0, p.lag};
+                                  ok ? double(p.steps) : 0.0, p.lag, double(p.hold)};
   for (py::ssize_t k = 0; k < kPlanColumns; ++k) r[k] = v[k];
 }
 
@@ -271,7 +272,8 @@ void bind_core(py::module_& m) {
                    "What a robot shares beyond its velocity: its chosen plan (eq. 10), compact. "
                    "Period j has twist + (accel, alpha) * period * j, each clipped to its [lo, hi].")
       .def(py::init([](const Twist2& twist, double accel, double alpha, double v_lo, double v_hi,
-                       double omega_lo, double omega_hi, double period, int steps, double lag) {
+                       double omega_lo, double omega_hi, double period, int steps, double lag,
+                       int hold) {
              Plan p;
              p.twist = twist;
              p.accel = accel;
@@ -283,9 +285,10 @@ void bind_core(py::module_& m) {
              p.period = period;
              p.steps = steps;
              p.lag = lag;
+             p.hold = hold;
              if (!p.valid())
                throw py::value_error("Plan: fields must be finite with v_lo <= v_hi, omega_lo <= "
-                                     "omega_hi, period > 0, 1 <= steps <= 10000 and 0 <= lag < 1e6");
+                                     "omega_hi, period > 0, 1 <= steps <= 10000, 0 <= hold < steps and 0 <= lag < 1e6");
              return p;
            }),
            py::arg("twist"), py::arg("accel") = 0.0, py::arg("alpha") = 0.0,
@@ -293,7 +296,7 @@ void bind_core(py::module_& m) {
            py::arg("v_hi") = std::numeric_limits<double>::max(),
            py::arg("omega_lo") = -std::numeric_limits<double>::max(),
            py::arg("omega_hi") = std::numeric_limits<double>::max(), py::arg("period") = 0.1,
-           py::arg("steps") = 1, py::arg("lag") = 0.1)
+           py::arg("steps") = 1, py::arg("lag") = 0.1, py::arg("hold") = 0)
       .def_readwrite("twist", &Plan::twist)
       .def_readwrite("accel", &Plan::accel)
       .def_readwrite("alpha", &Plan::alpha)
@@ -304,6 +307,7 @@ void bind_core(py::module_& m) {
       .def_readwrite("period", &Plan::period)
       .def_readwrite("steps", &Plan::steps)
       .def_readwrite("lag", &Plan::lag)
+      .def_readwrite("hold", &Plan::hold)
       .def("at", &Plan::at, py::arg("j"), "Velocity of the plan's period j (clipped, held after the last)")
       .def("at_time", &Plan::at_time, py::arg("t"), "Velocity t [s] after the start of the first period")
       .def("valid", &Plan::valid)
@@ -315,7 +319,7 @@ void bind_core(py::module_& m) {
             return a;
           },
           "The plan as a step_batch row [v, omega, accel, alpha, v_lo, v_hi, omega_lo, "
-          "omega_hi, period, steps, lag]")
+          "omega_hi, period, steps, lag, hold]")
       .def(
           "to_bytes",
           [](const Plan& p) {
@@ -323,7 +327,7 @@ void bind_core(py::module_& m) {
             encode_plan(p, buf);
             return py::bytes(reinterpret_cast<const char*>(buf), kPlanWireBytes);
           },
-          "The wire form (38 bytes; lag is not sent)")
+          "The wire form (39 bytes; lag is not sent)")
       .def_static(
           "from_bytes",
           [](const py::bytes& b, double lag) {
@@ -484,8 +488,8 @@ void bind_core(py::module_& m) {
           "Step N followers at once (same config). Arrays float64 C-contiguous: leaders (N,3) "
           "[x, y, theta] of each leader in its follower's frame, leader_twists (N,2) [v, omega], "
           "own_twists (N,2), slots (N,2) [l, phi]. Returns (twists (N,2), costs (N,), status (N,) "
-          "int32, 0 = OK). Releases the GIL. leader_plans (N,11): each leader's plan as a row "
-          "[v, omega, accel, alpha, v_lo, v_hi, omega_lo, omega_hi, period, steps, lag] (steps "
-          "< 1 or NaN: velocity only); plans_out (N,11): filled with each row's own plan (steps 0 when "
+          "int32, 0 = OK). Releases the GIL. leader_plans (N,12): each leader's plan as a row "
+          "[v, omega, accel, alpha, v_lo, v_hi, omega_lo, omega_hi, period, steps, lag, hold] "
+          "(steps < 1 or NaN: velocity only); plans_out (N,12): filled with each row's own plan (steps 0 when "
           "the step was not OK); leads (N,) bool: the rows that have followers of their own.");
 }

@@ -30,8 +30,9 @@ double get_f32(const std::uint8_t* in) noexcept {
 Twist2 Plan::at(int j) const noexcept {
   j = std::max(0, std::min(j, steps - 1));
   Twist2 u;
-  u.v = j == 0 ? twist.v : clamp(twist.v + accel * period * j, v_lo, v_hi);
-  u.omega = j == 0 ? twist.omega : clamp(twist.omega + alpha * period * j, omega_lo, omega_hi);
+  const int k = j - hold;
+  u.v = k <= 0 ? twist.v : clamp(twist.v + accel * period * k, v_lo, v_hi);
+  u.omega = k <= 0 ? twist.omega : clamp(twist.omega + alpha * period * k, omega_lo, omega_hi);
   return u;
 }
 
@@ -43,24 +44,27 @@ bool Plan::valid() const noexcept {
   return is_finite(twist) && std::isfinite(accel) && std::isfinite(alpha) &&
          std::isfinite(v_lo) && std::isfinite(v_hi) && v_hi >= v_lo && std::isfinite(omega_lo) &&
          std::isfinite(omega_hi) && omega_hi >= omega_lo && std::isfinite(period) &&
-         period > 0.0 && steps >= 1 && steps <= 10000 && std::isfinite(lag) && lag >= 0.0 &&
+         period > 0.0 && steps >= 1 && steps <= 10000 && hold >= 0 && hold < steps &&
+         std::isfinite(lag) && lag >= 0.0 &&
          lag < 1e6;
 }
 
 void encode_plan(const Plan& plan, std::uint8_t* out) noexcept {
   out[0] = kPlanWireVersion;
   out[1] = static_cast<std::uint8_t>(std::max(0, std::min(plan.steps, 255)));
+  out[2] = static_cast<std::uint8_t>(std::max(0, std::min(plan.hold, 255)));
   const double f[9] = {plan.twist.v, plan.twist.omega, plan.accel, plan.alpha, plan.v_lo,
                        plan.v_hi, plan.omega_lo, plan.omega_hi, plan.period};
-  for (int k = 0; k < 9; ++k) put_f32(out + 2 + 4 * k, f[k]);
+  for (int k = 0; k < 9; ++k) put_f32(out + 3 + 4 * k, f[k]);
 }
 
 bool decode_plan(const std::uint8_t* data, std::size_t size, double lag, Plan* plan) noexcept {
   if (!data || !plan || size != kPlanWireBytes || data[0] != kPlanWireVersion) return false;
   Plan p;
   p.steps = data[1];
+  p.hold = data[2];
   double f[9];
-  for (int k = 0; k < 9; ++k) f[k] = get_f32(data + 2 + 4 * k);
+  for (int k = 0; k < 9; ++k) f[k] = get_f32(data + 3 + 4 * k);
   p.twist = Twist2{f[0], f[1]};
   p.accel = f[2];
   p.alpha = f[3];

@@ -133,6 +133,10 @@ TEST(Plan, PeriodsAreClippedAndHeldAfterTheLast) {
   EXPECT_NEAR(p.at(50).v, p.at(9).v, 1e-12);   // held after the last period
   EXPECT_NEAR(p.at(-3).v, 0.2, 1e-12);
   EXPECT_NEAR(p.at_time(0.25).v, p.at(2).v, 1e-12);
+  Plan later = p;  // announced for later: held for `hold` periods, then the ramp
+  later.hold = 3;
+  EXPECT_DOUBLE_EQ(later.at(3).v, 0.2);
+  EXPECT_NEAR(later.at(4).v, 0.25, 1e-12);
 }
 
 TEST(Plan, InvalidPlansAreNotValid) {
@@ -148,6 +152,8 @@ TEST(Plan, InvalidPlansAreNotValid) {
   EXPECT_FALSE(with([](Plan& p) { p.v_hi = -1.0; }));
   EXPECT_FALSE(with([](Plan& p) { p.omega_lo = 2.0; }));
   EXPECT_FALSE(with([](Plan& p) { p.lag = -0.1; }));
+  EXPECT_FALSE(with([](Plan& p) { p.hold = 10; }));  // hold < steps
+  EXPECT_FALSE(with([](Plan& p) { p.hold = -1; }));
   EXPECT_FALSE(with([](Plan& p) { p.twist.v = INFINITY; }));
 }
 
@@ -158,6 +164,7 @@ TEST(Plan, WireFormRoundTripsAndRejectsBadBytes) {
   Plan q;
   ASSERT_TRUE(decode_plan(buf, sizeof buf, 0.25, &q));
   EXPECT_EQ(q.steps, p.steps);
+  EXPECT_EQ(q.hold, p.hold);
   EXPECT_NEAR(q.twist.v, p.twist.v, 1e-7);
   EXPECT_NEAR(q.alpha, p.alpha, 1e-7);
   EXPECT_NEAR(q.omega_hi, p.omega_hi, 1e-7);
@@ -174,7 +181,7 @@ TEST(Plan, WireFormRoundTripsAndRejectsBadBytes) {
   EXPECT_FALSE(decode_plan(bad, sizeof bad, 0.1, &untouched));
   std::copy(buf, buf + kPlanWireBytes, bad);
   const std::uint32_t nan_bits = 0x7fc00000u;  // accel = NaN
-  for (int b = 0; b < 4; ++b) bad[2 + 8 + b] = static_cast<std::uint8_t>(nan_bits >> (8 * b));
+  for (int b = 0; b < 4; ++b) bad[3 + 8 + b] = static_cast<std::uint8_t>(nan_bits >> (8 * b));
   EXPECT_FALSE(decode_plan(bad, sizeof bad, 0.1, &untouched));
   EXPECT_DOUBLE_EQ(untouched.accel, ramp_plan().accel);
 }

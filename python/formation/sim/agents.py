@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from formation.sim import geometry as geo
-from formation.sim.comms import Message
+from formation.sim.comms import Message, PlanRow, has_plan, no_plans, plan_sequences
 from formation.sim.controllers import BatchController
 
 
@@ -49,6 +49,7 @@ class Observation:
     own_twist: tuple[float, float]                                   #: [m/s, rad/s]
     detections: list = field(default_factory=list)  #: (id, distance m, bearing rad, azimuth rad)
     messages: list = field(default_factory=list)    #: :class:`~formation.sim.comms.Message`
+    t: float | None = None   #: [s] time of this step (dates the leader's plan; None: one period)
 
 
 class LeaderTracker:
@@ -122,6 +123,9 @@ class FollowerGroup:
         self.prev_own = np.zeros((n, 2))
         self.leader_twist = np.zeros((n, 2))
         self.leader_stamp = np.full(n, -np.inf)
+        self.leader_plan = no_plans(n)   # the leader's plan as a row (comms.PlanRow); steps 0: none
+        self.plans = no_plans(n)         # what each agent shares with its own followers
+        self.leads = np.zeros(n, dtype=bool)  # which agents have followers of their own
         self.status = np.zeros(n, dtype=np.int32)
         self.controller_time = 0.0   #: [s] wall time of the last controller call
 
@@ -138,22 +142,44 @@ class FollowerGroup:
         self.tracker.reset(changed)
         self.leader_twist[changed] = 0.0
         self.leader_stamp[changed] = -np.inf
+        self.leader_plan[changed] = 0.0
 
-    def receive(self, which: np.ndarray, twists: np.ndarray, stamps: np.ndarray) -> None:
-        """Velocity messages from each follower's leader (newest stamp wins)."""
+    def receive(self, which: np.ndarray, twists: np.ndarray, stamps: np.ndarray,
+                plans: np.ndarray | None = None) -> None:
+        """Velocity messages from each follower's leader (newest stamp wins), with the
+        leader's plan rows (N, 12) where the message carried one (steps 0: none)."""
         newer = stamps > self.leader_stamp[which]
         self.leader_twist[which[newer]] = twists[newer]
         self.leader_stamp[which[newer]] = stamps[newer]
+        if plans is not None:
+            self.leader_plan[which[newer]] = plans[newer]
 
     def step(self, own_twist: np.ndarray, has_reading: np.ndarray, reading: np.ndarray,
-             neighbours: np.ndarray | None = None) -> np.ndarray:
+             neighbours: np.ndarray | None = None, t: float | None = None) -> np.ndarray:
         """One period for every agent. own_twist (N, 2); has_reading (N,) whether the leader
         was read; reading (N, 3) [distance, bearing, azimuth] of the leader's mark;
         neighbours (N, K, 3) [distance, bearing, azimuth] of all robots in view (NaN pad),
-        for collision avoidance. Returns commands (N, 2)."""
+        for collision avoidance; t [s] the time of this step, which dates the leaders' plans
+        (None: each plan is taken one period old). Returns commands (N, 2)."""
         own_twist = np.asarray(own_twist, dtype=float)
         # the estimate moved with the velocity actually driven over the last period
-        self.tracker.predict(0.5 * (self.prev_own + own_twist), self.leader_twist)
+        # Between messages the leader is taken to keep to its plan, not to its last velocity:
+        # the estimate moves with the plan's velocity of the period just gone.
+        with_plan = has_plan(self.leader_plan)
+        plans = None
+        lead_last = self.leader_twist
+        if with_plan.any():
+            dt = self.controller.period
+            lag = (t - self.leader_stamp) if t is not None else np.full(len(self), dt)
+            lag = np.where(with_plan & np.isfinite(lag), np.maximum(lag, 0.0), 0.0)
+            plans = self.leader_plan.copy()
+            plans[:, PlanRow.LAG] = lag
+            plans[~with_plan, PlanRow.STEPS] = 0.0
+            period = np.where(with_plan, plans[:, PlanRow.PERIOD], 1.0)
+            j = np.floor(np.maximum(lag - dt, 0.0) / period + 1e-9).astype(int)
+            last = plan_sequences(plans, 1, j)[:, 0]
+            lead_last = np.where(with_plan[:, None], last, self.leader_twist)
+        self.tracker.predict(0.5 * (self.prev_own + own_twist), lead_last)
         z = geo.relative_pose_from_mark(reading[:, 0], reading[:, 1], reading[:, 2])
         z = np.where(has_reading[:, None], z, 0.0)
         self.tracker.update(np.asarray(has_reading, bool), z)
@@ -168,10 +194,16 @@ class FollowerGroup:
                 nb = geo.relative_pose_from_mark(neighbours[k, :, 0], neighbours[k, :, 1], neighbours[k, :, 2])
             t0 = time.perf_counter()
             tw, st = self.controller.step(self.tracker.est[k], self.leader_twist[k], own_twist[k],
-                                          self.slots[k], nb)
+                                          self.slots[k], nb,
+                                          leader_plans=None if plans is None else plans[k],
+                                          leads=self.leads[k])
             self.controller_time = time.perf_counter() - t0
             cmd[k] = tw
             status[k] = st
+        # what each agent shares: its controller's plan, none while it is not controlling
+        self.plans = no_plans(len(self))
+        if len(k) and self.controller.last_plans is not None:
+            self.plans[k] = self.controller.last_plans
         self.status = status
         return cmd
 
@@ -210,7 +242,8 @@ class FollowerAgent:
         mine = [m for m in obs.messages if m.sender == self.leader_id]
         if mine:
             newest = max(mine, key=lambda m: m.stamp)
-            g.receive(np.array([0]), np.array([[newest.v, newest.omega]]), np.array([newest.stamp]))
+            plan = None if newest.plan is None else np.asarray(newest.plan, dtype=float).reshape(1, PlanRow.COLUMNS)
+            g.receive(np.array([0]), np.array([[newest.v, newest.omega]]), np.array([newest.stamp]), plan)
         reading = np.zeros((1, 3))
         has = np.zeros(1, dtype=bool)
         for det in obs.detections:
@@ -221,8 +254,14 @@ class FollowerAgent:
         if self.use_neighbours:
             rows = [d[1:4] for d in obs.detections]
             nb = np.array(rows, dtype=float).reshape(1, -1, 3) if rows else np.zeros((1, 0, 3))
-        cmd = g.step(np.array([obs.own_twist], dtype=float), has, reading, nb)
+        cmd = g.step(np.array([obs.own_twist], dtype=float), has, reading, nb, t=obs.t)
         return float(cmd[0, 0]), float(cmd[0, 1])
+
+    @property
+    def plan(self):
+        """What this agent shares with its own followers: a plan row (12,), or None."""
+        row = self.group.plans[0]
+        return row.copy() if row[PlanRow.STEPS] >= 1 else None
 
 
 class LeaderAgent:
@@ -235,12 +274,45 @@ class LeaderAgent:
         self.accel, self.alpha, self.period = float(accel), float(alpha), float(period)
         self.command = np.zeros(2)
 
+    #: periods a root's plan covers (as a follower's plan covers its horizon)
+    PLAN_STEPS = 10
+
     def step(self, t: float) -> np.ndarray:
         target = np.asarray(self.path.twist_at(t), dtype=float)
         dv = np.clip(target[0] - self.command[0], -self.accel * self.period, self.accel * self.period)
         dw = np.clip(target[1] - self.command[1], -self.alpha * self.period, self.alpha * self.period)
         self.command = self.command + np.array([dv, dw])
         return self.command.copy()
+
+    def plan(self, t: float) -> np.ndarray:
+        """What the root shares beyond its velocity (a ``formation_cpp.Plan`` row): its own
+        next PLAN_STEPS commands, which it knows from its script. Per component, the first
+        change among them is announced (held until it starts, then its rate), clipped to the
+        range those commands span: a ramp to a new velocity is exact even when it starts
+        later in the horizon; a smooth change is followed to first order. One hold serves
+        both components: the earlier change's."""
+        seq = np.empty((self.PLAN_STEPS + 1, 2))
+        seq[0] = self.command
+        u = self.command.copy()
+        lim = np.array([self.accel, self.alpha]) * self.period
+        for j in range(1, self.PLAN_STEPS + 1):
+            target = np.asarray(self.path.twist_at(t + j * self.period), dtype=float)
+            u = u + np.clip(target - u, -lim, lim)
+            seq[j] = u
+        step = np.diff(seq, axis=0)                       # (PLAN_STEPS, 2) change per period
+        moving = np.abs(step) > 1e-12
+        first = np.where(moving.any(0), moving.argmax(0), self.PLAN_STEPS)
+        hold = int(min(first.min(), self.PLAN_STEPS - 1))
+        R = PlanRow
+        row = no_plans(1)[0]
+        row[[R.V, R.OMEGA]] = self.command
+        row[[R.ACCEL, R.ALPHA]] = step[hold] / self.period
+        row[[R.V_LO, R.OMEGA_LO]] = seq.min(0)
+        row[[R.V_HI, R.OMEGA_HI]] = seq.max(0)
+        row[R.PERIOD] = self.period
+        row[R.STEPS] = self.PLAN_STEPS
+        row[R.HOLD] = hold
+        return row
 
 
 __all__ = ["FollowerAgent", "FollowerGroup", "LeaderAgent", "LeaderTracker", "Message",

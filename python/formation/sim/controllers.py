@@ -53,10 +53,18 @@ class BatchController(abc.ABC):
         self.limits = limits
         self.period = float(period)
 
+    #: (N, 12) the plans of the last step's followers, as ``formation_cpp.Plan.to_row`` rows
+    #: (steps 0: none), or None for controllers that share only their velocity
+    last_plans = None
+
     @abc.abstractmethod
-    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None):
+    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None, leader_plans=None,
+             leads=None):
         """-> (twists (N, 2) float64, status (N,) int32). ``neighbours`` (N, K, 3), NaN-padded,
-        are the poses of robots in view in each follower's frame (only some wrappers use it)."""
+        are the poses of robots in view in each follower's frame (only some wrappers use it).
+        ``leader_plans`` (N, 12): each leader's shared plan as a row (steps < 1: none);
+        ``leads`` (N,) bool: the followers that lead others themselves. Controllers that do
+        not use them ignore both."""
 
     def describe(self) -> dict:
         return {"name": self.name}
@@ -108,24 +116,34 @@ class CoreController(BatchController):
         return {"name": self.name, **{k: (v if isinstance(v, (int, float, bool)) else str(v))
                                       for k, v in self.params.items()}}
 
-    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None):
+    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None, leader_plans=None,
+             leads=None):
         c = np.ascontiguousarray
         args = [c(leaders, float), c(leader_twists, float), c(own_twists, float), c(slots, float)]
         n = len(args[0])
+        plans_in = None if leader_plans is None else c(leader_plans, float)
+        leads = None if leads is None else c(leads, bool)
+        plans_out = np.zeros((n, 12))
         chunks = min(self.threads, n // self.MIN_ROWS_PER_THREAD)
         if chunks <= 1:
-            tw, _cost, status = self.ctrls[0].step_batch(*args)
+            tw, _cost, status = self.ctrls[0].step_batch(*args, leader_plans=plans_in, plans_out=plans_out,
+                                                         leads=leads)
+            self.last_plans = plans_out
             return np.asarray(tw, dtype=float), np.asarray(status, dtype=np.int32)
         if self._pool is None:
             from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415
 
             self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="formation-ctrl")
         cuts = np.linspace(0, n, chunks + 1).astype(int)
-        futs = [self._pool.submit(self.ctrls[k].step_batch, *[c(a[cuts[k]:cuts[k + 1]]) for a in args])
-                for k in range(chunks)]
+        futs = [self._pool.submit(
+            self.ctrls[k].step_batch, *[a[cuts[k]:cuts[k + 1]] for a in args],
+            leader_plans=None if plans_in is None else plans_in[cuts[k]:cuts[k + 1]],
+            plans_out=plans_out[cuts[k]:cuts[k + 1]],
+            leads=None if leads is None else leads[cuts[k]:cuts[k + 1]]) for k in range(chunks)]
         parts = [f.result() for f in futs]
         tw = np.concatenate([np.asarray(p[0], dtype=float) for p in parts])
         status = np.concatenate([np.asarray(p[2], dtype=np.int32) for p in parts])
+        self.last_plans = plans_out
         return tw, status
 
 
@@ -152,7 +170,8 @@ class DesaiController(BatchController):
     def describe(self):
         return {"name": self.name, "d": self.d, "k_l": self.k_l, "k_psi": self.k_psi}
 
-    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None):
+    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None, leader_plans=None,
+             leads=None):
         d = self.d
         f = geo.inverse(leaders)                    # F in L's frame
         fth = f[:, 2]
@@ -279,7 +298,8 @@ class DynamicWindowController(BatchController):
         return {"name": self.name, "horizon_s": self.horizon_s, "samples_v": self.n_v,
                 "samples_omega": self.n_w, "heading_weight": self.heading_weight, "heading_ref": self.heading_ref}
 
-    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None):
+    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None, leader_plans=None,
+             leads=None):
         ok = np.isfinite(leaders).all(1) & np.isfinite(leader_twists).all(1) & \
             np.isfinite(own_twists).all(1) & np.isfinite(slots).all(1)
         own = np.where(np.isfinite(own_twists), own_twists, 0.0)
@@ -319,8 +339,11 @@ class CollisionAvoidance(BatchController):
         return {**self.inner.describe(), "avoidance": {"safe_distance_m": self.safe,
                                                        "horizon_s": self.horizon_s, "weight": self.weight}}
 
-    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None):
-        out, status = self.inner.step(leaders, leader_twists, own_twists, slots)
+    def step(self, leaders, leader_twists, own_twists, slots, neighbours=None, leader_plans=None,
+             leads=None):
+        out, status = self.inner.step(leaders, leader_twists, own_twists, slots,
+                                      leader_plans=leader_plans, leads=leads)
+        self.last_plans = self.inner.last_plans
         if neighbours is None or neighbours.shape[1] == 0:
             return out, status
         nt = np.zeros(neighbours.shape[:2] + (2,))
@@ -349,6 +372,12 @@ class CollisionAvoidance(BatchController):
         total = np.where(hit & some_free, np.inf, total)
         best = total.argmin(1)
         out[k] = cands[np.arange(len(k)), best]
+        if self.last_plans is not None:
+            # the plan shared must be what the robot does: an overridden command is sent as
+            # a plan that holds it
+            self.last_plans = self.last_plans.copy()
+            self.last_plans[k, 0:2] = out[k]   # PlanRow.V, OMEGA
+            self.last_plans[k, 2:4] = 0.0      # PlanRow.ACCEL, ALPHA
         return out, status
 
 
@@ -357,7 +386,8 @@ CONTROLLERS = {
     "paper": {"m": int, "samples_v": int, "samples_omega": int},
     "refined": {"m": int, "samples_v": int, "samples_omega": int, "weight_l": float,
                 "weight_phi": float, "terminal_weight": float, "weight_omega": float,
-                "refine_levels": int, "refine_samples": int},
+                "refine_levels": int, "refine_samples": int, "weight_heading": float,
+                "heading_own_rate": float, "weight_heading_leaf": float, "heading_band": float},
     "desai": {"d": float, "k_l": float, "k_psi": float},
     "dwa": {"horizon_s": float, "samples_v": int, "samples_omega": int, "heading_weight": float,
             "heading_ref": str},

@@ -11,7 +11,7 @@ import numpy as np
 from formation.errors import UserError
 from formation.sim import geometry as geo
 from formation.sim.agents import FollowerGroup, LeaderAgent
-from formation.sim.comms import Network
+from formation.sim.comms import Network, no_plans
 from formation.sim.controllers import CollisionAvoidance, make_controller, parse_spec
 from formation.sim.scenario import Scenario, initial_poses
 from formation.sim.sensors import MarkSensor, SensorModel, Truth
@@ -137,6 +137,7 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
     def set_senders(leader_idx):
         net.is_sender[:] = False
         net.is_sender[np.unique(leader_idx)] = True
+        group.leads = net.is_sender[fidx].copy()   # a robot knows whether anyone follows it
 
     set_senders(leader_idx)
     follower_sub = np.array([sub_key[(int(f), int(l))] for f, l in zip(fidx, leader_idx)])
@@ -176,7 +177,8 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
         has_msg = np.isfinite(net.inbox_stamp[follower_sub])
         if has_msg.any():
             w = np.nonzero(has_msg)[0]
-            group.receive(w, net.inbox[follower_sub[w]], net.inbox_stamp[follower_sub[w]])
+            group.receive(w, net.inbox[follower_sub[w]], net.inbox_stamp[follower_sub[w]],
+                          net.inbox_plan[follower_sub[w]])
         # 3. each follower's reading of its own leader's mark
         has = np.zeros(nf, dtype=bool)
         reading = np.zeros((nf, 3))
@@ -198,12 +200,15 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
         cmd = np.zeros((n, 2))
         cmd[0] = lead.step(t)
         c2 = clock()
-        cmd[1:] = group.step(own[1:], has, reading, neighbours)
+        cmd[1:] = group.step(own[1:], has, reading, neighbours, t=t)
         c3 = clock()
         t_ctrl += group.controller_time
         timing["agents"] += c3 - c2
         # 5. velocity broadcasts
-        net.offer(t, cmd)
+        plans = no_plans(n)
+        plans[0] = lead.plan(t)
+        plans[1:] = group.plans
+        net.offer(t, cmd, plans)
         senders_per_tick += int(net.is_sender.sum())
         c4 = clock()
         timing["comms"] += (c4 - c3) + (c2 - c1)
