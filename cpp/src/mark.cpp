@@ -60,8 +60,17 @@ void MarkSpec::validate() const {
   positive(height_m, "height_m");
   if (!std::isfinite(base_height_m) || base_height_m < 0)
     fail("MarkSpec.base_height_m", "must be >= 0");
-  if (texture_width_px < 64) fail("MarkSpec.texture_width_px", "must be >= 64");
-  if (texture_height_px < 2 * kRings) fail("MarkSpec.texture_height_px", "too small");
+  // Upper bounds: a mark is a print on a robot, and every pixel of the texture is
+  // allocated (a 2e9-pixel width passed the checks). [m], [px]
+  constexpr double kMaxMetres = 10.0;
+  constexpr int kMaxTexturePx = 20000;
+  if (radius_m > kMaxMetres) fail("MarkSpec.radius_m", "must be <= 10 m");
+  if (height_m > kMaxMetres) fail("MarkSpec.height_m", "must be <= 10 m");
+  if (base_height_m > kMaxMetres) fail("MarkSpec.base_height_m", "must be <= 10 m");
+  if (texture_width_px < 64 || texture_width_px > kMaxTexturePx)
+    fail("MarkSpec.texture_width_px", "must be 64..20000");
+  if (texture_height_px < 2 * kRings || texture_height_px > kMaxTexturePx)
+    fail("MarkSpec.texture_height_px", "must be " + std::to_string(2 * kRings) + "..20000");
   if (fine_periods < 1 || fine_periods > 64) fail("MarkSpec.fine_periods", "must be 1..64");
   positive(top_colour, "top_colour");
   if (azimuth_design == AzimuthDesign::Coded) {
@@ -116,6 +125,8 @@ MarkSpec MarkSpec::from_json(const std::string& path) {
     double v = dst;
     num(key, v, required);
     if (v != std::floor(v)) fail(path, std::string(key) + ": expected an integer");
+    // Cast only what an int holds (a larger double to int is undefined behaviour).
+    if (!(std::abs(v) <= 1e9)) fail(path, std::string(key) + ": out of range");
     dst = static_cast<int>(v);
   };
   auto bgr = [&](const char* key, std::array<int, 3>& dst) {

@@ -111,3 +111,20 @@ def test_a_file_over_1_mib_is_refused_before_parsing(tmp_path, loader):
     big.write_text(CAMERA_INFO + "#" * (1 << 20))
     with pytest.raises(ValueError, match=r"big: larger than 1048576 bytes"):
         loader(big)
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("texture_width_px", 2_000_000, "texture_width_px: must be 64..20000"),
+    ("texture_height_px", 2_000_000, "texture_height_px: must be 26..20000"),
+    ("texture_width_px", 3e9, "texture_width_px: out of range"),
+    ("radius_m", 1e300, "radius_m: must be <= 10 m"),
+    ("height_m", 50, "height_m: must be <= 10 m"),
+])
+def test_absurd_mark_geometry_is_refused(tmp_path, key, value, message):
+    # A texture of 2e9 pixels a side passed, to be allocated once a mark was seen.
+    import json
+    data = json.loads(MARK)
+    data[key] = value
+    (tmp_path / "m.json").write_text(json.dumps(data))
+    with pytest.raises(ValueError, match=message):
+        _load_mark(tmp_path / "m.json")
