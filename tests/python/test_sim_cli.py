@@ -199,3 +199,11 @@ def test_hostile_scenarios_are_one_line_errors(tmp_path):
         r = run("simulate", str(tmp_path / name), "--out", str(tmp_path / "o"))
         assert needle in _one_line_error(r), name
     assert "/dev/zero: is a device" in _one_line_error(run("simulate", "/dev/zero", "--out", str(tmp_path / "o")))
+
+
+def test_seed_and_controller_parameters_out_of_range_are_one_line_errors(tmp_path):
+    for args, needle in [(["--seed", "-1"], "--seed -1: must be >= 0"),
+                         (["--controller", "dwa:samples_v=1000000"], "samples_v and samples_omega must be in 2..201"),
+                         (["--controller", "dwa:horizon_s=1e9"], "horizon_s must be in (0, 60]")]:
+        r = run("simulate", "exp1", "--out", str(tmp_path), "--no-plots", *args)
+        assert needle in _one_line_error(r), args

@@ -80,6 +80,12 @@ def _outdir(path, files=()) -> Path:
     return out
 
 
+def _check_seed(args):
+    # numpy takes any non-negative integer as a seed, and a traceback for a negative one.
+    if args.seed is not None and args.seed < 0:
+        raise UserError(f"--seed {args.seed}: must be >= 0")
+
+
 def _avoid(args):
     return None if args.avoidance is None else args.avoidance == "on"
 
@@ -95,6 +101,7 @@ def cmd_simulate(args) -> int:
         return 0
     if not args.scenario:
         raise UserError("simulate: give a scenario (a built-in name or a YAML file), or --list")
+    _check_seed(args)
     sc = scn.load(args.scenario)
     out = _outdir(args.out, SIMULATE_FILES)
     from formation.sim.limits import check_time  # noqa: PLC0415
@@ -189,6 +196,7 @@ def cmd_compare(args) -> int:
     from formation.sim import scenario as scn  # noqa: PLC0415
     from formation.sim.controllers import parse_spec  # noqa: PLC0415
 
+    _check_seed(args)
     sc = scn.load(args.scenario)
     specs = [s.strip() for s in args.controllers.split(",") if s.strip()]
     if not specs:

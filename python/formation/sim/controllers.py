@@ -287,12 +287,14 @@ class DynamicWindowController(BatchController):
         if heading_ref not in ("slot", "leader"):
             raise UserError(f"controller dwa: heading_ref must be slot or leader, got {heading_ref!r}")
         self.heading_ref = heading_ref
-        if not horizon_s > 0:
-            raise UserError(f"controller dwa: horizon_s must be > 0 [s], got {horizon_s}")
+        # H2 (issue 22, item 10): upper bounds too; samples_v=1000000 or horizon_s=1e9 ran
+        # without end. 201 samples as the core controller; 60 s is 600 rollout steps at 0.1 s.
+        if not 0 < horizon_s <= 60:
+            raise UserError(f"controller dwa: horizon_s must be in (0, 60] [s], got {horizon_s}")
         self.horizon_s, self.heading_weight = float(horizon_s), float(heading_weight)
         self.n_v, self.n_w = int(samples_v), int(samples_omega)
-        if self.n_v < 2 or self.n_w < 2:
-            raise UserError("controller dwa: samples_v and samples_omega must be >= 2")
+        if not (2 <= self.n_v <= 201 and 2 <= self.n_w <= 201):
+            raise UserError("controller dwa: samples_v and samples_omega must be in 2..201")
 
     def describe(self):
         return {"name": self.name, "horizon_s": self.horizon_s, "samples_v": self.n_v,
