@@ -22,6 +22,9 @@ from matplotlib.patches import Circle  # noqa: E402
 from formation.sim import geometry as geo  # noqa: E402
 from formation.sim.world import ROBOT_RADIUS_M  # noqa: E402
 
+#: Most outlines of each robot on the trajectory plot (beyond it outline_every_s stretches).
+MAX_OUTLINES = 200
+
 
 def _colours(n):
     cmap = plt.get_cmap("tab10" if n <= 10 else "viridis")
@@ -68,7 +71,9 @@ def overview(res, path) -> Path:
     ax.set_ylabel("y [m]")
 
     ax = fig.add_subplot(gs[0, 1:])
-    every = max(1, int(round(sc.output.outline_every / sc.period)))
+    # At most MAX_OUTLINES outlines of each robot: a long run at a short outline_every_s
+    # asked matplotlib for millions of patches and never finished.
+    every = max(1, int(round(sc.output.outline_every / sc.period)), -(-len(res.t) // MAX_OUTLINES))
     for k in range(n):
         ax.plot(res.poses[:, k, 0], res.poses[:, k, 1], color=col[k], lw=1.8 if k == 0 else 0.8,
                 label=None if big else (f"R{ids[k]} (leader)" if k == 0 else f"R{ids[k]}"))

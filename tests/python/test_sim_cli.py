@@ -207,3 +207,22 @@ def test_seed_and_controller_parameters_out_of_range_are_one_line_errors(tmp_pat
                          (["--controller", "dwa:horizon_s=1e9"], "horizon_s must be in (0, 60]")]:
         r = run("simulate", "exp1", "--out", str(tmp_path), "--no-plots", *args)
         assert needle in _one_line_error(r), args
+
+
+def test_outlines_are_capped_on_a_long_run(tmp_path):
+    # 2000 periods at outline_every_s 0.1: 2000 outlines of each robot asked for, 200 drawn.
+    (tmp_path / "s.yaml").write_text(SMALL.format(duration=200) + "output: {gif: false, outline_every_s: 0.1}\n")
+    import matplotlib
+    matplotlib.use("Agg")
+    from formation import plot
+    from formation.sim import scenario
+    from formation.sim.run import simulate
+    res = simulate(scenario.load(str(tmp_path / "s.yaml")), progress=False)
+    drawn = []
+    real = plot._draw_robot
+    plot._draw_robot = lambda *a, **k: (drawn.append(1), real(*a, **k))
+    try:
+        plot.overview(res, tmp_path / "o.png")
+    finally:
+        plot._draw_robot = real
+    assert 2 * 190 <= len(drawn) <= 2 * 210, len(drawn)  # two robots, and the initial-pose panel

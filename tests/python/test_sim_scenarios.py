@@ -201,6 +201,7 @@ def test_deep_nesting_is_one_line_not_a_recursion_error(tmp_path, nesting):
     ("seed: 1.0e+30", "seed: 1e+30 is out of range"),
     ("formation: [{follower: 2, leader: 1, l_m: 1.0e+300, phi_deg: 150}]", "formation[0].l_m: 1e+300 is out of range"),
     ("initial: {poses: [{id: 2, x_m: -1.0e+200, y_m: 0.5}]}", "initial.poses[0].x_m: -1e+200 is out of range (at most 1e+09 in size)"),
+    ("output: {gif_max_frames: 100000000}", "output.gif_max_frames: must be <= 1000, got 100000000"),
 ])
 def test_huge_numbers_are_refused_by_key(tmp_path, patch, message):
     assert message in _load_text(tmp_path, _patched(patch))

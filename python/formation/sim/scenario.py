@@ -33,6 +33,8 @@ MAX_MARK_ID = 255
 #: Most robots in one scenario: bench/bench_sim_scale.py's 1000-robot grid runs at about
 #: real time on 2 cores, so 10,000 is hours; more is a typo (n: 1000000).
 MAX_TEAM = 10_000
+#: Most GIF frames: matplotlib takes about a second per hundred.
+MAX_PLOT_ITEMS = 1000
 #: Bound of any number without bounds of its own: no length, time or gain of a scenario
 #: comes near it, and beyond it float arithmetic (and int64 arrays) stop being exact.
 MAX_MAGNITUDE = 1e9
@@ -587,7 +589,7 @@ def parse(data, file: str = "<scenario>") -> Scenario:
 
     orr = top.sub("output", {})
     out = OutputConfig(gif=orr.boolean("gif", True), gif_fps=orr.num("gif_fps", 10.0, lo=0, lo_open=True, hi=50),
-                       gif_max_frames=orr.num("gif_max_frames", 150, integer=True, lo=2),
+                       gif_max_frames=orr.num("gif_max_frames", 150, integer=True, lo=2, hi=MAX_PLOT_ITEMS),
                        outline_every=orr.num("outline_every_s", 5.0, lo=0, lo_open=True))
     orr.done()
     top.done()
