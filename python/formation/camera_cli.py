@@ -19,7 +19,10 @@ def calibrate(paths, cols, rows, square_m):
     objp = np.zeros((rows * cols, 3), np.float32)
     objp[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_m
     obj_pts, img_pts, size = [], [], None
+    from formation.user_yaml import check_regular_file  # noqa: PLC0415
+
     for p in paths:
+        check_regular_file(p)  # a FIFO would block imread for ever
         img = cv2.imread(p, cv2.IMREAD_GRAYSCALE)
         if img is None:
             raise UserError(f"{p}: not a readable image")

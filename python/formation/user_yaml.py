@@ -40,6 +40,17 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
+def check_regular_file(path) -> None:
+    """UserError unless `path` is a regular file: readers such as cv2.imread wait on a
+    FIFO forever, so nothing else is handed to them."""
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise UserError(f"{path}: {'no such file' if isinstance(exc, FileNotFoundError) else exc.strerror}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise UserError(f"{path}: is {_kind(st.st_mode)}, not a regular file")
+
+
 def read_user_text(path, max_bytes: int = MAX_BYTES) -> str:
     """The text of `path`: a regular UTF-8 file of at most `max_bytes`."""
     try:

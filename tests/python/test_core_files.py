@@ -128,3 +128,25 @@ def test_absurd_mark_geometry_is_refused(tmp_path, key, value, message):
     (tmp_path / "m.json").write_text(json.dumps(data))
     with pytest.raises(ValueError, match=message):
         _load_mark(tmp_path / "m.json")
+
+
+def test_the_python_cli_refuses_fifos_and_devices_in_one_line(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=os.pathsep.join(
+        p for p in (os.environ.get("PYTHONPATH"), str(root / "python")) if p))
+    fifo = tmp_path / "frame.png"
+    os.mkfifo(fifo)
+    (tmp_path / "cam.yaml").write_text(CAMERA_INFO)
+    for args, needle in [
+            (["mark", "detect", str(fifo), "--camera", str(tmp_path / "cam.yaml")], "frame.png: is a FIFO"),
+            (["camera", "calibrate", str(fifo)], "frame.png: is a FIFO"),
+            (["camera", "show", "/dev/zero"], "/dev/zero: is a character device"),
+            (["mark", "detect", str(fifo), "--camera", "/dev/zero"], "/dev/zero: is a character device")]:
+        r = subprocess.run([sys.executable, "-m", "formation", *args], capture_output=True, text=True,
+                           env=env, timeout=60)
+        assert r.returncode == 2, (args, r.stderr[-2000:])
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and needle in lines[0], (args, r.stderr[-2000:])

@@ -104,7 +104,10 @@ def cmd_detect(args):
     spec = _load_spec(args.spec)
     det = fc.MarkDetector(cam, spec)
     results = []
+    from formation.user_yaml import check_regular_file  # noqa: PLC0415
+
     for k, path in enumerate(args.images):
+        check_regular_file(path)  # a FIFO would block imread for ever
         img = cv2.imread(path, cv2.IMREAD_COLOR)
         if img is None:
             raise UserError(f"{path}: not a readable image")
