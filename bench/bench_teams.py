@@ -20,7 +20,7 @@ Run: python bench/bench_teams.py [--robots 8] [--variants default,paper,...] [--
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import math
 import sys
 
@@ -113,21 +113,135 @@ def column(cfg_kw: dict, kind: str, robots: int = 8, share_plan: bool = True,
     return 1000 * np.sqrt(np.mean(err[m0:] ** 2, axis=0)), err
 
 
+# ----------------------------------------------------------------------------------------
+# The ideal column: where every follower is exactly in its slot at every instant.
+#
+# p_i = p_{i-1} + R(theta_{i-1}) (l cos phi, l sin phi), and a unicycle heads along its
+# velocity, theta_i = atan2(dp_i/dt): the zero-error motion of follower i is fixed by the
+# head's motion and its first i derivatives. Truncated Taylor series ("jets") at each
+# instant carry those derivatives exactly (no numerical differentiation), so the speed,
+# turn rate and accelerations that exact tracking needs can be read off per follower.
+
+JET = 26   # Taylor orders carried; each follower uses up one
+
+
+def _mul(a, b):
+    return np.convolve(a, b)[:JET]
+
+
+def _div(a, b):
+    c = np.zeros(JET)
+    for k in range(JET):
+        c[k] = (a[k] - np.dot(c[:k], b[k:0:-1])) / b[0]
+    return c
+
+
+def _deriv(a):
+    d = np.zeros(JET)
+    d[:-1] = a[1:] * np.arange(1, JET)
+    return d
+
+
+def _integ(a, c0):
+    r = np.zeros(JET)
+    r[0] = c0
+    r[1:] = a[:-1] / np.arange(1, JET)
+    return r
+
+
+def _sincos(th):
+    s, c = np.zeros(JET), np.zeros(JET)
+    s[0], c[0] = math.sin(th[0]), math.cos(th[0])
+    d = _deriv(th)
+    for k in range(1, JET):   # s' = c th', c' = -s th'
+        s[k] = np.dot(c[:k], d[k - 1::-1][:k]) / k
+        c[k] = -np.dot(s[:k], d[k - 1::-1][:k]) / k
+    return s, c
+
+
+def ideal_column(omega_derivs, theta_at, times, robots=8, l=L_SLOT, phi=math.pi):
+    """(len(times), robots, 4): speed [m/s], turn rate [rad/s], acceleration [m/s^2] and
+    angular acceleration [rad/s^2] that each follower of the ideal column needs. The head
+    drives at V_LEAD; omega_derivs(t, k) is the k-th derivative of its turn rate, theta_at
+    its heading."""
+    fact = np.array([math.factorial(k) for k in range(JET)], float)
+    out = np.zeros((len(times), robots, 4))
+    ox, oy = l * math.cos(phi), l * math.sin(phi)
+    for a, t in enumerate(times):
+        vj = np.zeros(JET)
+        vj[0] = V_LEAD
+        wj = np.array([omega_derivs(t, k) for k in range(JET)]) / fact
+        th = _integ(wj, theta_at(t))
+        s, c = _sincos(th)
+        x, y = _integ(_mul(vj, c), 0.0), _integ(_mul(vj, s), 0.0)
+        for i in range(robots):
+            s, c = _sincos(th)
+            x, y = x + ox * c - oy * s, y + ox * s + oy * c
+            dx, dy = _deriv(x), _deriv(y)
+            sp2 = _mul(dx, dx) + _mul(dy, dy)
+            thd = _div(_mul(dx, _deriv(dy)) - _mul(dy, _deriv(dx)), sp2)
+            h0 = math.atan2(dy[0], dx[0])
+            th = _integ(thd, h0 + 2 * math.pi * round((th[0] - h0) / (2 * math.pi)))
+            v = math.sqrt(sp2[0])
+            out[a, i] = [v, thd[0], (dx[0] * dx[1] + dy[0] * dy[1]) / v * 2 / 2, thd[1]]
+    return out
+
+
+def ideal_needs(kind: str, ramp: float = 3.0, robots: int = 8):
+    """Per follower: (max speed, max |omega|, max |a|, max |alpha|) of the ideal column over
+    the motion (the turns: inside one ramp, where the needs peak; the sine: one period)."""
+    if kind == "sine":
+        amp, om = 0.15, 2 * math.pi / 15
+        d = lambda t, k: amp * om ** k * math.sin(om * t + k * math.pi / 2)   # noqa: E731
+        th = lambda t: amp / om * (1 - math.cos(om * t))                       # noqa: E731
+        times = np.arange(10.0, 25.0, 0.05)
+    elif kind == "turns":
+        w, c = V_LEAD / R_TURN, math.pi / ramp
+        d = lambda t, k: (0.5 * w if k == 0 else 0.0) - 0.5 * w * c ** k * math.cos(c * t + k * math.pi / 2)  # noqa: E731
+        th = lambda t: 0.5 * w * t - 0.5 * w / c * math.sin(c * t)            # noqa: E731
+        times = np.arange(0.001, ramp, 0.01)
+    else:
+        raise ValueError(kind)
+    need = ideal_column(d, th, times, robots)
+    return np.stack([need[:, :, 0].max(0), np.abs(need[:, :, 1]).max(0), np.abs(need[:, :, 2]).max(0),
+                     np.abs(need[:, :, 3]).max(0)], -1)
+
+
 VARIANTS = {
     "paper": (dict(method=fc.Method.PAPER), False),
-    "refined (before)": (dict(), False),
-    "default": (dict(), True),
+    "before (refined; velocity only)": (dict(weight_heading=0.0, weight_heading_leaf=0.0), False),
+    "default (plans + heading term)": (dict(), True),
 }
+
+
+def plot(results, robots, path):
+    """Per-follower RMS error along the column, one panel per motion, a line per variant."""
+    import matplotlib  # noqa: PLC0415
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=False)
+    for ax, kind in zip(axes, ("turns", "stops", "sine")):
+        for name, per in results.items():
+            ax.semilogy(np.arange(1, robots + 1), np.maximum(per[kind], 0.1), "o-", label=name)
+        ax.set_title(kind)
+        ax.set_xlabel("follower along the column")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("RMS slot error [mm]")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robots", type=int, default=8)
     ap.add_argument("--ramp", type=float, default=3.0, help="cosine ramp of the turns [s]")
-    ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names of VARIANTS")
     ap.add_argument("--set", action="append", default=[],
                     help="extra variant NAME:key=value[:key=value...] (ControllerConfig fields)")
-    ap.add_argument("--out", help="write the table as JSON here")
+    ap.add_argument("--out", help="write the tables as markdown here (e.g. bench/results/team_column.md)")
+    ap.add_argument("--plot", help="write the per-follower figure here (PNG)")
     args = ap.parse_args(argv)
     variants = {k: VARIANTS[k] for k in args.variants.split(",") if k}
     for spec in args.set:
@@ -142,16 +256,41 @@ def main(argv=None):
                 kw[key] = float(val) if "." in val or "e" in val else int(val)
         variants[name] = (kw, share)
     results = {}
+    lines = [f"# Column of {args.robots} (generated by bench/bench_teams.py)", "",
+             f"RMS slot error [mm] of followers 1..{args.robots}, 10-60 s; exact sensing, one period "
+             f"late; turns with {args.ramp:g} s ramps. Last/first in the last column.", ""]
     for kind in ("turns", "stops", "sine"):
         print(f"\n{kind}: RMS slot error [mm] of followers 1..{args.robots} (10-60 s), last/first")
+        lines += [f"**{kind}**", "", "| variant | " + " | ".join(f"F{i + 1}" for i in range(args.robots)) +
+                  " | last/first |", "|---" * (args.robots + 2) + "|"]
         for name, (kw, share) in variants.items():
             rms, _ = column(kw, kind, args.robots, share, ramp=args.ramp)
-            results.setdefault(name, {})[kind] = [round(float(x), 2) for x in rms]
+            results.setdefault(name, {})[kind] = rms
             print(f"  {name:28s}" + "".join(f"{x:7.1f}" for x in rms) + f"   x{rms[-1] / rms[0]:.2f}",
                   flush=True)
+            lines.append(f"| {name} | " + " | ".join(f"{x:.1f}" for x in rms) + f" | {rms[-1] / rms[0]:.2f} |")
+        lines.append("")
+    lines += ["**What exact tracking needs** (the ideal column, see `ideal_column`); limits: "
+              f"v <= {LIMITS['v_max']} m/s, |omega| <= {LIMITS['omega_max']} rad/s, "
+              f"|a| <= {LIMITS['a_max']} m/s^2, |alpha| <= {LIMITS['alpha_max']} rad/s^2", "",
+              "| motion | quantity | " + " | ".join(f"F{i + 1}" for i in range(args.robots)) + " |",
+              "|---" * (args.robots + 2) + "|"]
+    print("\nideal column: what zero error needs (max over the motion)")
+    for label, kind, ramp in [(f"turns, {args.ramp:g} s ramps", "turns", args.ramp),
+                              ("turns, 10 s ramps", "turns", 10.0), ("sine", "sine", 0.0)]:
+        need = ideal_needs(kind, ramp or 3.0, args.robots)
+        for q, col, lim in [("v [m/s]", 0, LIMITS["v_max"]), ("|omega| [rad/s]", 1, LIMITS["omega_max"]),
+                            ("|alpha| [rad/s^2]", 3, LIMITS["alpha_max"])]:
+            cells = [f"**{x:.2f}**" if x > lim else f"{x:.2f}" for x in need[:, col]]
+            lines.append(f"| {label} | {q} | " + " | ".join(cells) + " |")
+            print(f"  {label:20s} {q:18s}" + "".join(f"{x:8.2f}" for x in need[:, col]))
+    lines += ["", "Bold: beyond the robot's limit."]
     if args.out:
+        os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
         with open(args.out, "w") as f:
-            json.dump(results, f, indent=1)
+            f.write("\n".join(lines) + "\n")
+    if args.plot:
+        plot(results, args.robots, args.plot)
     return 0
 
 

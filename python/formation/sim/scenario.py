@@ -568,7 +568,8 @@ def parse(data, file: str = "<scenario>") -> Scenario:
         period=cr.num("period_s", period, lo=0, lo_open=True),
         latency=cr.num("latency_s", 0.03, lo=0),
         jitter=cr.num("jitter_s", 0.0, lo=0),
-        loss_prob=cr.num("loss_prob", 0.01, lo=0, hi=1))
+        loss_prob=cr.num("loss_prob", 0.01, lo=0, hi=1),
+        share_plan=cr.boolean("share_plan", True))
     cr.done()
 
     tr = top.sub("tracker", {})

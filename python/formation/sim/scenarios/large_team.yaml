@@ -10,5 +10,5 @@ leader:
 formation: {shape: grid, n: 100, cols: 10, spacing_m: 1.2}
 initial:
   in_formation: {offset_m: 0.15}
-controller: 'dwa:heading_ref=leader:horizon_s=2'   # string-stable in deep chains: docs/simulator.md, "Chains"
+controller: 'refined:weight_heading=0.05:heading_own_rate=0.75'   # chains 14 deep: a stronger heading term (docs/controller.md, "Teams")
 output: {gif_max_frames: 80}
