@@ -560,6 +560,12 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     const bool has_cams = top.has("cameras");
     YAML::Node cams = top.raw("cameras");
     if (has_cams && !cams.IsSequence()) throw ConfigError("cameras", show(cams), "must be a list");
+    // Each camera gets a detector and a capture thread: a list of thousands (within the
+    // 1 MiB file) would exhaust memory before the first period.
+    constexpr std::size_t kMaxCameras = 16;
+    if (has_cams && cams.size() > kMaxCameras)
+      throw ConfigError("cameras", std::to_string(cams.size()) + " cameras",
+                        "at most " + std::to_string(kMaxCameras));
     if (has_cams) {
       for (std::size_t i = 0; i < cams.size(); ++i) {
         std::string p = "cameras[" + std::to_string(i) + "]";

@@ -352,4 +352,12 @@ TEST(Config, CycloneConfigMustBeCycloneXml) {
   EXPECT_EQ(error_key(kLeader + "communication: {cyclone_config: " + dir + "}\n"),
             "communication.cyclone_config");  // a directory
 }
+TEST(Config, AtMost16Cameras) {
+  std::string cams = "cameras:\n";
+  for (int i = 0; i < 17; ++i) cams += "  - {source: /dev/video0, camera_info: camera_front.yaml}\n";
+  EXPECT_EQ(error_key("robot: {id: 2, role: follower}\n"
+                      "follower: {leader_id: 1, slot: {l_m: 1, phi_deg: 180}, mark_spec: mark.json}\n" +
+                      cams),
+            "cameras");
+}
 // --- end H2 ---
