@@ -167,7 +167,7 @@ class FollowerGroup:
         # the estimate moves with the plan's velocity of the period just gone.
         with_plan = has_plan(self.leader_plan)
         plans = None
-        lead_last = self.leader_twist
+        lead_last = lead_now = self.leader_twist
         if with_plan.any():
             dt = self.controller.period
             lag = (t - self.leader_stamp) if t is not None else np.full(len(self), dt)
@@ -179,6 +179,10 @@ class FollowerGroup:
             j = np.floor(np.maximum(lag - dt, 0.0) / period + 1e-9).astype(int)
             last = plan_sequences(plans, 1, j)[:, 0]
             lead_last = np.where(with_plan[:, None], last, self.leader_twist)
+            # the velocity the leader drives now, by its plan (for controllers that use
+            # only a velocity, and as the plan-less fallback)
+            j_now = np.floor(lag / period + 1e-9).astype(int)
+            lead_now = np.where(with_plan[:, None], plan_sequences(plans, 1, j_now)[:, 0], self.leader_twist)
         self.tracker.predict(0.5 * (self.prev_own + own_twist), lead_last)
         z = geo.relative_pose_from_mark(reading[:, 0], reading[:, 1], reading[:, 2])
         z = np.where(has_reading[:, None], z, 0.0)
@@ -193,7 +197,7 @@ class FollowerGroup:
             if neighbours is not None:
                 nb = geo.relative_pose_from_mark(neighbours[k, :, 0], neighbours[k, :, 1], neighbours[k, :, 2])
             t0 = time.perf_counter()
-            tw, st = self.controller.step(self.tracker.est[k], self.leader_twist[k], own_twist[k],
+            tw, st = self.controller.step(self.tracker.est[k], lead_now[k], own_twist[k],
                                           self.slots[k], nb,
                                           leader_plans=None if plans is None else plans[k],
                                           leads=self.leads[k])
