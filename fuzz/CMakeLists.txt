@@ -31,6 +31,7 @@ endfunction()
 formation_fuzz_target(camera_info formation::core)
 formation_fuzz_target(mark_sidecar formation::core)
 formation_fuzz_target(detector_image formation::core)
+formation_fuzz_target(plan_wire formation::core)
 
 # The robot app's: its config, its motor links, its DDS input.
 if(FORMATION_BUILD_APPS)

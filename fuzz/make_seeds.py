@@ -105,6 +105,18 @@ def odrive_ascii():
     put("odrive_ascii", "garbage", bytes([0]) + b"invalid property\n\r\n" + b"9" * 120 + b"\n-1\n8\n \n0x8\n" + healthy)
 
 
+def plan_wire():
+    # Byte 0: lag [10 ms], byte 1 bit 0: the step leads others; then the wire form of
+    # formation/plan.hpp: version 1, steps, hold, 9 float32 LE (v, omega, accel, alpha,
+    # v_lo, v_hi, omega_lo, omega_hi, period).
+    def plan(lag, leads, steps, hold, *f):
+        return bytes([lag, leads, 1, steps, hold]) + struct.pack("<9f", *f)
+    put("plan_wire", "cruise", plan(10, 0, 10, 0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.6, -1.5, 1.5, 0.1))
+    put("plan_wire", "accelerate_turn", plan(20, 1, 10, 0, 0.1, 0.2, 0.5, 1.0, 0.0, 0.4, -0.5, 0.8, 0.1))
+    put("plan_wire", "brake_later", plan(0, 0, 255, 30, 0.5, -0.3, -0.5, 3.0, 0.0, 0.5, -0.3, 0.3, 0.05))
+    put("plan_wire", "bad_version", bytes([10, 0, 2, 10, 0]) + struct.pack("<9f", *([0.1] * 9)))
+
+
 def cdr_twist_stamped(sec, nsec, frame, lin, ang) -> bytes:
     s = frame.encode() + b"\0"
     body = struct.pack("<iiI", sec, nsec, len(s)) + s
@@ -142,7 +154,7 @@ def scenario_yaml():
 
 
 if __name__ == "__main__":
-    which = sys.argv[1:] or ["robot_config", "camera_info", "mark_sidecar", "detector_image", "slcan_stream",
+    which = sys.argv[1:] or ["robot_config", "camera_info", "mark_sidecar", "detector_image", "plan_wire", "slcan_stream",
                              "odrive_ascii", "dds_sample", "scenario_yaml"]
     for w in which:
         globals()[w]()

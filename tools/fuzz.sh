@@ -22,7 +22,7 @@ jobs=1
 merge=1
 max_corpus=40
 targets=()
-all_targets=(robot_config camera_info mark_sidecar detector_image slcan_stream odrive_ascii dds_sample scenario_yaml)
+all_targets=(robot_config camera_info mark_sidecar detector_image plan_wire slcan_stream odrive_ascii dds_sample scenario_yaml)
 while [ $# -gt 0 ]; do
   case "$1" in
     --time) seconds=$2; shift 2 ;;
