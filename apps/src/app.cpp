@@ -442,7 +442,8 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   j.num("v", 0.0);
   j.num("omega", 0.0);
   j.close_object();
-  j.integer("exit_code", exit_code);
+  // A stop signal other than SIGINT/SIGTERM ends the process by that signal after this.
+  j.integer("exit_code", end_reason == "signal" ? exit_status_after_stop(stop_signal()) : exit_code);
   j.end();
   log.write(j.text());
   log.close();

@@ -113,6 +113,10 @@ const char* signal_name(int sig) noexcept {
   return g_names[sig];
 }
 
+int exit_status_after_stop(int sig) noexcept {
+  return sig == 0 || sig == SIGINT || sig == SIGTERM ? 0 : 128 + sig;
+}
+
 int finish_after_stop(int sig) {
   if (sig == 0 || sig == SIGINT || sig == SIGTERM) return 0;
   if (sig == SIGTSTP) return 128 + SIGTSTP;

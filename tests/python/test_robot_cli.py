@@ -173,6 +173,7 @@ def test_any_terminating_signal_stops_the_motors_first(tmp_path, sig):
     assert rc == (128 + signal.SIGTSTP if sig == signal.SIGTSTP else -sig), robot.stderr
     _, events = read_log(tmp_path / "robot.jsonl")
     assert events[-1]["event"] == "stop" and events[-1]["detail"] == "signal"
+    assert events[-1]["exit_code"] == 128 + sig  # what the shell shows for either ending
     name = events[-1]["signal"]  # the C library's name: SIGPOLL for SIGIO, SIGRTMIN+5
     base, _, offset = name.partition("+")
     assert signal.Signals[base] + int(offset or 0) == sig, name

@@ -37,6 +37,10 @@ const char* signal_name(int sig) noexcept;
 //! sees the death it asked for (a core dump for SIGQUIT). Returns only an exit code.
 int finish_after_stop(int sig);
 
+//! The status a shell reports for finish_after_stop(sig): 0, or 128 + sig (as `$?` shows a
+//! death by signal sig). For the log's stop event.
+int exit_status_after_stop(int sig) noexcept;
+
 //! The bytes that command zero on the driver's open file descriptor `fd`, for the crash
 //! handler (at most kEmergencyBytes; longer is truncated). Called by the loop after a
 //! driver opens; `fd` < 0 or an empty message clears it.
