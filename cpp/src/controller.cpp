@@ -113,10 +113,10 @@ FormationController::FormationController(const ControllerConfig& config) : confi
   const int m = config_.horizon;
   const int pa_max = kernel::pad(std::max(config_.samples_v, config_.refine_samples));
   const int pw_max = kernel::pad(std::max(config_.samples_omega, config_.refine_samples));
-  leader_x_.assign(m, 0.0f);
-  leader_y_.assign(m, 0.0f);
-  leader_c_.assign(m, 0.0f);
-  leader_s_.assign(m, 0.0f);
+  frame_x_.assign(m, 0.0f);
+  frame_y_.assign(m, 0.0f);
+  frame_c_.assign(m, 0.0f);
+  frame_s_.assign(m, 0.0f);
   leader_v_.assign(m, 0.0f);
   leader_w_.assign(m, 0.0f);
   leader_th_.assign(m, 0.0f);
@@ -278,11 +278,10 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
   g.dx = plan_dx_.data();
   g.dy = plan_dy_.data();
   g.wt = plan_wt_.data();
-  g.lx = leader_x_.data(); g.ly = leader_y_.data();
-  g.lc = leader_c_.data(); g.ls = leader_s_.data();
+  g.fx = frame_x_.data(); g.fy = frame_y_.data();
+  g.fc = frame_c_.data(); g.fs = frame_s_.data();
   g.step_w = step_w_.data();
   g.l_d = static_cast<float>(l_d_);
-  g.ud_c = ud_c_; g.ud_s = ud_s_;
   g.w_l = static_cast<float>(wl_);
   g.w_phi = static_cast<float>(phi_scale2_);
   g.x = acc_x_.data(); g.y = acc_y_.data(); g.cost = acc_cost_.data();
@@ -335,8 +334,6 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
   slot_y_ = slot.l * std::sin(phi_d_);
   const double s = config_.phi_as_arc ? slot.l : 1.0;
   phi_scale2_ = config_.weight_phi * s * s;
-  ud_c_ = static_cast<float>(std::cos(phi_d_));
-  ud_s_ = static_cast<float>(std::sin(phi_d_));
   {
     const Limits& lim = config_.limits;
     for (int i = 1; i <= m; ++i) {
@@ -352,21 +349,45 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
 
   // The leader over the horizon: its shared plan, or its received velocity held constant
   // (paper step 2). Each period is an exact arc (eq. 4) in chord form along the period's
-  // mean heading.
+  // mean heading. With a constant velocity the heading advances by the same rotation
+  // every period, so one rotation is applied repeatedly (3 trig calls in all).
+  //
+  // What the kernel needs per period is the frame of the desired direction: the rotation
+  // R(-(theta_L + phi_d)) and the leader's position in it, so that the follower's centre
+  // in that frame is one rotation and one offset per plan (controller_kernel.hpp).
   {
     double x = leader.x, y = leader.y, th = leader.theta;
+    double c = std::cos(th), sn = std::sin(th);
+    const double half0 = 0.5 * leader_twist.omega * dt;
+    const double cr = std::cos(2.0 * half0), sr = std::sin(2.0 * half0);
+    const double ch = std::cos(half0), sh = std::sin(half0);
+    const double chord0 = leader_twist.v * dt * sinc(half0);
+    const double cd = std::cos(phi_d_), sd = std::sin(phi_d_);
     for (int i = 0; i < m; ++i) {
-      const Twist2 u = leader_plan ? leader_plan->at_time(leader_plan->lag + (i + 0.5) * dt)
-                                   : leader_twist;
-      const double half = 0.5 * u.omega * dt;
-      const double chord = u.v * dt * sinc(half);
-      x += chord * std::cos(th + half);
-      y += chord * std::sin(th + half);
-      th += 2.0 * half;
-      leader_x_[i] = static_cast<float>(x);
-      leader_y_[i] = static_cast<float>(y);
-      leader_c_[i] = static_cast<float>(std::cos(th));
-      leader_s_[i] = static_cast<float>(std::sin(th));
+      Twist2 u = leader_twist;
+      if (leader_plan) {
+        u = leader_plan->at_time(leader_plan->lag + (i + 0.5) * dt);
+        const double half = 0.5 * u.omega * dt;
+        const double chord = u.v * dt * sinc(half);
+        x += chord * std::cos(th + half);
+        y += chord * std::sin(th + half);
+        th += 2.0 * half;
+        c = std::cos(th);
+        sn = std::sin(th);
+      } else {
+        const double cm = c * ch - sn * sh, sm = sn * ch + c * sh;  // mean heading
+        x += chord0 * cm;
+        y += chord0 * sm;
+        const double c2 = c * cr - sn * sr, s2 = sn * cr + c * sr;
+        c = c2;
+        sn = s2;
+        th += 2.0 * half0;
+      }
+      const double fc = c * cd - sn * sd, fs = sn * cd + c * sd;  // theta_L + phi_d
+      frame_c_[i] = static_cast<float>(fc);
+      frame_s_[i] = static_cast<float>(fs);
+      frame_x_[i] = static_cast<float>(fc * x + fs * y);
+      frame_y_[i] = static_cast<float>(-fs * x + fc * y);
       leader_v_[i] = static_cast<float>(u.v);
       leader_w_[i] = static_cast<float>(u.omega);
       leader_th_[i] = static_cast<float>(wrap_pi(th));

@@ -51,12 +51,16 @@ struct ScoreArgs {
   const float* dx = nullptr;  // [step][pw]
   const float* dy = nullptr;
   const float* wt = nullptr;  // [step][pw] per-row term added to every lane
-  const float* lx = nullptr;  // [step] leader pose in F's frame at k+i
-  const float* ly = nullptr;
-  const float* lc = nullptr;  // cos, sin of the leader's heading at k+i
-  const float* ls = nullptr;
+  // Per step k+i, the frame of the desired direction: cos and sin of theta_L + phi_d
+  // (theta_L the leader's heading in F's frame) and the leader's position in that frame.
+  // The follower's centre p there is q' = R(-(theta_L + phi_d)) p - f: |q'| = l and
+  // atan2(-q'_y, q'_x) = wrap(phi_d - phi) = e_phi.
+  const float* fx = nullptr;
+  const float* fy = nullptr;
+  const float* fc = nullptr;
+  const float* fs = nullptr;
   const float* step_w = nullptr;  // [step] weight of the term in eq. (8)
-  float l_d = 0, ud_c = 1, ud_s = 0, w_l = 1, w_phi = 1;
+  float l_d = 0, w_l = 1, w_phi = 1;
   float* x = nullptr;     // scratch [n_w * pa]
   float* y = nullptr;
   float* cost = nullptr;  // out [n_w * pa]

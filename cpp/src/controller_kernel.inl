@@ -92,7 +92,7 @@ void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) no
   const int pa = g.pa, pw = g.pw, n_w = g.n_w, steps = g.steps;
   const int lanes = n_w * pa;
   for (int c = 0; c < lanes; ++c) { x[c] = 0.0f; y[c] = 0.0f; cost[c] = 0.0f; }
-  const float l_d = g.l_d, uc = g.ud_c, us = g.ud_s, w_l = g.w_l, w_phi = g.w_phi;
+  const float l_d = g.l_d, w_l = g.w_l, w_phi = g.w_phi;
   // Row-major over plans: a row (the plans sharing angular acceleration j) is rolled
   // through all steps before the next, so its setup is paid once, not once per step.
   for (int j = 0; j < n_w; ++j) {
@@ -103,7 +103,7 @@ void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) no
       const float* __restrict v = g.v + i * pa;
       // The unit-speed arc of this row's period k+i and the leader at k+i.
       const float dx = g.dx[i * pw + j], dy = g.dy[i * pw + j], ot = g.wt[i * pw + j];
-      const float lx = g.lx[i], ly = g.ly[i], lc = g.lc[i], ls = g.ls[i], wi = g.step_w[i];
+      const float fx = g.fx[i], fy = g.fy[i], fc = g.fc[i], fs = g.fs[i], wi = g.step_w[i];
       // pa is a multiple of kBlock: no scalar remainder. ivdep: the arrays never overlap
       // (GCC would otherwise version the loop on more alias checks than it allows).
 #pragma GCC ivdep
@@ -113,14 +113,14 @@ void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) no
         const float yf = yr[k] + v[k] * dy;
         xr[k] = xf;
         yr[k] = yf;
-        // F's centre in L's body frame at k+i.
-        const float rx = xf - lx, ry = yf - ly;
-        const float qx = lc * rx + ls * ry;
-        const float qy = lc * ry - ls * rx;
+        // F's centre in the frame of the desired direction at k+i (one rotation and an
+        // offset: the leader's frame turned by phi_d).
+        const float qx = fc * xf + fs * yf - fx;
+        const float qy = fc * yf - fs * xf - fy;
         const float l = std::sqrt(qx * qx + qy * qy);
         const float e_l = l_d - l;
         // e_phi = wrap(phi_d - phi): the signed angle from q to the desired direction.
-        const float e_phi = fast::atan2(qx * us - qy * uc, qx * uc + qy * us);
+        const float e_phi = fast::atan2(-qy, qx);
         cr[k] += wi * (w_l * e_l * e_l + w_phi * e_phi * e_phi + ot);
       }
     }

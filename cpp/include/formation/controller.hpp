@@ -153,7 +153,8 @@ class FormationController {
   ControllerConfig config_;
   Twist2 last_;
   // Buffers sized once in the constructor (struct-of-arrays, float).
-  std::vector<float> leader_x_, leader_y_, leader_c_, leader_s_;  // [step] leader at k+i
+  // [step] R(-(theta_L + phi_d)) at k+i (cos, sin) and the leader's position in that frame
+  std::vector<float> frame_x_, frame_y_, frame_c_, frame_s_;
   std::vector<float> step_w_;  // [step] weight of that step's term in eq. (8)
   std::vector<float> box_v_lo_, box_v_hi_, box_w_lo_, box_w_hi_;  // [step] velocity boxes
   std::vector<float> plan_v_;             // [step][pad(n_a)] speeds of eq. (10)
@@ -168,7 +169,6 @@ class FormationController {
   double slot_x_ = 0.0, slot_y_ = 0.0;  // the slot in the leader's frame [m]
   double w_heading_ = 0.0;  // weight of the heading term in the current solve
   double own_mix_ = 1.0;    // share of the own rate in its reference's turn rate
-  float ud_c_ = 1.0f, ud_s_ = 0.0f;
 };
 
 }  // namespace formation
