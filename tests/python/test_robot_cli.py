@@ -361,3 +361,20 @@ def test_a_crash_signal_still_writes_zero_to_the_odrive(tmp_path, sig):
     assert lines[-2:] == ["v 0 0.0000 0", "v 1 0.0000 0"], (lines[-6:], robot.stderr)
     assert rc == -sig, robot.stderr
     assert f"fatal {signal.Signals(sig).name}: zero command written to the driver" in robot.stderr
+
+
+@pytest.mark.parametrize("key", ["camera_info", "mark_spec"])
+def test_camera_info_and_mark_spec_must_be_regular_files(tmp_path, key):
+    fifo = tmp_path / "file.fifo"
+    os.mkfifo(fifo)
+    for path, why in [("/dev/zero", "not a regular file"), ("/dev/urandom", "not a regular file"),
+                      (fifo, "not a regular file"), (tmp_path, "is a directory")]:
+        cfg = _follower(tmp_path)
+        if key == "camera_info":
+            cfg["cameras"][0]["camera_info"] = str(path)
+            name = "cameras[0].camera_info"
+        else:
+            cfg["follower"]["mark_spec"] = str(path)
+            name = "follower.mark_spec"
+        f = write_config(tmp_path / "f.yaml", cfg)
+        assert why in _refused(f, name, timeout=10), path
