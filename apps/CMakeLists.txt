@@ -30,6 +30,7 @@ add_library(formation_robot_objs OBJECT
   src/can_bus.cpp
   src/safety.cpp
   src/dds_link.cpp
+  src/plan_link.cpp
   src/dds_type_lookup_guard.c
   src/vision.cpp
   src/app.cpp
@@ -80,8 +81,13 @@ if(FORMATION_BUILD_TESTS)
     tests/test_framing.cpp
     tests/test_drivers.cpp
     tests/test_safety.cpp
+    tests/test_plan_link.cpp
   )
   target_link_libraries(formation_robot_tests PRIVATE formation_robot_objs GTest::gtest_main)
+  # The generated message headers only (test_plan_link.cpp fills a Plan_): its C sources
+  # are compiled once, into formation_robot_objs.
+  target_include_directories(formation_robot_tests PRIVATE
+    $<TARGET_PROPERTY:formation_robot_msgs,INTERFACE_INCLUDE_DIRECTORIES>)
   target_compile_definitions(formation_robot_tests PRIVATE
     FORMATION_ROBOT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
   gtest_discover_tests(formation_robot_tests PROPERTIES LABELS robot DISCOVERY_TIMEOUT 30)

@@ -488,6 +488,12 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     cc.terminal_weight = k.number("terminal_weight", cc.terminal_weight, 0.0, kInf);
     cc.refine_levels = k.integer("refine_levels", cc.refine_levels, 0, 20);
     cc.refine_samples = k.integer("refine_samples", cc.refine_samples, 3, 51);
+    // --- H5 (plans): issue 23 ---
+    const std::string leads = k.choice("leads", "auto", {"auto", "true", "false"});
+    c.leads = leads == "true"    ? RobotConfig::Leads::Yes
+              : leads == "false" ? RobotConfig::Leads::No
+                                 : RobotConfig::Leads::Auto;
+    // --- end H5 ---
     if (cc.refine_samples % 2 == 0)
       throw ConfigError("controller.refine_samples", std::to_string(cc.refine_samples),
                         "must be odd");
@@ -734,6 +740,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
       ss.done();
     }
     // --- end H3 ---
+    cc.share_plan = s.boolean("share_plan", cc.share_plan);  // H5 (plans), issue 23
     s.done();
     if (cc.lifespan <= cc.republish_interval)
       throw ConfigError("communication.lifespan_s", Section::fmt(cc.lifespan),
@@ -831,7 +838,11 @@ std::string to_yaml(const RobotConfig& c) {
     << Key << "weight_l" << Value << k.weight_l << Key << "weight_phi" << Value << k.weight_phi
     << Key << "phi_as_arc" << Value << k.phi_as_arc << Key << "terminal_weight" << Value
     << k.terminal_weight << Key << "refine_levels" << Value << k.refine_levels << Key
-    << "refine_samples" << Value << k.refine_samples << EndMap;
+    << "refine_samples" << Value << k.refine_samples << Key << "leads" << Value
+    << (c.leads == RobotConfig::Leads::Yes  ? "true"
+        : c.leads == RobotConfig::Leads::No ? "false"
+                                            : "auto")
+    << EndMap;
   if (c.role == Role::Follower) {
     e << Key << "follower" << Value << BeginMap << Key << "leader_id" << Value << c.leader_id
       << Key << "leader_namespace" << Value << c.leader_ns << Key << "slot" << Value << BeginMap
@@ -894,7 +905,7 @@ std::string to_yaml(const RobotConfig& c) {
     << "private_key" << Value << m.security.private_key << Key << "permissions_ca" << Value
     << m.security.permissions_ca << Key << "governance" << Value << m.security.governance << Key
     << "permissions" << Value << m.security.permissions << Key << "plugin_dir" << Value
-    << m.security.plugin_dir << EndMap << EndMap;
+    << m.security.plugin_dir << EndMap << Key << "share_plan" << Value << m.share_plan << EndMap;
   e << Key << "log" << Value << BeginMap << Key << "path" << Value << c.log.path << Key
     << "flush_interval_s" << Value << c.log.flush_interval << EndMap;
   e << EndMap;

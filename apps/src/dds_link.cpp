@@ -1,5 +1,6 @@
 #include "robot/dds_link.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -10,6 +11,8 @@
 #include <dds/dds.h>
 
 #include "RosMsgs.h"
+#include "robot/plan_link.hpp"
+#include "robot/plan_msg.hpp"
 #include "robot/safety.hpp"
 
 extern "C" uint64_t formation_dds_type_replies_dropped(void);  // dds_type_lookup_guard.c
@@ -61,6 +64,13 @@ class Outbox {
     check(writer_, ("create writer on " + name).c_str());
   }
   bool write(const void* sample) { return writer_ > 0 && dds_write(writer_, sample) >= 0; }
+  bool is_open() const { return writer_ > 0; }
+  //! Readers matched now (followers, ROS 2 tools).
+  uint32_t matched() const {
+    dds_publication_matched_status_t st{};
+    if (writer_ <= 0 || dds_get_publication_matched_status(writer_, &st) < 0) return 0;
+    return st.current_count;
+  }
 
  private:
   dds_entity_t topic_ = 0, writer_ = 0;
@@ -239,7 +249,48 @@ void set_security(dds_qos_t* q, const CommConfig::Security& s) {
   dds_qset_prop(q, "dds.sec.access.permissions", file(s.permissions).c_str());
 }
 
+builtin_interfaces_msg_dds__Time_ realtime_stamp() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  builtin_interfaces_msg_dds__Time_ t{};
+  t.sec = static_cast<int32_t>(ts.tv_sec);
+  t.nanosec = static_cast<uint32_t>(ts.tv_nsec);
+  return t;
+}
+
+uint16_t to_u16(int n) { return static_cast<uint16_t>(std::max(0, std::min(n, 65535))); }
+
 }  // namespace
+
+void plan_to_msg(const formation::Plan& p, formation_msgs_msg_dds__Plan_& m) noexcept {
+  m.v = p.twist.v;
+  m.omega = p.twist.omega;
+  m.accel = p.accel;
+  m.alpha = p.alpha;
+  m.v_lo = p.v_lo;
+  m.v_hi = p.v_hi;
+  m.omega_lo = p.omega_lo;
+  m.omega_hi = p.omega_hi;
+  m.period = p.period;
+  m.steps = to_u16(p.steps);
+  m.hold = to_u16(p.hold);
+}
+
+formation::Plan plan_from_msg(const formation_msgs_msg_dds__Plan_& m) noexcept {
+  formation::Plan p;
+  p.twist = formation::Twist2{m.v, m.omega};
+  p.accel = m.accel;
+  p.alpha = m.alpha;
+  p.v_lo = m.v_lo;
+  p.v_hi = m.v_hi;
+  p.omega_lo = m.omega_lo;
+  p.omega_hi = m.omega_hi;
+  p.period = m.period;
+  p.steps = m.steps;
+  p.hold = m.hold;
+  p.lag = 0.0;
+  return p;
+}
 
 // A new per-robot topic next to the velocity (a leader's plan, say) is: its type in
 // apps/idl/RosMsgs.idl with a std_msgs Header; an Outbox here, opened in the constructor
@@ -250,8 +301,8 @@ void set_security(dds_qos_t* q, const CommConfig::Security& s) {
 // publish rt/<ns>/formation/*.
 struct DdsLink::Impl {
   dds_entity_t participant = 0;
-  Outbox velocity;
-  Inbox leader_velocity, cmd_vel;
+  Outbox velocity, plan;  // plan: communication.share_plan (H5, issue 23)
+  Inbox leader_velocity, leader_plan, cmd_vel;
   std::string frame_id;
 };
 
@@ -272,6 +323,11 @@ DdsLink::DdsLink(const CommConfig& cfg, const std::string& ns)
   impl_->frame_id = ns_ + "/base_link";
   impl_->velocity.open(impl_->participant, &geometry_msgs_msg_dds__TwistStamped__desc,
                        velocity_topic_, cfg_, ns_);
+  if (cfg_.share_plan) {
+    plan_topic_ = "rt/" + ns_ + "/formation/plan";
+    impl_->plan.open(impl_->participant, &formation_msgs_msg_dds__Plan__desc, plan_topic_, cfg_,
+                     ns_);
+  }
 }
 
 DdsLink::~DdsLink() {
@@ -282,6 +338,12 @@ void DdsLink::subscribe_leader_velocity(const std::string& leader_ns) {
   impl_->leader_velocity.open(impl_->participant, &geometry_msgs_msg_dds__TwistStamped__desc,
                               "rt/" + leader_ns + "/formation/velocity", Inbox::Kind::State,
                               claim_of(leader_ns));
+}
+
+void DdsLink::subscribe_leader_plan(const std::string& leader_ns) {
+  impl_->leader_plan.open(impl_->participant, &formation_msgs_msg_dds__Plan__desc,
+                          "rt/" + leader_ns + "/formation/plan", Inbox::Kind::State,
+                          claim_of(leader_ns));
 }
 
 void DdsLink::subscribe_cmd_vel(const std::string& ns) {
@@ -331,12 +393,65 @@ bool DdsLink::take_leader_velocity(formation::Twist2& out) {
     const double others[4] = {tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y};
     if (!accept(tw.linear.x, tw.angular.z, others, 4)) return;
     newest = stamp_seconds(st.sec, st.nanosec);
+    leader_velocity_stamp_ = newest;
     out.v = tw.linear.x;
     out.omega = tw.angular.z;
     got = true;
     ++counters_.received;
   });
   return got;
+}
+
+bool DdsLink::publish_plan(const formation::Plan& p, double now) {
+  if (!impl_->plan.is_open()) return false;
+  const bool changed = plan_departs(p, plan_published_once_ ? &last_plan_ : nullptr,
+                                    now - last_plan_time_, cfg_.threshold_v,
+                                    cfg_.threshold_omega);
+  const bool due = now - last_plan_time_ >= cfg_.republish_interval;
+  if (!changed && !due) return false;
+  formation_msgs_msg_dds__Plan_ m{};
+  m.header.stamp = realtime_stamp();
+  m.header.frame_id = const_cast<char*>(impl_->frame_id.c_str());
+  plan_to_msg(p, m);
+  if (!impl_->plan.write(&m)) return false;
+  last_plan_ = p;
+  last_plan_time_ = now;
+  plan_published_once_ = true;
+  ++counters_.plans_published;
+  return true;
+}
+
+bool DdsLink::take_leader_plan(formation::Plan& out, double& stamp) {
+  bool got = false;
+  const double now = realtime_now();
+  impl_->leader_plan.take(counters_, [&](const void* s, double& newest) {
+    const auto* m = static_cast<const formation_msgs_msg_dds__Plan_*>(s);
+    const auto& st = m->header.stamp;
+    if (!stamp_fresh(st, now, cfg_, newest, counters_)) return;
+    const formation::Plan p = plan_from_msg(*m);
+    const PlanCheck c = check_plan(p, cfg_);
+    if (c != PlanCheck::Ok) {
+      ++counters_.plans_rejected;
+      last_plan_reject_ = to_string(c);
+      return;
+    }
+    newest = stamp_seconds(st.sec, st.nanosec);
+    out = p;
+    stamp = newest;
+    got = true;
+    ++counters_.plans_received;
+  });
+  return got;
+}
+
+bool DdsLink::leader_plan_alive() {
+  if (!impl_->leader_plan.is_open()) return true;
+  uint64_t lost = 0;  // the leader's loss is counted once, on its velocity topic
+  return impl_->leader_plan.alive(lost);
+}
+
+bool DdsLink::has_readers() const {
+  return impl_->velocity.matched() + impl_->plan.matched() > 0;
 }
 
 bool DdsLink::take_cmd_vel(formation::Twist2& out) {

@@ -126,6 +126,11 @@ struct CommConfig {
     std::string plugin_dir;            //!< where libdds_security_{auth,ac,crypto}.so are
   } security;
   // --- end H3 ---
+  // --- H5 (plans): issue 23 ---
+  //! Share the controller's plan on rt/<ns>/formation/plan and use the leader's
+  //! (communication.share_plan); false: velocity only, as before.
+  bool share_plan = true;
+  // --- end H5 ---
 };
 
 struct LogConfig {
@@ -157,6 +162,12 @@ struct RobotConfig {
   bool script_loop = true;
 
   formation::ControllerConfig controller;  //!< controller.limits are the robot's limits
+  // --- H5 (plans): issue 23 ---
+  //! controller.leads: whether this robot has followers of its own (the heading term of
+  //! FormationController::step). Auto: while a reader is matched on its velocity or plan
+  //! writer over DDS.
+  enum class Leads { Auto, Yes, No } leads = Leads::Auto;
+  // --- end H5 ---
   DriveConfig drive;
   SafetyConfig safety;
   CommConfig comm;
