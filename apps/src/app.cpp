@@ -20,6 +20,7 @@
 #include "robot/driver.hpp"
 #include "robot/driver_supervisor.hpp"
 #include "robot/json_line.hpp"
+#include "robot/plan_link.hpp"
 #include "robot/safety.hpp"
 #include "robot/signals.hpp"
 #include "robot/vision.hpp"
@@ -90,6 +91,27 @@ class LogFile {
   bool own_ = false;
 };
 
+//! A plan's fields in the JSON line (H5, issue 23).
+void plan_json(JsonLine& j, const formation::Plan& p) {
+  j.num("v", p.twist.v);
+  j.num("omega", p.twist.omega);
+  j.num("accel", p.accel);
+  j.num("alpha", p.alpha);
+  j.num("v_lo", p.v_lo);
+  j.num("v_hi", p.v_hi);
+  j.num("omega_lo", p.omega_lo);
+  j.num("omega_hi", p.omega_hi);
+  j.num("period", p.period);
+  j.integer("steps", p.steps);
+  j.integer("hold", p.hold);
+}
+
+double realtime_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 }  // namespace
 
 void check_resources(const RobotConfig& cfg) {
@@ -133,6 +155,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     try {
       dds = std::make_unique<DdsLink>(cfg.comm, cfg.ns);
       if (follower) dds->subscribe_leader_velocity(cfg.leader_ns);
+      if (follower && cfg.comm.share_plan) dds->subscribe_leader_plan(cfg.leader_ns);
       if (!follower && cfg.leader_source == LeaderSource::CmdVel) dds->subscribe_cmd_vel(cfg.ns);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "formation-robot: %s\n", e.what());
@@ -169,6 +192,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   obs.reserve(16);
   std::vector<char> got(cams.size(), 0);
   Twist2 last_cmd, leader_twist;
+  LeaderPlan leader_plan(cfg.comm.threshold_v, cfg.comm.threshold_omega);  // H5, issue 23
   Pose2 leader_rel;
   bool have_rel = false, have_leader_twist = false;
   uint64_t k = 0, overruns = 0, sanitized = 0, ctrl_invalid = 0, azimuth_ambiguous = 0;
@@ -226,11 +250,20 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     SafetyInputs in;
     in.leader_seen = seen;
     Twist2 incoming;
+    const formation::Plan* plan_in = nullptr;  // the leader's plan, when usable
     if (dds) {
       if (follower && dds->take_leader_velocity(incoming)) {
         leader_twist = incoming;
         have_leader_twist = true;
         in.velocity_received = true;
+        leader_plan.velocity(incoming, dds->leader_velocity_stamp());
+      }
+      if (follower && cfg.comm.share_plan) {
+        formation::Plan p;
+        double stamp = 0.0;
+        if (dds->take_leader_plan(p, stamp)) leader_plan.received(p, stamp, t);
+        if (!dds->leader_plan_alive()) leader_plan.lost();
+        plan_in = leader_plan.usable(t, realtime_now(), cfg.safety.velocity_stale);
       }
       if (!follower && cfg.leader_source == LeaderSource::CmdVel && dds->take_cmd_vel(incoming)) {
         leader_twist = incoming;  // for a leader: the teleop's command
@@ -250,6 +283,14 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     Twist2 desired;
     formation::StepResult r;
     bool stepped = false;
+    // Between sightings the leader moves as its plan says for the period just gone (the
+    // simulator's FollowerGroup.step), else at its last velocity.
+    Twist2 lead_last = have_leader_twist ? leader_twist : Twist2{};
+    if (plan_in)
+      lead_last = plan_in->at(static_cast<int>(
+          std::floor(std::max(plan_in->lag - period, 0.0) / plan_in->period + 1e-9)));
+    const bool leads = cfg.leads == RobotConfig::Leads::Yes ||
+                       (cfg.leads == RobotConfig::Leads::Auto && dds && dds->has_readers());
     if (follower) {
       if (seen) {
         const Pose2 m = leader_in_robot(*best, cfg.cameras[best->camera].mount);
@@ -262,32 +303,22 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
           // last estimate; with none yet, wait for a sound read.
           ++azimuth_ambiguous;
           if (have_rel) {
-            const Pose2 c = coast(leader_rel, have_leader_twist ? leader_twist : Twist2{}, last_cmd, period);
+            const Pose2 c = coast(leader_rel, lead_last, last_cmd, period);
             leader_rel = Pose2{m.x, m.y, c.theta};
           }
         }
       } else if (have_rel) {
-        leader_rel = coast(leader_rel, have_leader_twist ? leader_twist : Twist2{}, last_cmd, period);
+        leader_rel = coast(leader_rel, lead_last, last_cmd, period);
       }
       if (!is_stopping(mode) && have_rel) {
         const Twist2 lt = have_leader_twist ? leader_twist : Twist2{};
-        r = ctrl.step(leader_rel, lt, last_cmd, cfg.slot);
+        r = ctrl.step(leader_rel, lt, last_cmd, cfg.slot, plan_in, leads);
         stepped = true;
         if (r.status != formation::Status::Ok) ++ctrl_invalid;
         desired = r.twist;
       }
     } else if (cfg.leader_source == LeaderSource::Script) {
-      double total = 0.0;
-      for (const auto& s : cfg.script) total += s.duration;
-      double ts = cfg.script_loop ? std::fmod(t, total) : t;
-      desired = Twist2{};
-      for (const auto& s : cfg.script) {
-        if (ts < s.duration) {
-          desired = Twist2{s.v, s.omega};
-          break;
-        }
-        ts -= s.duration;
-      }
+      desired = script_twist(cfg.script, cfg.script_loop, t);
     } else {
       desired = leader_twist;
     }
@@ -308,8 +339,27 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     }
     const double t5 = mono_now();
 
-    // 6. Share the velocity actually commanded.
-    bool published = false;
+    // 6. Share the plan (first: it should not arrive after the velocity it comes with)
+    // and the velocity actually commanded. A follower shares its controller's plan only
+    // while it does what the plan says; a leader its script's next commands, or its
+    // cmd_vel command held.
+    bool published = false, plan_sent = false, have_plan_out = false;
+    formation::Plan plan_out;
+    if (dds && cfg.comm.share_plan) {
+      if (follower) {
+        have_plan_out = stepped && r.status == formation::Status::Ok && drv.running() &&
+                        std::fabs(cmd.v - r.plan.twist.v) <= cfg.comm.threshold_v &&
+                        std::fabs(cmd.omega - r.plan.twist.omega) <= cfg.comm.threshold_omega;
+        if (have_plan_out) plan_out = r.plan;
+      } else if (drv.running()) {
+        have_plan_out = true;
+        plan_out = cfg.leader_source == LeaderSource::Script
+                       ? script_plan(cfg.script, cfg.script_loop, t, cmd, cfg.controller.limits,
+                                     period)
+                       : held_plan(cmd, period);
+      }
+      if (have_plan_out) plan_sent = dds->publish_plan(plan_out, t);
+    }
     if (dds) published = dds->publish(cmd, t);
     const double t6 = mono_now();
 
@@ -356,6 +406,17 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       j.num("omega", have_leader_twist ? leader_twist.omega : NAN);
       j.boolean("alive", in.leader_alive);
       j.close_object();
+      if (dds && cfg.comm.share_plan) {
+        j.open_object("plan_in");
+        j.boolean("used", plan_in != nullptr);
+        j.str("state", to_string(leader_plan.state()));
+        if (plan_in) {
+          j.num("lag", plan_in->lag);
+          plan_json(j, *plan_in);
+        }
+        j.close_object();
+      }
+      j.boolean("leads", leads);
       if (stepped) {
         j.open_object("control");
         j.str("status", formation::to_string(r.status));
@@ -375,6 +436,12 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     j.num("v", cmd.v);
     j.num("omega", cmd.omega);
     j.close_object();
+    if (have_plan_out) {
+      j.open_object("plan_out");
+      j.boolean("sent", plan_sent);
+      plan_json(j, plan_out);
+      j.close_object();
+    }
     j.open_object("wheels");
     j.num("left", w.left);
     j.num("right", w.right);
@@ -397,6 +464,11 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       j.integer("n_type_replies_dropped", static_cast<long long>(c.type_replies_dropped));
       j.integer("n_stamp_rejected", static_cast<long long>(c.stamp_rejected));
       j.integer("n_foreign", static_cast<long long>(c.foreign));
+      j.integer("n_plans_published", static_cast<long long>(c.plans_published));
+      j.integer("n_plans_received", static_cast<long long>(c.plans_received));
+      j.integer("n_plans_rejected", static_cast<long long>(c.plans_rejected));
+      j.integer("n_plans_superseded", static_cast<long long>(leader_plan.superseded()));
+      if (c.plans_rejected) j.str("plan_reject", dds->last_plan_reject());
       j.close_object();
     }
     j.integer("overruns", static_cast<long long>(overruns));
