@@ -64,6 +64,9 @@ def main(argv):
 
     with atheris.instrument_imports():
         _modules()
+    # libFuzzer's -merge runs argv[0] again as a command: tools/fuzz.sh names an executable
+    # wrapper that starts this script with the right interpreter.
+    argv = [os.environ.get("FUZZ_SCENARIO_EXE", argv[0]), *argv[1:]]
     atheris.Setup(argv, one_input)
     atheris.Fuzz()
 

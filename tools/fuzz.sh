@@ -84,7 +84,12 @@ for t in "${targets[@]}"; do
   crashes="$root/fuzz/crashes/$t"
   mkdir -p "$corpus" "$crashes" "$work/$t"
   if [ "$t" = scenario_yaml ]; then
-    cmd=("$py" "$root/fuzz/scenario_yaml.py")
+    # An executable for libFuzzer's -merge, which runs argv[0] again as a command.
+    wrapper="$work/scenario_yaml.sh"
+    printf '#!/bin/sh\nexec "%s" "%s" "$@"\n' "$py" "$root/fuzz/scenario_yaml.py" >"$wrapper"
+    chmod +x "$wrapper"
+    export FUZZ_SCENARIO_EXE="$wrapper"
+    cmd=("$wrapper")
     export PYTHONPATH="$root/python${PYTHONPATH:+:$PYTHONPATH}"
   else
     cmd=("$build/fuzz/fuzz_$t")
