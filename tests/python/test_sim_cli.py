@@ -167,7 +167,7 @@ def test_a_run_too_long_is_refused_and_a_long_one_announced(tmp_path):
     (tmp_path / "s.yaml").write_text(SMALL.format(duration=1e5) + "sensor: {model: vision}\n")
     line = _one_line_error(run("simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")))
     assert ("duration_s: 100000 s simulated (1e+06 periods) with 2 robots, rendered cameras would take "
-            "about 36.4 h here (the limit is 24.0 h)") in line
+            "about 36.6 h here (the limit is 24.0 h)") in line
     # Records beyond the memory available: refused before numpy is asked for them.
     (tmp_path / "big.yaml").write_text(SMALL.format(duration=1e9))
     line = _one_line_error(run("simulate", str(tmp_path / "big.yaml"), "--out", str(tmp_path / "o")))
@@ -181,7 +181,7 @@ def test_a_run_too_long_is_refused_and_a_long_one_announced(tmp_path):
     note = io.StringIO()
     assert 3600 < limits.check_time(sc, [None], out=note) < 24 * 3600
     assert note.getvalue() == ("formation: note: 1e+06 s simulated (1e+07 periods) with 2 robots: "
-                               "expect about 3.0 h\n")
+                               "expect about 4.4 h\n")
 
 
 def test_hostile_scenarios_are_one_line_errors(tmp_path):

@@ -33,12 +33,14 @@ MAX_RUN_S = 24 * 3600.0
 #: [s] runs expected to take longer than this say so first.
 NOTE_AFTER_S = 60.0
 
-#: [s] wall time per control period of the whole team (Python overhead, comms, physics,
-#: metrics and CSV) and per follower and period for each controller family. Measured with
-#: `formation simulate` on the 2-core development VM (AMD EPYC, AVX2): 6000 periods of
-#: one follower in 4 s; grids of 20-250 followers 65-70 us (dwa 160 us) per follower.
-STEP_S = 1e-3
-FOLLOWER_STEP_S = {"paper": 7e-5, "refined": 7e-5, "desai": 6e-5, "dwa": 1.6e-4}
+#: [s] wall time per control period of the whole team (Python overhead, comms, metrics
+#: and CSV), per follower and period for each controller family, and per robot and
+#: physics substep. Measured with `formation simulate` on the shared 2-core development VM
+#: (AMD EPYC, AVX2): 6000 periods of one follower in 4-9 s; grids of 20-250 followers
+#: 65-90 us (dwa 160 us) per follower; substeps 1000 instead of 10 add 0.23 ms per robot.
+STEP_S = 1.5e-3
+FOLLOWER_STEP_S = {"paper": 8e-5, "refined": 8e-5, "desai": 7e-5, "dwa": 1.7e-4}
+SUBSTEP_S = 2.5e-7
 #: [s] per follower, camera and period with ``sensor: {model: vision}`` (render + detect;
 #: the vision scenario's three cameras take about 0.4 s a period).
 VISION_CAMERA_STEP_S = 0.13
@@ -96,7 +98,7 @@ def estimate_seconds(sc, controller: str | None = None) -> float:
     per_follower = FOLLOWER_STEP_S.get(name, max(FOLLOWER_STEP_S.values()))
     if sc.vision is not None:
         per_follower += VISION_CAMERA_STEP_S * len(sc.vision.cameras)
-    return steps * (STEP_S + nf * per_follower)
+    return steps * (STEP_S + nf * per_follower + len(sc.robot_ids) * sc.substeps * SUBSTEP_S)
 
 
 def check_time(sc, controllers: list[str | None], out=sys.stderr) -> float:
