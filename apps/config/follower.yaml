@@ -27,6 +27,7 @@ controller:
   samples_v: 21
   samples_omega: 21
   method: refined          # refined | paper
+  leads: auto              # auto (someone reads this robot's topics) | true | false: the heading term
 
 cameras:
   - name: front
@@ -70,6 +71,7 @@ communication:
   lifespan_s: 2.0
   liveliness_lease_s: 1.0
   max_stamp_skew_s: 0.5    # [s] the leader's header.stamp vs this clock (keep clocks in sync)
+  share_plan: true         # send own plan on /robot2/formation/plan, use the leader's (false: velocity only)
   # DDS Security (docs/deployment.md, section 8): files from `formation security init`.
   # security:
   #   enabled: true

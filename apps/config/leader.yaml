@@ -32,6 +32,7 @@ safety:
 
 communication:
   domain: 0
+  share_plan: true         # announce the script's next commands on /robot1/formation/plan
 
 log:
   path: /var/log/formation/robot1.jsonl
