@@ -42,3 +42,12 @@ def test_demo_bad_argument_is_one_clear_line():
     r = _run(["-m", "formation", "demo", "--horizon", "0"])
     assert r.returncode == 2
     assert "--horizon" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_column_example_plans_hold_the_column():
+    r = _run([str(ROOT / "examples" / "08_column_with_plans.py"), "--robots", "5", "--seconds", "30"])
+    assert r.returncode == 0, r.stderr
+    rows = {l[:24].strip(): [float(x) for x in l[24:].split()] for l in r.stdout.splitlines()[1:]}
+    before, after = rows["velocity only"], rows["plans + heading term"]
+    assert len(before) == len(after) == 5
+    assert max(after[1:]) < 20.0 and all(a < b for a, b in zip(after, before))
