@@ -1,7 +1,6 @@
 """Camera.from_yaml and MarkSpec.from_json on hostile files (issue 22, items 7 and 8): each
 is a one-line ValueError naming the file, never a crash, a hang or gigabytes of memory."""
 import os
-import threading
 
 import pytest
 
@@ -40,16 +39,35 @@ def test_good_files_still_load(tmp_path):
     assert _load_mark(tmp_path / "mark.json").radius_m == pytest.approx(0.1)
 
 
+def _error_in_child(loader, path):
+    """The loader's ValueError text, run in a child process: before the fix deep nesting
+    crashed the interpreter (a stack overflow in OpenCV's parser), which must fail this
+    test, not kill the test run."""
+    import subprocess
+    import sys
+    code = ("import sys, formation_cpp as fc\n"
+            f"try:\n    fc.{loader}(sys.argv[1])\nexcept ValueError as e:\n    print(e)\n")
+    def limit_memory():  # reading /dev/zero used to grow without end: 4 GiB, then it fails
+        import resource
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+
+    try:
+        r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
+                           timeout=30, preexec_fn=limit_memory)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"{loader}({path}) hangs")
+    assert r.returncode == 0, f"{loader}({path}) died with {r.returncode}: {r.stderr[-500:]}"
+    return r.stdout.strip()
+
+
 @pytest.mark.parametrize("depth", [65, 50_000])
 def test_deep_brackets_are_an_error_not_a_stack_overflow(tmp_path, depth):
     cam = tmp_path / "deep.yaml"
     cam.write_text(CAMERA_INFO + "extra: " + "[" * depth + "]" * depth + "\n")
-    with pytest.raises(ValueError, match=r"deep.yaml: nested more than 64 levels"):
-        _load_camera(cam)
+    assert "deep.yaml: nested more than 64 levels" in _error_in_child("Camera.from_yaml", cam)
     mark = tmp_path / "deep.json"
     mark.write_text(MARK[:-1] + ', "extra": ' + "[" * depth + "]" * depth + "}")
-    with pytest.raises(ValueError, match=r"deep.json: nested more than 64 levels"):
-        _load_mark(mark)
+    assert "deep.json: nested more than 64 levels" in _error_in_child("MarkSpec.from_json", mark)
 
 
 def test_brackets_hidden_behind_quotes_are_still_counted(tmp_path):
@@ -57,15 +75,13 @@ def test_brackets_hidden_behind_quotes_are_still_counted(tmp_path):
     # would count as a close: the bracket total still bounds the nesting.
     cam = tmp_path / "quoted.yaml"
     cam.write_text(CAMERA_INFO + "extra: " + '[ "]", ' * 5000 + "1" + "]" * 5000 + "\n")
-    with pytest.raises(ValueError, match=r"quoted.yaml: more than 1024 '\[' and '\{'"):
-        _load_camera(cam)
+    assert "quoted.yaml: more than 1024 '[' and '{'" in _error_in_child("Camera.from_yaml", cam)
 
 
 def test_deep_block_nesting_is_an_error(tmp_path):
     cam = tmp_path / "block.yaml"
     cam.write_text(CAMERA_INFO + "extra:\n" + "- " * 50_000 + "1\n")
-    with pytest.raises(ValueError, match=r"block.yaml: nested more than 64 levels deep \(line 14"):
-        _load_camera(cam)
+    assert "block.yaml: nested more than 64 levels deep (line 14" in _error_in_child("Camera.from_yaml", cam)
 
 
 def test_a_key_given_twice_is_refused(tmp_path):
@@ -84,25 +100,13 @@ def test_a_key_given_twice_is_refused(tmp_path):
         _load_mark(mark)
 
 
-@pytest.mark.parametrize("loader", [_load_camera, _load_mark], ids=["camera_info", "mark_spec"])
+@pytest.mark.parametrize("loader", ["Camera.from_yaml", "MarkSpec.from_json"])
 def test_devices_fifos_and_directories_are_refused_at_once(tmp_path, loader):
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
     for path, kind in [("/dev/zero", "a character device"), ("/dev/urandom", "a character device"),
                        (fifo, "a FIFO"), (tmp_path, "a directory")]:
-        result = {}
-
-        def call():
-            try:
-                loader(path)
-            except ValueError as exc:
-                result["error"] = str(exc)
-
-        t = threading.Thread(target=call, daemon=True)
-        t.start()
-        t.join(timeout=10)
-        assert not t.is_alive(), f"{path}: the loader hangs"
-        assert result["error"] == f"{path}: is {kind}, not a regular file"
+        assert _error_in_child(loader, path) == f"{path}: is {kind}, not a regular file"
 
 
 @pytest.mark.parametrize("loader", [_load_camera, _load_mark], ids=["camera_info", "mark_spec"])
