@@ -199,11 +199,17 @@ def _follower(tmp_path, **over):
     return cfg
 
 
+def _limit_memory():
+    # A binary from before these checks read /dev/zero without end: 4 GiB, then it fails.
+    import resource
+    resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+
+
 def _refused(path, key, *args, timeout=20):
     """--check and a dry run both exit 2 naming `key`; returns --check's stderr."""
     for extra in (["--check"], ["--dry-run", "--duration", "1"]):
         r = subprocess.run([str(robot_binary()), "--config", str(path), *extra, *args],
-                           capture_output=True, text=True, timeout=timeout)
+                           capture_output=True, text=True, timeout=timeout, preexec_fn=_limit_memory)
         assert r.returncode == 2, (extra, r.returncode, r.stderr[-2000:])
         assert key in r.stderr, (extra, r.stderr[-2000:])
         assert len(r.stderr.splitlines()) == 1, r.stderr[-2000:]  # one line, no dump
@@ -329,7 +335,7 @@ def test_config_path_must_be_a_small_regular_file(tmp_path, what):
     else:
         path = what
     r = subprocess.run([str(robot_binary()), "--config", str(path), "--check"],
-                       capture_output=True, text=True, timeout=10)
+                       capture_output=True, text=True, timeout=10, preexec_fn=_limit_memory)
     assert r.returncode == 2 and "--config" in r.stderr, r.stderr
     assert ("larger than 1048576 bytes" if what == "2 MiB" else "not a regular file") in r.stderr
 
