@@ -10,10 +10,10 @@
 #include <unistd.h>
 
 #include <cstring>
-#include <deque>
 #include <string>
 #include <vector>
 
+#include "fake_can.hpp"
 #include "robot/can_bus.hpp"
 #include "robot/config.hpp"
 #include "robot/driver.hpp"
@@ -22,6 +22,7 @@
 #include "robot/serial_port.hpp"
 
 using namespace robot;
+using namespace fake_can;
 
 namespace {
 
@@ -176,16 +177,9 @@ TEST(SlcanRecords, FloodIsParsedInPlaceAndGarbageDropped) {
 namespace {
 
 //! A bus that never runs dry: every receive() returns another frame of some other node.
-struct FloodBus : CanBus {
+struct FloodBus : FakeCanBus {
   uint64_t received = 0;
   uint64_t limit = 50'000'000;  // the old unbounded loop ends here instead of never
-  std::vector<CanFrame> sent;
-  bool open() override { return true; }
-  void close() noexcept override {}
-  bool send(const CanFrame& f) override {
-    sent.push_back(f);
-    return true;
-  }
   bool receive(CanFrame& f) override {
     if (received >= limit) return false;
     ++received;
@@ -194,9 +188,6 @@ struct FloodBus : CanBus {
     f.len = 8;
     return true;
   }
-  bool healthy() const noexcept override { return true; }
-  const std::string& error() const noexcept override { return err; }
-  std::string err;
 };
 
 }  // namespace
@@ -204,10 +195,9 @@ struct FloodBus : CanBus {
 TEST(OdriveCan, PollIsBoundedUnderAFloodAndAFloodIsAFault) {
   DriveConfig cfg;
   cfg.heartbeat_timeout = 0.5;
-  auto owned = std::make_unique<FloodBus>();
-  FloodBus* bus = owned.get();
+  FloodBus* bus = nullptr;
   double now = 0.0;
-  OdriveCanDriver drv(cfg, std::move(owned), [&] { return now; });
+  OdriveCanDriver drv = driver_on(bus, cfg, now);
   ASSERT_TRUE(drv.open().ok);
   DriverStatus st = drv.poll();
   EXPECT_EQ(bus->received, static_cast<uint64_t>(OdriveCanDriver::kMaxFramesPerPoll));
@@ -363,63 +353,20 @@ TEST(Cansimple, EndpointWritesAndReadBack) {
   EXPECT_EQ(sr.raw, 0x3F000000u);
 }
 
-namespace {
-struct QueueBus : CanBus {
-  std::vector<CanFrame> sent;
-  std::deque<CanFrame> inbox;
-  bool open() override { return true; }
-  void close() noexcept override {}
-  bool send(const CanFrame& f) override {
-    sent.push_back(f);
-    return true;
-  }
-  bool receive(CanFrame& f) override {
-    if (inbox.empty()) return false;
-    f = inbox.front();
-    inbox.pop_front();
-    return true;
-  }
-  bool healthy() const noexcept override { return true; }
-  const std::string& error() const noexcept override { return err; }
-  std::string err;
-};
-CanFrame hb(int node, uint32_t err, uint8_t state) {
-  CanFrame f;
-  f.id = cansimple::frame_id(node, cansimple::kHeartbeat);
-  f.len = 8;
-  for (int i = 0; i < 4; ++i) f.data[i] = static_cast<uint8_t>(err >> (8 * i));
-  f.data[4] = state;
-  return f;
-}
-CanFrame tx_sdo(int node, uint16_t ep, uint32_t raw) {
-  CanFrame f;
-  f.id = cansimple::frame_id(node, cansimple::kTxSdo);
-  f.len = 8;
-  f.data[1] = static_cast<uint8_t>(ep & 0xFF);
-  f.data[2] = static_cast<uint8_t>(ep >> 8);
-  for (int i = 0; i < 4; ++i) f.data[4 + i] = static_cast<uint8_t>(raw >> (8 * i));
-  return f;
-}
-}  // namespace
-
 TEST(OdriveCan, WatchdogOverCanMustReadBackBeforeTheMotorsMove) {
-  DriveConfig cfg;
-  cfg.node_ids[0] = 3;
-  cfg.node_ids[1] = 4;
-  cfg.heartbeat_timeout = 0.5;
+  DriveConfig cfg = two_axis_drive();
   cfg.watchdog_timeout = 0.5;
-  auto owned = std::make_unique<QueueBus>();
-  QueueBus* bus = owned.get();
+  FakeCanBus* bus = nullptr;
   double now = 0.0;
-  OdriveCanDriver drv(cfg, std::move(owned), [&] { return now; }, {271, 272});
+  OdriveCanDriver drv = driver_on(bus, cfg, now, {271, 272});
   ASSERT_TRUE(drv.open().ok);
   int writes = 0, reads = 0;
   for (const auto& f : bus->sent)
     if (cansimple::cmd_of(f.id) == cansimple::kRxSdo) (f.data[0] == 1 ? writes : reads)++;
   EXPECT_EQ(writes, 4);  // timeout and enable, both axes
   EXPECT_EQ(reads, 4);
-  bus->inbox.push_back(hb(3, 0, 8));
-  bus->inbox.push_back(hb(4, 0, 8));
+  bus->inbox.push_back(heartbeat(3, 0, 8));
+  bus->inbox.push_back(heartbeat(4, 0, 8));
   DriverStatus st = drv.poll();
   EXPECT_TRUE(st.ok && !st.ready) << "heartbeats alone do not confirm the watchdog";
   uint32_t half;
@@ -434,8 +381,8 @@ TEST(OdriveCan, WatchdogOverCanMustReadBackBeforeTheMotorsMove) {
 
   // A reconnect whose read-back is wrong fails at the end of the start window.
   ASSERT_TRUE(drv.open().ok);
-  bus->inbox.push_back(hb(3, 0, 8));
-  bus->inbox.push_back(hb(4, 0, 8));
+  bus->inbox.push_back(heartbeat(3, 0, 8));
+  bus->inbox.push_back(heartbeat(4, 0, 8));
   bus->inbox.push_back(tx_sdo(3, 271, 0));  // watchdog timeout 0: not what was written
   bus->inbox.push_back(tx_sdo(3, 272, 1));
   now += 0.6;
@@ -478,26 +425,22 @@ TEST(DriverSupervisor, ZeroErrorExitStillLetsAHealthyDriverStart) {
 TEST(OdriveCan, ClearErrorsOnlyForAnErrorSeenSinceTheLastHealthyStart) {
   // A heartbeat from before Clear_Errors still shows the old error; once the axes are
   // healthy that is forgotten, so a later fault without an error clears nothing.
-  DriveConfig cfg;
-  cfg.node_ids[0] = 3;
-  cfg.node_ids[1] = 4;
-  cfg.heartbeat_timeout = 0.5;
-  auto owned = std::make_unique<QueueBus>();
-  QueueBus* bus = owned.get();
+  const DriveConfig cfg = two_axis_drive();
+  FakeCanBus* bus = nullptr;
   double now = 0.0;
-  OdriveCanDriver drv(cfg, std::move(owned), [&] { return now; });
+  OdriveCanDriver drv = driver_on(bus, cfg, now);
   ASSERT_TRUE(drv.open().ok);
-  bus->inbox.push_back(hb(3, 0, 8));
-  bus->inbox.push_back(hb(4, 0x40, 1));
+  bus->inbox.push_back(heartbeat(3, 0, 8));
+  bus->inbox.push_back(heartbeat(4, 0x40, 1));
   EXPECT_TRUE(drv.poll().ok);  // starting: an error is not yet a verdict
   now += 0.6;
   EXPECT_FALSE(drv.poll().ok);  // the window ended with the error
   ASSERT_TRUE(drv.open().ok);   // clears once
   EXPECT_EQ(drv.clears_sent(), 2u);
-  bus->inbox.push_back(hb(4, 0x40, 1));  // sent before the clear reached it
+  bus->inbox.push_back(heartbeat(4, 0x40, 1));  // sent before the clear reached it
   EXPECT_TRUE(drv.poll().ok);
-  bus->inbox.push_back(hb(3, 0, 8));
-  bus->inbox.push_back(hb(4, 0, 8));
+  bus->inbox.push_back(heartbeat(3, 0, 8));
+  bus->inbox.push_back(heartbeat(4, 0, 8));
   EXPECT_TRUE(drv.poll().ready);
   now += 1.0;  // heartbeats stop: a fault without an axis error
   EXPECT_FALSE(drv.poll().ok);

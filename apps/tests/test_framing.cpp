@@ -3,15 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <deque>
-#include <vector>
+#include <string>
 
+#include "fake_can.hpp"
 #include "robot/can_bus.hpp"
 #include "robot/driver.hpp"
 #include "robot/odrive_ascii.hpp"
 #include "robot/odrive_can.hpp"
 
 using namespace robot;
+using namespace fake_can;
 
 TEST(Cansimple, KnownSetInputVelFrame) {
   // Node 3 Set_Input_Vel(2.5 turns/s): id 0x06D, data 00 00 20 40 00 00 00 00.
@@ -99,50 +100,11 @@ TEST(Wheels, SanitizeBlocksNonFiniteAndOutOfRange) {
   EXPECT_EQ(sanitize(w, 5.0), 0);
 }
 
-namespace {
-
-struct FakeBus : CanBus {
-  std::vector<CanFrame> sent;
-  std::deque<CanFrame> inbox;
-  bool ok = true;
-  std::string err = "unplugged";
-  bool open() override { return ok; }
-  void close() noexcept override {}
-  bool send(const CanFrame& f) override {
-    if (!ok) return false;
-    sent.push_back(f);
-    return true;
-  }
-  bool receive(CanFrame& f) override {
-    if (inbox.empty()) return false;
-    f = inbox.front();
-    inbox.pop_front();
-    return true;
-  }
-  bool healthy() const noexcept override { return ok; }
-  const std::string& error() const noexcept override { return err; }
-};
-
-CanFrame heartbeat(int node, uint32_t err, uint8_t state) {
-  CanFrame f;
-  f.id = cansimple::frame_id(node, cansimple::kHeartbeat);
-  f.len = 8;
-  for (int i = 0; i < 4; ++i) f.data[i] = static_cast<uint8_t>(err >> (8 * i));
-  f.data[4] = state;
-  return f;
-}
-
-}  // namespace
-
 TEST(OdriveCan, ProtocolWithFakeBusAndClock) {
-  DriveConfig cfg;
-  cfg.node_ids[0] = 3;
-  cfg.node_ids[1] = 4;
-  cfg.heartbeat_timeout = 0.5;
-  auto bus_owned = std::make_unique<FakeBus>();
-  FakeBus* bus = bus_owned.get();
+  const DriveConfig cfg = two_axis_drive();
+  FakeCanBus* bus = nullptr;
   double now = 10.0;
-  OdriveCanDriver drv(cfg, std::move(bus_owned), [&] { return now; });
+  OdriveCanDriver drv = driver_on(bus, cfg, now);
 
   DriverStatus st = drv.open();
   // Opened, not yet confirmed: an open() is not a recovery (issue 22, item 3).
