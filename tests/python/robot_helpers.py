@@ -90,8 +90,12 @@ class Robot:
     """The binary as a child process; stop() sends SIGTERM and waits (bounded)."""
 
     def __init__(self, config: Path, *args: str, env: dict | None = None):
+        self._start(config, [str(robot_binary()), "--config", str(config), *args], env)
+
+    def _start(self, config: Path, argv: list[str], env: dict | None):
+        """Starts `argv` (the robot's command line) with `env` added to this environment."""
         self.config = config
-        self.args = [str(robot_binary()), "--config", str(config), *args]
+        self.args = argv
         full_env = dict(os.environ)
         full_env.update(env or {})
         self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -258,14 +262,8 @@ class NetnsRobot(Robot):
     process is the robot itself, so signals reach it)."""
 
     def __init__(self, netns: NetNamespace, config: Path, *args: str, env: dict | None = None):
-        self.config = config
-        self.args = netns.exec_args(str(robot_binary()), "--config", str(config), *args)
-        full_env = dict(os.environ)
-        full_env.update(env or {})
-        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     env=full_env, text=True)
-        self.stdout = ""
-        self.stderr = ""
+        self._start(config, netns.exec_args(str(robot_binary()), "--config", str(config), *args),
+                    env)
 
 
 class OdriveAsciiEmulator:

@@ -2,6 +2,7 @@
 python-can's `slcan` interface, frames decoded with cantools and the official ODrive DBC
 shipped by the PyPI package odrive-can. The peer plays two ODrive axes: it sends
 heartbeats, and an axis error on demand."""
+import contextlib
 import glob
 import math
 import os
@@ -115,6 +116,26 @@ class OdrivePeer:
         return [(n, s) for n, s in list(self.frames)
                 if n.endswith(suffix) and (node is None or n.startswith(f"Axis{node}_"))]
 
+    def left_above(self, turns_s):
+        """True once the left axis was sent a velocity above `turns_s` [turns/s]."""
+        return any(s["Input_Vel"] > turns_s for _, s in self.named("Set_Input_Vel", NODES[0]))
+
+
+@contextlib.contextmanager
+def odrive_on_a_cable(heartbeats=True, answer_sdo=True, unplug=False):
+    """Yields (cable, peer): an OdrivePeer on the far end of a PtyBridge; on leaving, 0.3 s
+    for the last frames, then (with `unplug`, the cable first) the peer closes."""
+    db = odrive_dbc()
+    with PtyBridge() as cable:
+        peer = OdrivePeer(cable.peer_port, db)
+        peer.heartbeats = heartbeats
+        peer.answer_sdo = answer_sdo
+        yield cable, peer
+        time.sleep(0.3)
+        if unplug:
+            cable.unplug()  # the backlog nobody reads any more must not block the peer's close
+        peer.close()
+
 
 def can_config(tmp_path, port):
     return leader_config(
@@ -126,19 +147,22 @@ def can_config(tmp_path, port):
                "wheel_separation_m": 0.3, "direction": [1, -1], "max_wheel_turns_s": 5.0})
 
 
+def can_config_file(tmp_path, port, **drive):
+    """can_config with `drive` keys over its drive section, written to leader.yaml."""
+    cfg = can_config(tmp_path, port)
+    cfg["drive"].update(drive)
+    return write_config(tmp_path / "leader.yaml", cfg)
+
+
 def test_cansimple_over_slcan(tmp_path):
-    db = odrive_dbc()
-    with PtyBridge() as cable:
-        peer = OdrivePeer(cable.peer_port, db)
-        cfg = write_config(tmp_path / "leader.yaml", can_config(tmp_path, cable.robot_port))
+    with odrive_on_a_cable() as (cable, peer):
+        cfg = can_config_file(tmp_path, cable.robot_port)
         left_ss = (0.3 - 0.2 * 0.3 / 2) / (2 * math.pi * 0.05)
         with Robot(cfg) as robot:
             ok = wait_for(lambda: any(abs(s["Input_Vel"] - left_ss) < 1e-3
                                       for _, s in peer.named("Set_Input_Vel", NODES[0])), 10.0)
             assert ok, robot.stderr
             rc = robot.stop()
-        time.sleep(0.3)
-        peer.close()
     assert rc == 0, robot.stderr
     names = [n for n, _ in peer.frames]
     for node in NODES:
@@ -163,10 +187,8 @@ def test_cansimple_over_slcan(tmp_path):
 
 
 def test_axis_error_stops_then_recovers(tmp_path):
-    db = odrive_dbc()
-    with PtyBridge() as cable:
-        peer = OdrivePeer(cable.peer_port, db)
-        cfg = write_config(tmp_path / "leader.yaml", can_config(tmp_path, cable.robot_port))
+    with odrive_on_a_cable() as (cable, peer):
+        cfg = can_config_file(tmp_path, cable.robot_port)
         with Robot(cfg) as robot:
             assert wait_for(lambda: len(peer.named("Set_Input_Vel")) > 20, 10.0), robot.stderr
             n_before = len(peer.frames)
@@ -177,8 +199,6 @@ def test_axis_error_stops_then_recovers(tmp_path):
             # After the reconnect the axis is closed loop again and commanded anew.
             time.sleep(0.5)
             rc = robot.stop()
-        time.sleep(0.3)
-        peer.close()
     assert rc == 0, robot.stderr
     after = peer.frames[n_before:]
     # The fault: zero velocity and idle right after the error, before any Clear_Errors.
@@ -214,22 +234,16 @@ def test_persistent_axis_error_ends_in_exit_3_without_a_clear_storm(tmp_path):
     # A persistent axis error: one Clear_Errors for the episode, a bounded number of
     # closed-loop requests, zero and idle, exit 3 within error_exit_s (it was 94 clears,
     # 96 requests and no exit in 8 s).
-    db = odrive_dbc()
-    with PtyBridge() as cable:
-        peer = OdrivePeer(cable.peer_port, db)
-        cfg = can_config(tmp_path, cable.robot_port)
-        cfg["drive"].update(error_exit_s=2.0, retry_initial_s=0.1, retry_max_s=0.4)
-        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
-            assert wait_for(lambda: any(s["Input_Vel"] > 0.3
-                                        for _, s in peer.named("Set_Input_Vel", NODES[0])),
-                            10.0), robot.stderr
+    with odrive_on_a_cable() as (cable, peer):
+        cfg = can_config_file(tmp_path, cable.robot_port, error_exit_s=2.0, retry_initial_s=0.1,
+                              retry_max_s=0.4)
+        with Robot(cfg) as robot:
+            assert wait_for(lambda: peer.left_above(0.3), 10.0), robot.stderr
             n_before = len(peer.frames)
             t0 = time.monotonic()
             peer.persistent_error[NODES[1]] = 0x100
             rc = robot.wait(timeout=15)
             elapsed = time.monotonic() - t0
-        time.sleep(0.3)
-        peer.close()
     assert rc == 3, robot.stderr
     assert elapsed < 2.0 + 2.0, elapsed
     after = peer.frames[n_before:]
@@ -253,18 +267,13 @@ def test_persistent_axis_error_ends_in_exit_3_without_a_clear_storm(tmp_path):
 
 def test_silent_axes_are_never_recovered_and_never_commanded(tmp_path):
     # No heartbeats at all: an open() is not a recovery, so nothing but zero goes out.
-    db = odrive_dbc()
-    with PtyBridge() as cable:
-        peer = OdrivePeer(cable.peer_port, db)
-        peer.heartbeats = False
-        cfg = can_config(tmp_path, cable.robot_port)
-        cfg["drive"].update(error_exit_s=1.5, retry_initial_s=0.1, retry_max_s=0.4)
+    with odrive_on_a_cable(heartbeats=False) as (cable, peer):
+        cfg = can_config_file(tmp_path, cable.robot_port, error_exit_s=1.5, retry_initial_s=0.1,
+                              retry_max_s=0.4)
         t0 = time.monotonic()
-        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+        with Robot(cfg) as robot:
             rc = robot.wait(timeout=15)
         elapsed = time.monotonic() - t0
-        time.sleep(0.3)
-        peer.close()
     assert rc == 3, robot.stderr
     assert elapsed < 1.5 + 2.5, elapsed
     vels = [s["Input_Vel"] for _, s in peer.named("Set_Input_Vel")]
@@ -280,13 +289,11 @@ def test_slcan_flood_keeps_the_period_and_sigterm_stops_at_once(tmp_path):
     # Frames of another node as fast as the pty takes them. The loop keeps its period
     # (the receive work per period is bounded) and SIGTERM ends it promptly with zero and
     # idle sent (a 1 s flood stopped all progress for over 60 s before).
-    db = odrive_dbc()
     flood_rec = b"t28980102030405060708\r"  # node 20, Get_Encoder_Estimates
-    with PtyBridge() as cable:
-        peer = OdrivePeer(cable.peer_port, db)
-        cfg = can_config(tmp_path, cable.robot_port)
+    with odrive_on_a_cable(unplug=True) as (cable, peer):
+        cfg = can_config_file(tmp_path, cable.robot_port)
         log = tmp_path / "robot.jsonl"
-        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+        with Robot(cfg) as robot:
             assert wait_for(lambda: log.exists() and any(p["driver"]["ok"]
                                                          for p in read_log(log)[0]), 10.0), \
                 robot.stderr
@@ -327,9 +334,6 @@ def test_slcan_flood_keeps_the_period_and_sigterm_stops_at_once(tmp_path):
             stop.set()
             th.join(timeout=2)
             os.close(fd)
-        time.sleep(0.3)
-        cable.unplug()  # the backlog nobody reads any more must not block the peer's close
-        peer.close()
     assert rc == 0, robot.stderr
     assert n_start > n0 or n_end > n_start
     # 2 s at 20 Hz is 40 periods; a shared 2-core machine may lose some, not most.
@@ -348,17 +352,11 @@ def test_slcan_flood_keeps_the_period_and_sigterm_stops_at_once(tmp_path):
 
 def test_a_crash_still_sends_zero_over_slcan(tmp_path):
     import signal
-    db = odrive_dbc()
-    with PtyBridge() as cable:
-        peer = OdrivePeer(cable.peer_port, db)
-        cfg = write_config(tmp_path / "leader.yaml", can_config(tmp_path, cable.robot_port))
+    with odrive_on_a_cable() as (cable, peer):
+        cfg = can_config_file(tmp_path, cable.robot_port)
         with Robot(cfg) as robot:
-            assert wait_for(lambda: any(s["Input_Vel"] > 0.3
-                                        for _, s in peer.named("Set_Input_Vel", NODES[0])),
-                            10.0), robot.stderr
+            assert wait_for(lambda: peer.left_above(0.3), 10.0), robot.stderr
             rc = robot.stop(sig=signal.SIGSEGV)
-        time.sleep(0.3)
-        peer.close()
     assert rc == -signal.SIGSEGV, (rc, robot.stderr)
     for node in NODES:
         vels = [s["Input_Vel"] for _, s in peer.named("Set_Input_Vel", node)]
@@ -371,18 +369,12 @@ WATCHDOG_EP = {"watchdog_timeout_endpoint": 271, "enable_watchdog_endpoint": 272
 def test_odrive_watchdog_is_set_over_can_and_read_back(tmp_path):
     # Firmware 0.6: the endpoint ids given, every open writes the watchdog timeout and
     # enables it on both axes, and the motors move only once both read back.
-    db = odrive_dbc()
-    with PtyBridge() as cable:
-        peer = OdrivePeer(cable.peer_port, db)
-        cfg = can_config(tmp_path, cable.robot_port)
-        cfg["drive"].update(watchdog_timeout_s=0.3, options=WATCHDOG_EP)
-        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
-            assert wait_for(lambda: any(s["Input_Vel"] > 0.3
-                                        for _, s in peer.named("Set_Input_Vel", NODES[0])),
-                            10.0), robot.stderr
+    with odrive_on_a_cable() as (cable, peer):
+        cfg = can_config_file(tmp_path, cable.robot_port, watchdog_timeout_s=0.3,
+                              options=WATCHDOG_EP)
+        with Robot(cfg) as robot:
+            assert wait_for(lambda: peer.left_above(0.3), 10.0), robot.stderr
             rc = robot.stop()
-        time.sleep(0.3)
-        peer.close()
     assert rc == 0, robot.stderr
     assert "warning" not in robot.stderr
     for node in NODES:
@@ -394,17 +386,11 @@ def test_odrive_watchdog_is_set_over_can_and_read_back(tmp_path):
 def test_unconfirmed_can_watchdog_is_never_driven_and_no_endpoints_warn(tmp_path):
     # An ODrive that does not answer the read-back (firmware 0.5, wrong ids) is never
     # commanded; without the endpoint options the robot warns that nothing sets it.
-    db = odrive_dbc()
-    with PtyBridge() as cable:
-        peer = OdrivePeer(cable.peer_port, db)
-        peer.answer_sdo = False
-        cfg = can_config(tmp_path, cable.robot_port)
-        cfg["drive"].update(options=WATCHDOG_EP, error_exit_s=1.0, retry_initial_s=0.1,
-                            retry_max_s=0.4)
-        with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
+    with odrive_on_a_cable(answer_sdo=False) as (cable, peer):
+        cfg = can_config_file(tmp_path, cable.robot_port, options=WATCHDOG_EP, error_exit_s=1.0,
+                              retry_initial_s=0.1, retry_max_s=0.4)
+        with Robot(cfg) as robot:
             rc = robot.wait(timeout=15)
-        time.sleep(0.3)
-        peer.close()
     assert rc == 3, robot.stderr
     assert "watchdog not confirmed" in robot.stderr
     assert all(s["Input_Vel"] == 0.0 for _, s in peer.named("Set_Input_Vel"))

@@ -4,6 +4,7 @@ matching the differential-drive kinematics, zero and idle on SIGTERM, a pulled c
 (driver error: zero, log, retries with backoff, exit 3 after drive.error_exit_s), a
 watchdog trip on the ODrive, bursts of 512 and 1024 bytes, and a peer that stops
 reading (issue 22, item 6)."""
+import contextlib
 import math
 import re
 import time
@@ -30,10 +31,31 @@ def ascii_config(tmp_path, port, **drive):
                 "script": [{"v": 0.3, "omega": 0.2, "duration_s": 30.0}]})
 
 
-def test_odrive_ascii_on_a_pty(tmp_path):
+def ascii_config_file(tmp_path, port, **drive):
+    """ascii_config written to leader.yaml."""
+    return write_config(tmp_path / "leader.yaml", ascii_config(tmp_path, port, **drive))
+
+
+@contextlib.contextmanager
+def ascii_peer_on_a_cable(settle_s=0.0):
+    """Yields (cable, peer): an AsciiPeer on the far end of a PtyBridge; on leaving,
+    `settle_s` for the bridge to copy the last bytes, then the peer closes."""
     with PtyBridge() as cable:
         peer = AsciiPeer(cable.peer_port)
-        cfg = write_config(tmp_path / "leader.yaml", ascii_config(tmp_path, cable.robot_port))
+        yield cable, peer
+        if settle_s:
+            time.sleep(settle_s)
+        peer.close()
+
+
+def left_above(peer, turns_s):
+    """True once the left axis (0) was sent a velocity above `turns_s` [turns/s]."""
+    return any(v > turns_s for v in peer.velocities(0))
+
+
+def test_odrive_ascii_on_a_pty(tmp_path):
+    with ascii_peer_on_a_cable(settle_s=0.2) as (cable, peer):
+        cfg = ascii_config_file(tmp_path, cable.robot_port)
         with Robot(cfg) as robot:
             # Until the ramp (a_max 0.5 m/s^2) reaches 0.3 m/s: about 0.6 s.
             r, b = 0.05, 0.3
@@ -41,8 +63,6 @@ def test_odrive_ascii_on_a_pty(tmp_path):
             assert wait_for(lambda: any(abs(x - left_ss) < 1e-3 for x in peer.velocities(0)),
                             10.0), (robot.stderr, peer.lines[:20])
             rc = robot.stop()
-        time.sleep(0.2)  # let the bridge copy the last bytes
-        peer.close()
     assert rc == 0, robot.stderr
     lines = peer.lines
     # Start-up: velocity mode, zero, watchdog timeout, feed, enable, closed loop, per axis.
@@ -81,9 +101,8 @@ def test_odrive_ascii_on_a_pty(tmp_path):
 def test_pulled_cable_retries_then_exits_3(tmp_path):
     cable = PtyBridge()
     peer = AsciiPeer(cable.peer_port)
-    cfg = write_config(tmp_path / "leader.yaml",
-                       ascii_config(tmp_path, cable.robot_port, error_exit_s=1.0,
-                                    retry_initial_s=0.1, retry_max_s=0.4))
+    cfg = ascii_config_file(tmp_path, cable.robot_port, error_exit_s=1.0, retry_initial_s=0.1,
+                            retry_max_s=0.4)
     with Robot(cfg) as robot:
         assert wait_for(lambda: len(peer.velocities(0)) > 5, 10.0), robot.stderr
         peer.close()
@@ -105,9 +124,8 @@ def test_pulled_cable_retries_then_exits_3(tmp_path):
 
 
 def test_missing_port_retries_then_exits_3(tmp_path):
-    cfg = write_config(tmp_path / "leader.yaml",
-                       ascii_config(tmp_path, str(tmp_path / "no_such_tty"), error_exit_s=0.8,
-                                    retry_initial_s=0.1, retry_max_s=0.4))
+    cfg = ascii_config_file(tmp_path, str(tmp_path / "no_such_tty"), error_exit_s=0.8,
+                            retry_initial_s=0.1, retry_max_s=0.4)
     with Robot(cfg) as robot:
         rc = robot.wait(timeout=15)
     assert rc == 3, robot.stderr
@@ -127,19 +145,15 @@ def _events(tmp_path, kind):
 def test_watchdog_trip_on_the_odrive_is_a_fault_then_recovers(tmp_path):
     # The ODrive's watchdog stops an axis (idle, error 0x800): the driver reads the axis
     # state and errors, so this is a driver fault, not "ok" with a stopped robot.
-    with PtyBridge() as cable:
-        peer = AsciiPeer(cable.peer_port)
-        cfg = write_config(tmp_path / "leader.yaml",
-                           ascii_config(tmp_path, cable.robot_port, error_exit_s=5.0,
-                                        retry_initial_s=0.1, retry_max_s=0.4))
+    with ascii_peer_on_a_cable(settle_s=0.2) as (cable, peer):
+        cfg = ascii_config_file(tmp_path, cable.robot_port, error_exit_s=5.0,
+                                retry_initial_s=0.1, retry_max_s=0.4)
         with Robot(cfg) as robot:
-            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            assert wait_for(lambda: left_above(peer, 0.5), 10.0), robot.stderr
             peer.trip_watchdog(0)
             assert wait_for(lambda: _events(tmp_path, "driver_error"), 3.0), robot.stderr
             assert wait_for(lambda: _events(tmp_path, "driver_recovered"), 5.0), robot.stderr
             rc = robot.stop()
-        time.sleep(0.2)
-        peer.close()
     assert rc == 0, robot.stderr
     err = _events(tmp_path, "driver_error")[0]["detail"]
     assert "axis0" in err and ("0x800" in err or "current_state" in err), err
@@ -150,35 +164,30 @@ def test_watchdog_trip_on_the_odrive_is_a_fault_then_recovers(tmp_path):
 
 
 def test_bursts_of_512_and_1024_bytes_are_not_a_fault(tmp_path):
-    with PtyBridge() as cable:
-        peer = AsciiPeer(cable.peer_port)
-        cfg = write_config(tmp_path / "leader.yaml", ascii_config(tmp_path, cable.robot_port))
+    with ascii_peer_on_a_cable() as (cable, peer):
+        cfg = ascii_config_file(tmp_path, cable.robot_port)
         with Robot(cfg) as robot:
-            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            assert wait_for(lambda: left_above(peer, 0.5), 10.0), robot.stderr
             for n in (512, 1024, 512, 1024):
                 peer.write_raw(b"\n" * n)  # blank lines: bytes that answer nothing
                 time.sleep(0.3)
             rc = robot.stop()
-        peer.close()
     assert rc == 0, robot.stderr
     assert not _events(tmp_path, "driver_error"), robot.stderr
 
 
 def test_peer_that_stops_reading_is_a_fault_within_the_reply_timeout(tmp_path):
-    with PtyBridge() as cable:
-        peer = AsciiPeer(cable.peer_port)
-        cfg = write_config(tmp_path / "leader.yaml",
-                           ascii_config(tmp_path, cable.robot_port, heartbeat_timeout_s=0.5,
-                                        error_exit_s=30.0))
+    with ascii_peer_on_a_cable() as (cable, peer):
+        cfg = ascii_config_file(tmp_path, cable.robot_port, heartbeat_timeout_s=0.5,
+                                error_exit_s=30.0)
         with Robot(cfg) as robot:
-            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            assert wait_for(lambda: left_above(peer, 0.5), 10.0), robot.stderr
             t0 = time.monotonic()
             peer.reading = False
             assert wait_for(lambda: _events(tmp_path, "driver_error"), 5.0), robot.stderr
             noticed = time.monotonic() - t0
             rc = robot.stop()
         peer.reading = True
-        peer.close()
     assert rc == 0, robot.stderr
     # heartbeat_timeout_s plus a period or two and the log's flush; it was 30 s before.
     assert noticed < 3.0, noticed
@@ -189,14 +198,11 @@ def test_a_crash_still_sends_zero(tmp_path):
     # SIGSEGV: the crash handler writes the zero command the driver prepared once the
     # axes were confirmed (DriverSupervisor arms it), then the process dies by the signal.
     import signal
-    with PtyBridge() as cable:
-        peer = AsciiPeer(cable.peer_port)
-        cfg = write_config(tmp_path / "leader.yaml", ascii_config(tmp_path, cable.robot_port))
+    with ascii_peer_on_a_cable(settle_s=0.3) as (cable, peer):
+        cfg = ascii_config_file(tmp_path, cable.robot_port)
         with Robot(cfg) as robot:
-            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            assert wait_for(lambda: left_above(peer, 0.5), 10.0), robot.stderr
             rc = robot.stop(sig=signal.SIGSEGV)
-        time.sleep(0.3)
-        peer.close()
     assert rc == -signal.SIGSEGV, (rc, robot.stderr)
     assert peer.velocities(0)[-1] == 0.0 and peer.velocities(1)[-1] == 0.0, peer.lines[-6:]
 
@@ -204,17 +210,15 @@ def test_a_crash_still_sends_zero(tmp_path):
 def test_state_queries_are_rate_bounded_at_short_periods(tmp_path):
     # A 100 Hz loop would otherwise send 400 queries (10 kB) a second, most of a
     # 115200-baud UART: once running, one group of four per 0.04 s at most.
-    with PtyBridge() as cable:
-        peer = AsciiPeer(cable.peer_port)
+    with ascii_peer_on_a_cable() as (cable, peer):
         cfg = ascii_config(tmp_path, cable.robot_port)
         cfg["robot"]["period_s"] = 0.01
         with Robot(write_config(tmp_path / "leader.yaml", cfg)) as robot:
-            assert wait_for(lambda: any(v > 0.5 for v in peer.velocities(0)), 10.0), robot.stderr
+            assert wait_for(lambda: left_above(peer, 0.5), 10.0), robot.stderr
             n0, v0 = sum(line.startswith("r ") for line in peer.lines), len(peer.velocities(0))
             time.sleep(1.0)
             n1, v1 = sum(line.startswith("r ") for line in peer.lines), len(peer.velocities(0))
             rc = robot.stop()
-        peer.close()
     assert rc == 0, robot.stderr
     assert v1 - v0 > 40  # the loop itself runs fast (loosely: 100 Hz nominal)
     assert n1 - n0 <= 4 * 27, n1 - n0
