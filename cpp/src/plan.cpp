@@ -30,9 +30,11 @@ double get_f32(const std::uint8_t* in) noexcept {
 Twist2 Plan::at(int j) const noexcept {
   j = std::max(0, std::min(j, steps - 1));
   Twist2 u;
-  const int k = j - hold;
-  u.v = k <= 0 ? twist.v : clamp(twist.v + accel * period * k, v_lo, v_hi);
-  u.omega = k <= 0 ? twist.omega : clamp(twist.omega + alpha * period * k, omega_lo, omega_hi);
+  // Every period is clipped, the held ones too: a plan whose first velocity lies outside
+  // its own bounds (only a malformed message has one) still predicts within them.
+  const int k = std::max(0, j - hold);
+  u.v = clamp(twist.v + accel * period * k, v_lo, v_hi);
+  u.omega = clamp(twist.omega + alpha * period * k, omega_lo, omega_hi);
   return u;
 }
 

@@ -133,6 +133,10 @@ TEST(Plan, PeriodsAreClippedAndHeldAfterTheLast) {
   EXPECT_NEAR(p.at(50).v, p.at(9).v, 1e-12);   // held after the last period
   EXPECT_NEAR(p.at(-3).v, 0.2, 1e-12);
   EXPECT_NEAR(p.at_time(0.25).v, p.at(2).v, 1e-12);
+  Plan outside = p;  // a malformed first velocity is clipped like every other period
+  outside.twist.omega = 0.2;
+  outside.omega_hi = 0.05;
+  EXPECT_DOUBLE_EQ(outside.at(0).omega, 0.05);
   Plan later = p;  // announced for later: held for `hold` periods, then the ramp
   later.hold = 3;
   EXPECT_DOUBLE_EQ(later.at(3).v, 0.2);

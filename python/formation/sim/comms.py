@@ -64,10 +64,8 @@ def plan_sequences(plans: np.ndarray, periods: int, offset=0) -> np.ndarray:
     j = np.clip(j, 0, steps - 1)
     j = np.maximum(j - np.nan_to_num(p[:, R.HOLD, None]), 0)
     tj = p[:, R.PERIOD, None] * j
-    v = np.where(j == 0, p[:, R.V, None], np.clip(p[:, R.V, None] + p[:, R.ACCEL, None] * tj,
-                                                  p[:, R.V_LO, None], p[:, R.V_HI, None]))
-    w = np.where(j == 0, p[:, R.OMEGA, None], np.clip(p[:, R.OMEGA, None] + p[:, R.ALPHA, None] * tj,
-                                                      p[:, R.OMEGA_LO, None], p[:, R.OMEGA_HI, None]))
+    v = np.clip(p[:, R.V, None] + p[:, R.ACCEL, None] * tj, p[:, R.V_LO, None], p[:, R.V_HI, None])
+    w = np.clip(p[:, R.OMEGA, None] + p[:, R.ALPHA, None] * tj, p[:, R.OMEGA_LO, None], p[:, R.OMEGA_HI, None])
     return np.stack([v, w], -1)
 
 
