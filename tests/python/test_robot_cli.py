@@ -3,6 +3,7 @@ the message names the key)."""
 import json
 import os
 import signal
+import time
 import subprocess
 
 import pytest
@@ -155,7 +156,17 @@ def _run_until_moving_then(tmp_path, sig):
                                      for line in cable.robot_bytes.decode().split("\n"))
                 assert robot_helpers.wait_for(moving, 10.0), robot.stderr
                 rc = robot.stop(sig)
-            robot_helpers.wait_for(lambda: False, 0.2)  # the bridge copies the last bytes
+            # the bridge copies the last bytes: wait until nothing new has come for 0.3 s
+            # (a fixed pause lost the final zero under CI load)
+            seen = [-1, time.monotonic()]
+
+            def quiet():
+                n = len(cable.robot_bytes)
+                if n != seen[0]:
+                    seen[:] = [n, time.monotonic()]
+                return time.monotonic() - seen[1] >= 0.3
+
+            robot_helpers.wait_for(quiet, 5.0)
         finally:
             stop.set()
             drain.join(timeout=2)
