@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <atomic>
 #include <mutex>
 #include <stdexcept>
 
@@ -90,6 +91,16 @@ class Inbox {
     claim_ = std::move(claim);
     topic_ = dds_create_topic(participant, desc, name.c_str(), nullptr, nullptr);
     check(topic_, ("create topic " + name).c_str());
+    // Samples of any writer but the accepted one are dropped before they enter the reader's
+    // history (a topic filter on this reader's own topic entity, set before the reader is
+    // created, as Cyclone requires): otherwise a foreign writer that sends faster than the
+    // leader pushes the leader's samples out of the one-sample history before they are
+    // read, and the followers go stale (bench/soak.py found this).
+    dds_topic_filter filter{};
+    filter.mode = DDS_TOPIC_FILTER_SAMPLEINFO_ARG;
+    filter.f.sampleinfo_arg = &Inbox::admit;
+    filter.arg = this;
+    check(dds_set_topic_filter_extended(topic_, &filter), ("filter topic " + name).c_str());
     dds_qos_t* q;
     if (kind == Kind::State) {
       q = state_qos();
@@ -122,6 +133,7 @@ class Inbox {
     constexpr int kMax = 8;
     void* samples[kMax] = {nullptr};
     dds_sample_info_t infos[kMax];
+    c.foreign += filtered_.exchange(0, std::memory_order_relaxed);
     for (;;) {
       const dds_return_t n = dds_take(reader_, samples, infos, kMax, kMax);
       if (n <= 0) break;
@@ -149,6 +161,25 @@ class Inbox {
  private:
   enum class Match { Ok, Refused, Gone };
 
+  //! The topic filter (Cyclone's receive thread; no DDS calls, no lock): once a writer is
+  //! accepted only its samples (and the last ones of the writer just released) enter the
+  //! history; before that, all but a refused writer's, so that take() can check claims.
+  static bool admit(const dds_sample_info_t* si, void* arg) {
+    Inbox* in = static_cast<Inbox*>(arg);
+    const dds_instance_handle_t h = si->publication_handle;
+    const dds_instance_handle_t acc = in->accepted_a_.load(std::memory_order_acquire);
+    const bool ok = acc != 0 ? (h == acc || h == in->released_a_.load(std::memory_order_acquire))
+                             : h != in->refused_a_.load(std::memory_order_acquire);
+    if (!ok) in->filtered_.fetch_add(1, std::memory_order_relaxed);
+    return ok;
+  }
+  //! Mirrors of the handles for admit(); written under m_ wherever the handles change.
+  void mirror() {
+    accepted_a_.store(accepted_, std::memory_order_release);
+    released_a_.store(released_, std::memory_order_release);
+    refused_a_.store(refused_, std::memory_order_release);
+  }
+
   bool from_accepted(dds_instance_handle_t h) {
     {
       std::lock_guard<std::mutex> g(m_);
@@ -163,10 +194,12 @@ class Inbox {
           if (h != released_) newest_stamp_ = -1.0;
           accepted_ = h;
           had_writer_ = true;
+          mirror();
         }
         return h == accepted_;
       case Match::Refused:
         refused_ = h;
+        mirror();
         return false;
       case Match::Gone:
         // Not matched any more: never accepted now (a lock on it would never be released).
@@ -196,6 +229,7 @@ class Inbox {
     if (h == 0 || h != accepted_) return;
     accepted_ = 0;
     released_ = h;
+    mirror();
     ++lost_;
   }
   static void on_liveliness(dds_entity_t, const dds_liveliness_changed_status_t st, void* arg) {
@@ -214,6 +248,8 @@ class Inbox {
   bool had_writer_ = false;
   uint64_t lost_ = 0;                   // releases not yet counted
   double newest_stamp_ = -1.0;          // [s] of the accepted writer (take() thread only)
+  std::atomic<dds_instance_handle_t> accepted_a_{0}, released_a_{0}, refused_a_{0};
+  std::atomic<uint64_t> filtered_{0};   // samples admit() dropped, not yet counted
 };
 
 //! The stamp rule of every stamped input (safety.hpp check_stamp): a refused stamp is

@@ -308,3 +308,50 @@ def test_follower_takes_the_leaders_writer_only_and_checks_stamps(tmp_path, part
     assert not p["leader"]["alive"] and p["mode"] != "ok"
     assert p["dds"]["n_liveliness_lost"] >= 2
     assert lost_after < 4.0, lost_after
+
+
+def test_a_fast_foreign_writer_cannot_starve_the_leaders_samples(tmp_path, participant):
+    """A foreign writer on the leader's topic that writes far faster than the leader (as
+    fast as Python can, against one leader sample per 0.3 s) must not push the leader's
+    samples out of the follower's one-sample history: its samples are dropped before they
+    enter it (a topic filter), and are still counted. Before, most leader samples were
+    lost (5 of 14 received) and a slower leader went velocity_stale (bench/soak.py)."""
+    dp, xml = participant
+    log = tmp_path / "follower.jsonl"
+    lease = Policy.Liveliness.Automatic(duration(seconds=1))
+    fake = DataWriter(dp, Topic(dp, "rt/robot1/formation/velocity", TwistStamped_),
+                      qos=Qos(*VELOCITY_QOS, lease))
+    claim_dp = DomainParticipant(dds_domain())
+    leader = DataWriter(claim_dp, Topic(claim_dp, "rt/robot1/formation/velocity", TwistStamped_),
+                        qos=Qos(*VELOCITY_QOS, lease, Policy.Userdata(data=b"formation:ns=robot1")))
+
+    def last():
+        periods = read_log(log)[0] if log.exists() else []
+        return periods[-1] if periods else None
+
+    try:
+        with Robot(follower_cfg(tmp_path, xml), "--dry-run") as robot:
+            assert wait_for(lambda: last() is not None, 15.0), robot.stderr
+            assert wait_for(lambda: leader.write(stamped(0.3, int(time.time()))) or (
+                last()["leader"]["v"] == 0.3), 5.0), last()
+            time.sleep(0.3)
+            before = last()["dds"]["n_received"]
+            writes, t_end, next_leader = 0, time.monotonic() + 4.0, 0.0
+            while time.monotonic() < t_end:
+                if time.monotonic() >= next_leader:
+                    t = time.time()
+                    leader.write(stamped(0.3 + 0.001 * writes, int(t), int(1e9 * (t % 1))))
+                    writes += 1
+                    next_leader = time.monotonic() + 0.3
+                fake.write(stamped(0.45, int(time.time())))
+            time.sleep(0.5)
+            p = last()
+            rc = robot.stop()
+        assert rc == 0, robot.stderr
+    finally:
+        close(claim_dp)
+    got = p["dds"]["n_received"] - before
+    assert got >= writes - 1, (got, writes, p["dds"])   # every leader sample got through
+    assert p["dds"]["n_foreign"] >= 1000, p["dds"]      # and the flood was counted
+    periods, _ = read_log(log)
+    assert all(q["leader"]["v"] != 0.45 for q in periods)
