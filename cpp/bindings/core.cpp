@@ -372,6 +372,14 @@ void bind_core(py::module_& m) {
       .def_property_readonly("config", &FormationController::config)
       .def_property_readonly("last_command", &FormationController::last_command)
       .def("reset", &FormationController::reset)
+      // The plain call first: pybind11 tries overloads in order, and this one has no
+      // keyword handling or plan copy on the hot path.
+      .def("step",
+           static_cast<StepResult (FormationController::*)(const Pose2&, const Twist2&,
+                                                           const Twist2&, const Slot&) noexcept>(
+               &FormationController::step),
+           py::arg("leader"), py::arg("leader_twist"), py::arg("own_twist"), py::arg("slot"),
+           py::call_guard<py::gil_scoped_release>())
       .def(
           "step",
           [](FormationController& c, const Pose2& leader, const Twist2& leader_twist,
