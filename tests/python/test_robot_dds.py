@@ -21,25 +21,10 @@ from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 
 from ros2_types import Twist_, TwistStamped_, Vector3_  # noqa: E402
+from dds_helpers import blank_camera, close, participant  # noqa: E402,F401 (a fixture)
 
 VELOCITY_QOS = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
                    Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
-
-
-@pytest.fixture()
-def participant(tmp_path, monkeypatch):
-    xml = cyclone_config(tmp_path)
-    monkeypatch.setenv("CYCLONEDDS_URI", "file://" + str(xml))
-    dp = DomainParticipant(dds_domain())
-    yield dp, xml
-    close(dp)
-
-
-def close(*participants):
-    """Deletes participants (and their writers) now, not at garbage collection: a
-    transient-local sample left on a robot topic would reach the next test's robot."""
-    for dp in participants:
-        dp._delete(dp._ref)
 
 
 def dds_leader(tmp_path, xml, **over):
@@ -206,22 +191,6 @@ def test_a_second_cmd_vel_writer_cannot_override_the_operator(tmp_path, particip
     assert max(abs(q["cmd"]["omega"]) for q in held) < 1e-9
     assert p["dds"]["n_foreign"] >= 30, p["dds"]
     assert periods[-1]["dds"]["n_liveliness_lost"] >= 1  # the operator's seat was freed
-
-
-def blank_camera(tmp_path):
-    import cv2
-    import numpy as np
-    cv2.imwrite(str(tmp_path / "blank.png"), np.full((480, 640, 3), 128, np.uint8))
-    info = tmp_path / "camera.yaml"
-    info.write_text("""image_width: 640
-image_height: 480
-camera_name: test
-camera_matrix: {rows: 3, cols: 3, data: [525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1]}
-distortion_model: plumb_bob
-distortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}
-""")
-    return {"name": "front", "source": str(tmp_path / "blank.png"), "camera_info": str(info),
-            "mount": {"x_m": 0.1, "y_m": 0.0, "yaw_deg": 0.0}}
 
 
 def follower_cfg(tmp_path, xml, **comm):

@@ -36,6 +36,7 @@ from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 
 from ros2_types import Header_, Time_, Twist_, TwistStamped_, Vector3_  # noqa: E402
+from dds_helpers import camera_on, close, participant  # noqa: E402,F401 (a fixture)
 
 PERIOD = 0.05
 STATE_QOS = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
@@ -82,22 +83,6 @@ def velocity(v, omega=0.0):
                          twist=Twist_(linear=Vector3_(x=v), angular=Vector3_(z=omega)))
 
 
-@pytest.fixture()
-def participant(tmp_path, monkeypatch):
-    xml = cyclone_config(tmp_path)
-    monkeypatch.setenv("CYCLONEDDS_URI", "file://" + str(xml))
-    dp = DomainParticipant(dds_domain())
-    yield dp, xml
-    close(dp)
-
-
-def close(*participants):
-    """Deletes participants now: a transient-local sample left on a robot topic would
-    reach the next test's robot."""
-    for dp in participants:
-        dp._delete(dp._ref)
-
-
 @pytest.fixture(scope="module")
 def leader_image(tmp_path_factory):
     """The leader (robot 1) 0.8 m straight ahead, facing away: at the slot (0.8, 180 deg)."""
@@ -126,16 +111,7 @@ def blank_image(tmp_path):
 
 
 def camera(tmp_path, image):
-    info = tmp_path / "camera.yaml"
-    info.write_text("""image_width: 640
-image_height: 480
-camera_name: test
-camera_matrix: {rows: 3, cols: 3, data: [525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1]}
-distortion_model: plumb_bob
-distortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}
-""")
-    return {"name": "front", "source": str(image), "camera_info": str(info),
-            "mount": {"x_m": 0.0, "y_m": 0.0, "yaw_deg": 0.0}}
+    return camera_on(tmp_path, image)
 
 
 def comm(xml, **over):
