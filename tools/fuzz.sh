@@ -44,17 +44,9 @@ say() { printf '\n== %s\n' "$*"; }
 
 # 1. Tools: clang and compiler-rt (libFuzzer lives in libclang-rt-14-dev on Debian 12).
 apt_pkgs=(clang-14 libclang-rt-14-dev llvm-14)
-missing=()
-for p in "${apt_pkgs[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  say "apt: installing ${missing[*]}"
-  sudo_cmd=()
-  if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
-  "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -qq
-  "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
-fi
+# shellcheck source=tools/apt_missing.sh
+. "$root/tools/apt_missing.sh"
+apt_install_missing "${apt_pkgs[@]}"
 py="$root/.venv/bin/python"
 if [[ " ${targets[*]} " == *" scenario_yaml "* ]]; then
   [ -x "$py" ] || { echo "fuzz.sh: no .venv: run bash tools/quickstart.sh install first" >&2; exit 2; }

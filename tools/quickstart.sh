@@ -20,17 +20,9 @@ apt_pkgs=(build-essential pkg-config python3-venv python3-dev
           libeigen3-dev libopencv-dev libgtest-dev libyaml-cpp-dev
           cyclonedds-dev cyclonedds-tools
           openssl iproute2)  # formation security init; the DDS tests' network namespaces
-missing=()
-for p in "${apt_pkgs[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  say "apt: installing ${missing[*]}"
-  sudo_cmd=()
-  if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
-  "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -qq
-  "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
-fi
+# shellcheck source=tools/apt_missing.sh
+. "$root/tools/apt_missing.sh"
+apt_install_missing "${apt_pkgs[@]}"
 
 # 2. A virtual environment with the build requirements and the package.
 venv="$root/.venv"
