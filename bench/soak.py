@@ -73,29 +73,6 @@ def parse_args():
 
 # ---------------------------------------------------------------------------- set-up
 
-def cyclone_xml(path: Path, loss_permille: int, trace: Path):
-    loss = (f"<Internal><Test><XmitLossiness>{loss_permille}</XmitLossiness></Test></Internal>"
-            if loss_permille > 0 else "")
-    path.write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
-<CycloneDDS xmlns="https://cdds.io/config">
-  <Domain Id="any">
-    <General>
-      <Interfaces><NetworkInterface name="lo" multicast="false"/></Interfaces>
-      <AllowMulticast>false</AllowMulticast>
-    </General>
-    <Discovery>
-      <ParticipantIndex>auto</ParticipantIndex>
-      <MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>
-      <Peers><Peer address="127.0.0.1"/></Peers>
-    </Discovery>
-    {loss}
-    <Tracing><Verbosity>warning</Verbosity><OutputFile>{trace}</OutputFile></Tracing>
-  </Domain>
-</CycloneDDS>
-""")
-    return path
-
-
 def camera_info(path: Path) -> Path:
     path.write_text("image_width: 640\nimage_height: 480\ncamera_name: soak\n"
                     "camera_matrix: {rows: 3, cols: 3, data: [525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1]}\n"
@@ -337,8 +314,9 @@ class Soak:
 
     def run_in_place(self):
         a = self.a
-        xml = cyclone_xml(self.out / "cyclone_robots.xml", a.loss_permille, self.out / "cyclone_robots.log")
-        self.peer_xml = cyclone_xml(self.out / "cyclone_peers.xml", 0, self.out / "cyclone_peers.log")
+        from robot_helpers import cyclone_config  # noqa: PLC0415 (tests/python is on sys.path)
+        xml = cyclone_config(self.out, "cyclone_robots.xml", self.out / "cyclone_robots.log", a.loss_permille)
+        self.peer_xml = cyclone_config(self.out, "cyclone_peers.xml", self.out / "cyclone_peers.log")
         print(f"soak: rendering the camera sequence ({a.duration:g} s)", flush=True)
         frames = render_frames(self.out, int(a.duration / PERIOD) + 600)
         self.link = self.out / "odrive0"

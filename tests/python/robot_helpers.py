@@ -64,10 +64,16 @@ def dds_domain() -> int:
     return 100 + os.getpid() % 100
 
 
-def cyclone_config(tmp: Path) -> Path:
-    """Cyclone DDS restricted to lo (FIELD_NOTES): no multicast, peer 127.0.0.1."""
-    p = tmp / "cyclone_lo.xml"
-    p.write_text("""<?xml version="1.0" encoding="UTF-8"?>
+def cyclone_config(tmp: Path, name: str = "cyclone_lo.xml", trace: Path | None = None,
+                   loss_permille: int = 0) -> Path:
+    """Cyclone DDS restricted to lo (FIELD_NOTES): no multicast, peer 127.0.0.1, warnings
+    traced to `trace` (default tmp/cyclonedds.log); loss_permille > 0 makes every
+    participant of this config drop that many of its outgoing packets per thousand
+    (Cyclone's test option, for the soak)."""
+    p = tmp / name
+    loss = (f"<Internal><Test><XmitLossiness>{loss_permille}</XmitLossiness></Test></Internal>\n    "
+            if loss_permille > 0 else "")
+    p.write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain Id="any">
     <General>
@@ -79,10 +85,10 @@ def cyclone_config(tmp: Path) -> Path:
       <MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>
       <Peers><Peer address="127.0.0.1"/></Peers>
     </Discovery>
-    <Tracing><Verbosity>warning</Verbosity><OutputFile>{log}</OutputFile></Tracing>
+    {loss}<Tracing><Verbosity>warning</Verbosity><OutputFile>{trace or tmp / "cyclonedds.log"}</OutputFile></Tracing>
   </Domain>
 </CycloneDDS>
-""".format(log=tmp / "cyclonedds.log"))
+""")
     return p
 
 
