@@ -24,6 +24,7 @@ file(GLOB FORMATION_ROBOT_DRIVERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 # the linker, and the unit tests link the very same objects as the binary.
 add_library(formation_robot_objs OBJECT
   src/config.cpp
+  src/config_section.cpp
   src/driver.cpp
   src/driver_supervisor.cpp
   src/serial_port.cpp
