@@ -85,7 +85,7 @@ def test_random_starts_are_seeded_and_separated():
 BAD = [
     ("duration_s: -1", "t.yaml: duration_s: must be > 0"),
     ("duration_s: abc", "t.yaml: duration_s: expected a number, got 'abc'"),
-    ("duraton_s: 10", "t.yaml: duraton_s: unknown key"),
+    ("duraton_s: 10", "unknown key 'duraton_s' in t.yaml: top level; did you mean 'duration_s'?"),
     ("formation: [{follower: 2, leader: 1, l_m: 0.8, phi_deg: xx}]", "t.yaml: formation[0].phi_deg: expected a number, got 'xx'"),
     ("formation: [{follower: 2, leader: 1, phi_deg: 150}]", "t.yaml: formation[0].l_m: missing (required)"),
     ("formation: [{follower: 2, leader: 3, l_m: 0.8, phi_deg: 150}]", "robot 2 is not connected to the leader 1"),
@@ -111,7 +111,7 @@ BAD = [
     ("sensor: {model: camera}", "t.yaml: sensor.model: expected one of noise, vision"),
     ("sensor: {model: vision, sigma_bearing_deg: 0.1}", "t.yaml: sensor.sigma_bearing_deg: belongs to the noise model"),
     ("sensor: {model: vision, cameras: [{yaw_deg: 0, fov_deg: 90}]}", "t.yaml: sensor.cameras[0].fov_deg: the field of view comes from"),
-    ("sensor: {model: vision, cameras: [{yaw: 0}]}", "t.yaml: sensor.cameras[0].yaw: unknown key"),
+    ("sensor: {model: vision, cameras: [{yaw: 0}]}", "unknown key 'yaw' in t.yaml: sensor.cameras[0]; did you mean 'yaw_deg'?"),
     ("sensor: {model: vision, supersample: 0}", "t.yaml: sensor.supersample: must be >= 1"),
     ("sensor: {model: vision, min_azimuth_margin: 2}", "t.yaml: sensor.min_azimuth_margin: must be <= 1"),
 ]
@@ -178,7 +178,7 @@ def test_merge_keys_may_override(tmp_path):
     f.write_text(GOOD.replace("formation:\n  - {follower: 2, leader: 1, l_m: 0.8, phi_deg: 150}",
                               "slot: &s {leader: 1, l_m: 0.8, phi_deg: 150}\n"
                               "formation:\n  - {<<: *s, follower: 2, l_m: 0.9}").replace("name: t\n", ""))
-    with pytest.raises(UserError, match="slot: unknown key"):  # parsed fine, then the key is unknown
+    with pytest.raises(UserError, match="unknown key 'slot' in .*m.yaml: top level"):  # parsed fine, then the key is unknown
         scn.load(str(f))
 
 
@@ -237,3 +237,45 @@ def _err(path):
         return str(exc)
     return "(no error)"
 
+
+
+# --- Unknown keys (issue 26, section 5): the typo is named with the near key, and every
+# "known here" list is the section's whole SCHEMA, not only the keys read so far.
+
+@pytest.mark.parametrize("patch, message", [
+    ("leader: {id: 1, path: [{type: line, speed_ms: 0.3, duration_s: 10}]}",
+     "unknown key 'speed_ms' in t.yaml: leader.path[0]; did you mean 'speed_m_s'?"),
+    ("sensor: {fov_dg: 90}", "unknown key 'fov_dg' in t.yaml: sensor; did you mean 'fov_deg'?"),
+    ("sensor: {cameras: [{yaw_deg: 0, fovdeg: 90}]}",
+     "unknown key 'fovdeg' in t.yaml: sensor.cameras[0]; did you mean 'fov_deg'?"),
+    ("switches: [{time_s: 5, formation: {shape: column, spacing: 1}}]",
+     "unknown key 'spacing' in t.yaml: switches[0].formation; did you mean 'spacing_m'?"),
+    ("comms: {zzz: 1}", "unknown key 'zzz' in t.yaml: comms (known here: mode, threshold_v_m_s"),
+])
+def test_unknown_keys_suggest_the_near_key(tmp_path, patch, message):
+    assert message in _load_text(tmp_path, _patched(patch))
+
+
+def test_known_here_lists_every_key_of_the_section(tmp_path):
+    msg = _load_text(tmp_path, _patched("sensor: {sigma_bearing_deg: 0.1, bogus: 1}"))
+    known = msg.split("(known here: ")[1].rstrip(")").split(", ")
+    assert "cameras" in known and "fov_deg" in known   # omitted before: they were not read yet
+    assert known == list(scn.SCHEMA["sensor"])
+
+
+def test_a_known_key_that_does_not_apply_is_named():
+    data = yaml.safe_load(GOOD)
+    data["leader"]["path"][0]["radius_m"] = 2.0   # a line has no radius
+    with pytest.raises(UserError, match=r"t.yaml: leader.path\[0\].radius_m: does not apply here"):
+        scn.parse(data, "t.yaml")
+
+
+def test_every_schema_key_is_documented():
+    from pathlib import Path  # noqa: PLC0415
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "simulator.md").read_text()
+    import re  # noqa: PLC0415
+
+    missing = [f"{sec}: {k}" for sec, keys in scn.SCHEMA.items() for k in keys
+               if not re.search(rf"(?<![\w.]){k}(?!\w)", doc)]
+    assert not missing

@@ -7,7 +7,9 @@ problem, e.g. ``my.yaml: formation[1].phi_deg: expected a number, got 'abc'``.
 
 from __future__ import annotations
 
+import difflib
 import math
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -40,9 +42,55 @@ MAX_PLOT_ITEMS = 1000
 MAX_MAGNITUDE = 1e9
 
 
+#: Every key a scenario file may hold, by section (a list's items as ``[]``; a switch's
+#: ``formation`` is the top-level one). The loader checks each mapping against this one
+#: table before reading it, and its "known here" lists come from it, so a valid key is
+#: never missing from a message; docs/simulator.md, "Scenario files", lists the same keys
+#: (tests/python/test_sim_scenarios.py compares them).
+SCHEMA = {
+    "": ("name", "description", "duration_s", "period_s", "substeps", "seed", "controller", "limits",
+         "leader", "formation", "switches", "initial", "sensor", "comms", "tracker", "avoidance", "output"),
+    "limits": ("v_min_m_s", "v_max_m_s", "omega_max_rad_s", "a_max_m_s2", "alpha_max_rad_s2"),
+    "leader": ("id", "path", "accel_m_s2", "alpha_deg_s2"),
+    "leader.path[]": ("type", "speed_m_s", "duration_s", "distance_m", "radius_m", "angle_deg", "turns",
+                      "omega_deg_s", "omega_amp_deg_s", "period_s"),
+    "formation": ("shape", "ids", "n", "spacing_m", "angle_deg", "cols"),
+    "formation[]": ("follower", "leader", "l_m", "phi_deg"),
+    "switches[]": ("time_s", "formation"),
+    "initial": ("poses", "random", "in_formation"),
+    "initial.poses[]": ("id", "x_m", "y_m", "theta_deg"),
+    "initial.random": ("x_m", "y_m", "theta_deg", "min_separation_m"),
+    "initial.in_formation": ("offset_m",),
+    # the noise model's keys, then those of model: vision (docs/simulator.md)
+    "sensor": ("model", "sigma_distance_rel", "sigma_bearing_deg", "sigma_azimuth_deg", "max_range_m",
+               "min_range_m", "fov_deg", "cameras", "occlusion", "occluders_nearest", "dropout_prob",
+               "outlier_prob", "camera_height_m", "min_azimuth_margin", "supersample"),
+    "sensor.cameras[]": ("yaw_deg", "fov_deg", "x_m", "y_m"),
+    "comms": ("mode", "threshold_v_m_s", "threshold_omega_deg_s", "heartbeat_s", "period_s", "latency_s",
+              "jitter_s", "loss_prob", "share_plan"),
+    "tracker": ("gain_position", "gain_heading", "gate_m", "gate_heading_deg", "reacquire_after",
+                "lost_after_s"),
+    "avoidance": ("enabled", "safe_distance_m", "horizon_s", "weight"),
+    "output": ("gif", "gif_fps", "gif_max_frames", "outline_every_s"),
+}
+
+
+def schema_section(path: str) -> str:
+    """The SCHEMA section of a reader's path: ``leader.path[3]`` -> ``leader.path[]``,
+    ``switches[0].formation[1]`` -> ``formation[]``."""
+    sec = re.sub(r"\[\d+\]", "[]", path)
+    return sec[len("switches[]."):] if sec.startswith("switches[].") else sec
+
+
+def _where(path: str) -> str:
+    return path or "top level"
+
+
 class Reader:
     """Typed access to one YAML mapping that names ``file: key.path`` in every error and
-    rejects unknown keys (a typo must not silently fall back to a default)."""
+    rejects unknown keys (a typo must not silently fall back to a default): a key that is
+    not in its SCHEMA section fails at once, before a required key it was meant to be is
+    reported missing."""
 
     def __init__(self, data, file: str, path: str = ""):
         self.file, self.path = file, path
@@ -50,6 +98,20 @@ class Reader:
             self.fail(f"expected a mapping, got {_show(data)}")
         self.data = data
         self.used: set[str] = set()
+        self.known = SCHEMA.get(schema_section(path))
+        if self.known is not None:
+            for k in data:
+                if k not in self.known:
+                    self.unknown(k)
+
+    def unknown(self, k):
+        """UserError: ``unknown key 'speed_ms' in f.yaml: leader.path[0]; did you mean
+        'speed_m_s'? (known here: ...)``."""
+        known = self.known if self.known is not None else sorted(self.used)
+        near = difflib.get_close_matches(str(k), [str(x) for x in known], n=1, cutoff=0.6)
+        hint = f"; did you mean {near[0]!r}?" if near else ""
+        raise UserError(f"unknown key {str(k)!r} in {self.file}: {_where(self.path)}{hint} "
+                        f"(known here: {', '.join(known) or 'none'})")
 
     def key(self, k) -> str:
         return f"{self.path}.{k}" if self.path else str(k)
@@ -121,9 +183,13 @@ class Reader:
         return float(v[0]), float(v[1])
 
     def done(self):
+        """Every key was read: one that is known but was not read does not apply with the
+        others given (``radius_m`` on a ``line`` segment, ``fov_deg`` beside ``cameras``)."""
         extra = [k for k in self.data if k not in self.used]
+        if extra and (self.known is None or extra[0] not in self.known):
+            self.unknown(extra[0])
         if extra:
-            self.fail(f"unknown key (known here: {', '.join(sorted(self.used)) or 'none'})", extra[0])
+            self.fail(f"does not apply here (used here: {', '.join(sorted(self.used))})", extra[0])
 
 
 def _short(v) -> str:
