@@ -86,12 +86,15 @@ def _edges_arrays(edges, follower_ids, index_of):
 
 def simulate(sc: Scenario, controller: str | None = None, seed: int | None = None,
              sensor: SensorModel | None = None, avoidance: bool | None = None,
-             progress: bool | None = None, comms_mode: str | None = None) -> Result:
+             progress: bool | None = None, comms_mode: str | None = None, tap=None) -> Result:
     """Runs a scenario. ``controller`` overrides the scenario's spec (e.g. "paper:m=1"),
     ``seed`` its seed, ``sensor`` the sensor model (default: :class:`MarkSensor` with the
     scenario's settings, or :class:`~formation.sim.vision.VisionSensor` for
     ``sensor: {model: vision}``), ``avoidance`` its collision-avoidance switch, ``comms_mode``
-    the comms mode ("on_change" or "periodic")."""
+    the comms mode ("on_change" or "periodic"). ``tap``, if given, is called once per tick
+    with what the Result does not keep (:class:`formation.record.capture.Capture` records
+    it for run.mcap): keywords k, t, detections, sent (indices of the robots that sent),
+    plans (N, 12), leader_estimate (F, 3) and estimate_valid (F,)."""
     seed = sc.seed if seed is None else int(seed)
     ss = np.random.SeedSequence(seed)
     rng_init, rng_sense, rng_comms = (np.random.default_rng(s) for s in ss.spawn(3))
@@ -208,8 +211,11 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
         plans = no_plans(n)
         plans[0] = lead.plan(t)
         plans[1:] = group.plans
-        net.offer(t, cmd, plans)
+        sent = net.offer(t, cmd, plans)
         senders_per_tick += int(net.is_sender.sum())
+        if tap is not None:
+            tap(k=k, t=t, detections=det, sent=sent, plans=plans, leader_estimate=group.tracker.est,
+                estimate_valid=group.tracker.valid)
         c4 = clock()
         timing["comms"] += (c4 - c3) + (c2 - c1)
         # 6. record truth

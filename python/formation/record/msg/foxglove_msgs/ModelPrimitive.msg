@@ -1,0 +1,7 @@
+geometry_msgs/Pose pose
+geometry_msgs/Vector3 scale
+foxglove_msgs/Color color
+bool override_color
+string url
+string media_type
+uint8[] data

@@ -1,0 +1,3 @@
+geometry_msgs/Pose pose
+geometry_msgs/Vector3 size
+foxglove_msgs/Color color
