@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from formation.errors import UserError
+from formation.record import sim_cli as record
 
 
 def register(subparsers) -> None:
@@ -23,6 +24,7 @@ def register(subparsers) -> None:
     _common(p)
     p.add_argument("--no-gif", action="store_true", help="skip the animation")
     p.add_argument("--no-plots", action="store_true", help="skip overview.png and run.gif")
+    record.add_arguments(p)
     p.set_defaults(func=cmd_simulate)
 
     c = subparsers.add_parser(
@@ -48,7 +50,7 @@ def _common(p):
     g.add_argument("--no-progress", dest="progress", action="store_false")
 
 
-SIMULATE_FILES = ("metrics.json", "scenario.yaml", "timeseries.csv", "overview.png", "run.gif")
+SIMULATE_FILES = ("metrics.json", "scenario.yaml", "timeseries.csv", "overview.png", "run.gif", "run.mcap")
 COMPARE_FILES = ("compare.md", "compare.json", "compare.csv", "compare.png")
 
 
@@ -112,8 +114,9 @@ def cmd_simulate(args) -> int:
     from formation.sim.metrics import run_metrics  # noqa: PLC0415
     from formation.sim.run import simulate  # noqa: PLC0415
 
+    cap = record.capture_for(args)
     res = simulate(sc, controller=args.controller, seed=args.seed, avoidance=_avoid(args),
-                   progress=args.progress, comms_mode=args.comms)
+                   progress=args.progress, comms_mode=args.comms, tap=cap)
     m = run_metrics(res)
     (out / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
     (out / "scenario.yaml").write_text(yaml.safe_dump(sc.source, sort_keys=False))
@@ -124,8 +127,11 @@ def cmd_simulate(args) -> int:
         written.append(plot.overview(res, out / "overview.png").name)
         if sc.output.gif and not args.no_gif:
             written.append(plot.animation(res, out / "run.gif", sc.output.gif_fps, sc.output.gif_max_frames).name)
+    rec_files, series = record.outputs(args, res, cap, out)
+    written += rec_files
     _print_summary(m)
     print(f"wrote {', '.join(written)} to {out}")
+    record.serve(args, series)
     return 0
 
 
