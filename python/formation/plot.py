@@ -162,57 +162,105 @@ def _shape_poses(res, tick: int) -> np.ndarray:
     return np.array([pose.get(k, np.zeros(3)) for k in range(len(ids))])
 
 
-def animation(res, path, fps: float = 10.0, max_frames: int = 150, trail_s: float = 8.0) -> Path:
-    """An animated GIF of the run: robots, their recent trails, the time and worst error.
+#: the GIF's palette: the background's colours (axes, grid, text) and, exactly, each
+#: robot's overview.png colour, so frames need no quantizing and colours do not drift
+GIF_BACKGROUND_COLOURS = 48
+#: most robots labelled and listed in the legend (beyond, labels would cover the robots)
+GIF_MAX_LABELS = 12
 
-    Frames are blitted: the axes, ticks and labels are drawn once, then each frame only
-    restores that background and draws the moving artists, and Pillow writes the GIF
-    (what matplotlib's PillowWriter does, without redrawing the whole figure per frame,
-    which made a 150-frame GIF take ~20 s instead of ~2 s)."""
-    from PIL import Image  # noqa: PLC0415  (matplotlib depends on Pillow)
 
-    sc = res.scenario
-    n = len(res.ids)
-    col = _colours(n)
-    stride = max(1, int(np.ceil(len(res.t) / max_frames)))
-    frames = list(range(0, len(res.t), stride))
+def _gif_background(res, title):
+    """The animation's static part drawn once by matplotlib: axes, grid, the leader's whole
+    path and the legend (robot ID -> the colour overview.png gives it). Returns (RGB
+    array, world [m] -> pixel function, pixels per metre, the text's corner in pixels)."""
+    from matplotlib.lines import Line2D  # noqa: PLC0415
+
+    ids = [int(i) for i in res.ids]
+    col = _colours(len(ids))
     fig, ax = plt.subplots(figsize=(5.5, 5.5), dpi=72)
     _limits(ax, res.poses[:, :, :2].reshape(-1, 2))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"{sc.name}: {res.controller.get('spec')}")
+    ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.2)
     ax.plot(res.poses[:, 0, 0], res.poses[:, 0, 1], color="0.85", lw=0.8)   # the leader's whole path
-    discs = [ax.add_patch(Circle((0, 0), ROBOT_RADIUS_M, fill=False, ec=col[k], lw=1.0, animated=True))
-             for k in range(n)]
-    heads = [ax.plot([], [], color=col[k], lw=1.0, animated=True)[0] for k in range(n)]
-    trails = [ax.plot([], [], color=col[k], lw=0.6, alpha=0.6, animated=True)[0] for k in range(n)]
-    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=8, animated=True)
+    if len(ids) <= GIF_MAX_LABELS:
+        handles = [Line2D([], [], color=col[k], lw=2, label=f"R{r}" + (" (leader)" if k == 0 else ""))
+                   for k, r in enumerate(ids)]
+        ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
+    fig.tight_layout()
+    fig.canvas.draw()
+    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    height = rgb.shape[0]
+    trans = ax.transData
+
+    def to_px(xy):
+        d = trans.transform(np.asarray(xy, float).reshape(-1, 2))
+        return np.column_stack([d[:, 0], height - d[:, 1]])
+
+    scale = float(np.ptp(to_px([[0.0, 0.0], [1.0, 0.0]])[:, 0]))
+    corner = ax.transAxes.transform((0.02, 0.98))   # where the time and error are written
+    plt.close(fig)
+    return rgb, to_px, scale, (float(corner[0]), float(height - corner[1]))
+
+
+def _gif_palette(background, colours):
+    """A 'P' image of the background and its palette list, with the robots' colours
+    appended exactly at indices GIF_BACKGROUND_COLOURS.. and black after them."""
+    from PIL import Image  # noqa: PLC0415  (matplotlib depends on Pillow)
+
+    bg = Image.fromarray(background).quantize(colors=GIF_BACKGROUND_COLOURS, method=Image.Quantize.MEDIANCUT)
+    pal = bg.getpalette()[:3 * GIF_BACKGROUND_COLOURS]
+    pal += [0] * (3 * GIF_BACKGROUND_COLOURS - len(pal))
+    for c in colours:
+        pal += [int(round(255 * v)) for v in c[:3]]
+    pal += [0, 0, 0]
+    bg.putpalette(pal)
+    return bg
+
+
+def animation(res, path, fps: float = 10.0, max_frames: int = 150, trail_s: float = 8.0) -> Path:
+    """An animated GIF of the run: every robot in its overview.png colour with its ID, a
+    legend, recent trails, the time and the worst error.
+
+    matplotlib draws the static background once; each frame is that background with
+    the robots drawn by Pillow straight into a palette image that already holds their
+    colours (no figure redraw, no per-frame quantizing: on the diamond about 0.2 s for
+    150 frames, where blitting matplotlib artists took about 3 s)."""
+    from PIL import ImageDraw, ImageFont  # noqa: PLC0415
+    from matplotlib import font_manager  # noqa: PLC0415
+
+    sc = res.scenario
+    ids = [int(i) for i in res.ids]
+    n = len(ids)
+    stride = max(1, int(np.ceil(len(res.t) / max_frames)))
+    frames = list(range(0, len(res.t), stride))
+    background, to_px, ppm, corner = _gif_background(res, f"{sc.name}: {res.controller.get('spec')}")
+    bg = _gif_palette(background, _colours(n))
+    black = GIF_BACKGROUND_COLOURS + n
+    font = ImageFont.truetype(font_manager.findfont("DejaVu Sans"), 9)
+    px = to_px(res.poses[:, :, :2].reshape(-1, 2)).reshape(len(res.t), n, 2)
+    rad = max(2.0, ROBOT_RADIUS_M * ppm)
     trail = max(1, int(trail_s / sc.period))
-    canvas = fig.canvas
-    canvas.draw()
-    background = canvas.copy_from_bbox(fig.bbox)
+    labels = n <= GIF_MAX_LABELS
     images = []
     for s_ in frames:
-        canvas.restore_region(background)
-        p = res.poses[s_]
+        img = bg.copy()
+        draw = ImageDraw.Draw(img)
         a = max(0, s_ - trail)
         for k in range(n):
-            discs[k].center = (p[k, 0], p[k, 1])
-            heads[k].set_data([p[k, 0], p[k, 0] + ROBOT_RADIUS_M * np.cos(p[k, 2])],
-                              [p[k, 1], p[k, 1] + ROBOT_RADIUS_M * np.sin(p[k, 2])])
-            trails[k].set_data(res.poses[a:s_ + 1, k, 0], res.poses[a:s_ + 1, k, 1])
+            c = GIF_BACKGROUND_COLOURS + k
+            if s_ > a:
+                draw.line([tuple(q) for q in px[a:s_ + 1:max(1, stride // 2), k]] + [tuple(px[s_, k])], fill=c)
+            x, y = px[s_, k]
+            th = res.poses[s_, k, 2]
+            draw.ellipse([x - rad, y - rad, x + rad, y + rad], outline=c)
+            draw.line([(x, y), (x + rad * np.cos(th), y - rad * np.sin(th))], fill=c)
+            if labels:
+                draw.text((x + rad + 1, y - rad - 1), f"R{ids[k]}", fill=c, font=font, anchor="lb")
         worst = np.abs(res.errors[s_, :, 0]).max() if res.errors.shape[1] else 0.0
-        label.set_text(f"t = {res.t[s_]:5.1f} s   max |e_l| = {100 * worst:5.1f} cm")
-        for art in trails + discs + heads + [label]:
-            ax.draw_artist(art)
-        canvas.blit(fig.bbox)
-        rgba = np.asarray(canvas.buffer_rgba())
-        frame = Image.fromarray(rgba[..., :3].copy())
-        # one palette for all frames (from the first): no colour flicker, and faster
-        images.append(frame.quantize(colors=64, method=Image.Quantize.MEDIANCUT) if not images
-                      else frame.quantize(palette=images[0], dither=Image.Dither.NONE))
-    plt.close(fig)
+        draw.text(corner, f"t = {res.t[s_]:5.1f} s   max |e_l| = {100 * worst:5.1f} cm", fill=black, font=font)
+        images.append(img)
     path = Path(path)
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0,
                    optimize=False)
@@ -249,27 +297,42 @@ def write_csv(res, path) -> Path:
 
 
 def compare_plot(results: dict, path) -> Path:
-    """|e_l| and |e_phi| over time (log scale) of every follower, one colour per
-    controller, and the 2 cm / 2 deg settling band."""
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
-    cmap = plt.get_cmap("tab10")
-    for c, (name, res) in enumerate(results.items()):
-        for j in range(res.errors.shape[1]):
-            kw = dict(color=cmap(c % 10), lw=0.8, alpha=0.9, label=name if j == 0 else None)
-            a1.semilogy(res.t, np.maximum(np.abs(res.errors[:, j, 0]), 1e-5), **kw)
-            a2.semilogy(res.t, np.maximum(np.degrees(np.abs(res.errors[:, j, 1])), 1e-4), **kw)
-    a1.axhline(0.02, color="k", ls="--", lw=0.8)
-    a2.axhline(2.0, color="k", ls="--", lw=0.8)
-    a1.set_ylabel("|e_l| [m]")
-    a2.set_ylabel("|e_phi| [deg]")
-    a2.set_xlabel("t [s]")
-    first = next(iter(results.values()))
-    a1.set_title(f"{first.scenario.name}: formation errors of every follower (dashed: settling band)")
-    a1.legend(fontsize=8)
-    for a in (a1, a2):
-        a.grid(alpha=0.3, which="both")
-    fig.tight_layout()
+    """compare.png: compare_figure(results), saved."""
+    fig = compare_figure(results)
     path = Path(path)
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def compare_figure(results: dict):
+    """|e_l| and |e_phi| over time (log scale): one column of panels per controller, each
+    follower in its overview.png colour with its ID in the legend, and the 2 cm / 2 deg
+    settling band."""
+    names = list(results)
+    first = results[names[0]]
+    ids = [int(i) for i in first.ids]
+    col = _colours(len(ids))
+    nc = len(names)
+    fig, axes = plt.subplots(2, nc, figsize=(max(6.0, 3.6 * nc), 6.5), sharex=True, sharey="row", squeeze=False)
+    for c, name in enumerate(names):
+        res = results[name]
+        a1, a2 = axes[0, c], axes[1, c]
+        for j, fid in enumerate(res.follower_ids):
+            kw = dict(color=col[ids.index(int(fid))], lw=0.8, alpha=0.9, label=f"R{int(fid)}")
+            a1.semilogy(res.t, np.maximum(np.abs(res.errors[:, j, 0]), 1e-5), **kw)
+            a2.semilogy(res.t, np.maximum(np.degrees(np.abs(res.errors[:, j, 1])), 1e-4), **kw)
+        a1.axhline(0.02, color="k", ls="--", lw=0.8)
+        a2.axhline(2.0, color="k", ls="--", lw=0.8)
+        a1.set_title(name, fontsize=9)
+        a2.set_xlabel("t [s]")
+        for a in (a1, a2):
+            a.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("|e_l| [m]")
+    axes[1, 0].set_ylabel("|e_phi| [deg]")
+    if len(first.follower_ids) <= GIF_MAX_LABELS:
+        axes[0, -1].legend(fontsize=7, loc="upper right", title="follower", title_fontsize=7)
+    fig.suptitle(f"{first.scenario.name}: formation errors of every follower, per controller "
+                 "(dashed: settling band)", fontsize=10)
+    fig.tight_layout()
+    return fig

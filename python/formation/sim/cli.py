@@ -14,10 +14,12 @@ from formation.record import sim_cli as record
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "simulate", help="run a formation scenario: metrics JSON, CSV, Fig. 6 plots, GIF",
+        # --out is required with a scenario, not with --list: argparse cannot say so itself
+        usage="%(prog)s SCENARIO --out OUT [options]\n       %(prog)s --list",
         description="Run a built-in scenario (see --list) or a scenario YAML file and write "
                     "metrics.json, timeseries.csv, overview.png (the paper's Fig. 6 panels) and run.gif to --out.")
     p.add_argument("scenario", nargs="?", help="built-in name (exp1, exp2, exp3, diamond, ...) or a YAML path")
-    p.add_argument("--out", help="output directory (created)")
+    p.add_argument("--out", help="output directory (created); required unless --list")
     p.add_argument("--list", action="store_true", help="list the built-in scenarios and exit")
     p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
     p.add_argument("--controller", help="controller spec: paper, paper:m=1, refined, desai, dwa (default: the scenario's)")
@@ -109,6 +111,7 @@ def cmd_simulate(args) -> int:
     from formation.sim.limits import check_time  # noqa: PLC0415
 
     check_time(sc, [args.controller])
+    warnings = _depth_warnings(sc, [args.controller])
     import yaml  # noqa: PLC0415
 
     from formation.sim.metrics import run_metrics  # noqa: PLC0415
@@ -118,6 +121,7 @@ def cmd_simulate(args) -> int:
     res = simulate(sc, controller=args.controller, seed=args.seed, avoidance=_avoid(args),
                    progress=args.progress, comms_mode=args.comms, tap=cap)
     m = run_metrics(res)
+    m["warnings"] = warnings[args.controller]
     (out / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
     (out / "scenario.yaml").write_text(yaml.safe_dump(sc.source, sort_keys=False))
     from formation import plot  # noqa: PLC0415
@@ -135,6 +139,21 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def _depth_warnings(sc, specs) -> dict:
+    """spec -> the warnings of its run (scenario.depth_warning), each printed once on
+    stderr before the runs; metrics.json keeps them under "warnings"."""
+    from formation.sim.scenario import depth_warning  # noqa: PLC0415
+
+    out, printed = {}, set()
+    for s in specs:
+        w = depth_warning(sc, s)
+        out[s] = [w] if w else []
+        if w and w not in printed:
+            printed.add(w)
+            print(f"formation: warning: {w}", file=sys.stderr)
+    return out
+
+
 def _fmt(x, scale=1.0, nd=1, none="-"):
     return none if x is None else f"{x * scale:.{nd}f}"
 
@@ -145,8 +164,12 @@ def _print_summary(m):
           f"in {t['wall_time_s']:.2f} s ({_factor(t['real_time_factor'])} real time)")
     shown = m["followers"] if len(m["followers"]) <= 12 else m["followers"][:12]
     for f in shown:
-        print(f"  R{f['id']} <- R{f['leader']}: formed {_fmt(f['formed_time_s'], nd=1)} s, settle {_fmt(f['settle_time_s'], nd=1)} s, "
-              f"RMS e_l {_fmt(f['rms_e_l_m'], 1000)} mm, RMS e_phi {_fmt(f['rms_e_phi_deg'], nd=2)} deg, "
+        # the last-half RMS is defined for every follower; the after-settling RMS is not
+        print(f"  R{f['id']} <- R{f['leader']}: formed {_fmt(f['formed_time_s'], nd=1, none='never')}"
+              f"{'' if f['formed_time_s'] is None else ' s'}, "
+              f"settled {_fmt(f['settle_time_s'], nd=1, none='never')}{'' if f['settle_time_s'] is None else ' s'}, "
+              f"last-half RMS e_l {_fmt(f['last_half_rms_e_l_m'], 1000)} mm, "
+              f"e_phi {_fmt(f['last_half_rms_e_phi_deg'], nd=2)} deg, "
               f"collisions {f['collisions']}, min distance {_fmt(f['min_distance_m'], nd=2)} m")
     if len(m["followers"]) > len(shown):
         print(f"  ... and {len(m['followers']) - len(shown)} more followers (metrics.json)")
@@ -156,8 +179,27 @@ def _print_summary(m):
           f"collisions {t['collisions']}, min distance {_fmt(t['min_distance_m'], nd=2)} m")
 
 
-COLUMNS = ["controller", "formed [s]", "settle [s]", "RMS e_l [mm]", "RMS e_phi [deg]", "max e_l [mm]",
-           "last-half RMS e_l [mm]", "peak a [m/s^2]", "messages", "collisions", "min dist [m]"]
+#: compare's columns: (table heading, compare.csv heading, record key, scale, digits).
+#: The CSV has numbers only, units as name suffixes, and an empty cell for "never".
+COMPARE_COLUMNS = [
+    ("formed [s]", "formed_s", "formed_s", 1.0, 1),
+    ("settle [s]", "settle_s", "settle_s", 1.0, 1),
+    ("RMS e_l [mm]", "rms_e_l_mm", "rms_e_l_m", 1000.0, 1),
+    ("RMS e_phi [deg]", "rms_e_phi_deg", "rms_e_phi_deg", 1.0, 2),
+    ("max e_l [mm]", "max_e_l_mm", "max_e_l_m", 1000.0, 1),
+    ("last-half RMS e_l [mm]", "last_half_rms_e_l_mm", "last_half_rms_e_l_m", 1000.0, 1),
+    ("peak a [m/s^2]", "peak_accel_m_s2", "peak_accel_m_s2", 1.0, 2),
+    ("messages", "messages", "messages", 1.0, 0),
+    ("collisions", "collisions", "collisions", 1.0, 0),
+    ("min dist [m]", "min_distance_m", "min_distance_m", 1.0, 2),
+]
+COLUMNS = ["controller"] + [c[0] for c in COMPARE_COLUMNS]
+CSV_COLUMNS = ["controller", "followers", "unformed_followers", "unsettled_followers"] + [c[1] for c in COMPARE_COLUMNS]
+#: printed under the table and written under compare.md (docs/simulator.md says the same)
+COMPARE_FOOTER = ("never (k/n): k of the n followers never formed (formed) or never settled (settle); "
+                  "the error columns are then '-' (they are measured after settling), while "
+                  "last-half RMS e_l is defined for every run. In compare.csv 'never' and '-' are "
+                  "empty cells and unformed_followers / unsettled_followers hold k.")
 
 
 def _factor(f) -> str:
@@ -167,10 +209,10 @@ def _factor(f) -> str:
     return f"{f:.0f}x" if f >= 10 else f"{f:.2g}x"
 
 
-def compare_rows(metrics_by_ctrl: dict) -> list[list[str]]:
-    """One row per controller: the worst follower for each error column (after its
-    settling; '-' if it never settled), team messages and contacts."""
-    rows = []
+def compare_records(metrics_by_ctrl: dict) -> list[dict]:
+    """One record per controller, numbers in SI units (None: never / undefined): the worst
+    follower for each error column (after its settling), team messages and contacts."""
+    recs = []
     for name, m in metrics_by_ctrl.items():
         fs = m["followers"]
         t = m["team"]
@@ -179,16 +221,46 @@ def compare_rows(metrics_by_ctrl: dict) -> list[list[str]]:
             vals = [f[key] for f in fs]
             return None if any(v is None for v in vals) else max(vals)
 
-        settle = t["settle_time_s"]
-        unsettled = sum(f["settle_time_s"] is None for f in fs)
-        formed = t["formed_time_s"]
-        unformed = sum(f["formed_time_s"] is None for f in fs)
-        rows.append([name, _fmt(formed) if formed is not None else f"never ({unformed}/{len(fs)})",
-                     _fmt(settle) if settle is not None else f"never ({unsettled}/{len(fs)})",
-                     _fmt(worst("rms_e_l_m"), 1000), _fmt(worst("rms_e_phi_deg"), nd=2),
-                     _fmt(worst("max_e_l_m"), 1000), _fmt(worst("last_half_rms_e_l_m"), 1000),
-                     _fmt(max(f["peak_accel_m_s2"] for f in fs), nd=2), str(t["messages_sent"]),
-                     str(t["collisions"]), _fmt(t["min_distance_m"], nd=2)])
+        recs.append({"controller": name, "followers": len(fs),
+                     "unformed_followers": sum(f["formed_time_s"] is None for f in fs),
+                     "unsettled_followers": sum(f["settle_time_s"] is None for f in fs),
+                     "formed_s": t["formed_time_s"], "settle_s": t["settle_time_s"],
+                     "rms_e_l_m": worst("rms_e_l_m"), "rms_e_phi_deg": worst("rms_e_phi_deg"),
+                     "max_e_l_m": worst("max_e_l_m"), "last_half_rms_e_l_m": worst("last_half_rms_e_l_m"),
+                     "peak_accel_m_s2": max(f["peak_accel_m_s2"] for f in fs),
+                     "messages": t["messages_sent"], "collisions": t["collisions"],
+                     "min_distance_m": t["min_distance_m"]})
+    return recs
+
+
+def compare_rows(metrics_by_ctrl: dict) -> list[list[str]]:
+    """The table's rows: compare_records() as text, 'never (k/n)' for a team that never
+    formed or settled (k of its n followers did not), '-' for an undefined error."""
+    rows = []
+    for r in compare_records(metrics_by_ctrl):
+        row = [r["controller"]]
+        for _head, _csv, key, scale, nd in COMPARE_COLUMNS:
+            v = r[key]
+            if v is None and key in ("formed_s", "settle_s"):
+                k = r["unformed_followers" if key == "formed_s" else "unsettled_followers"]
+                row.append(f"never ({k}/{r['followers']})")
+            else:
+                row.append(str(v) if nd == 0 and v is not None else _fmt(v, scale, nd))
+        rows.append(row)
+    return rows
+
+
+def compare_csv_rows(metrics_by_ctrl: dict) -> list[list]:
+    """compare.csv's rows under CSV_COLUMNS: numbers only, '' where undefined."""
+    scale = {c[1]: (c[2], c[3]) for c in COMPARE_COLUMNS}
+    rows = []
+    for r in compare_records(metrics_by_ctrl):
+        row = []
+        for col in CSV_COLUMNS:
+            key, k = scale.get(col, (col, 1.0))
+            v = r[key]
+            row.append("" if v is None else (round(v * k, 6) if k != 1.0 else v))
+        rows.append(row)
     return rows
 
 
@@ -215,6 +287,7 @@ def cmd_compare(args) -> int:
     from formation.sim.limits import check_time  # noqa: PLC0415
 
     check_time(sc, specs)
+    warnings = _depth_warnings(sc, specs)
     from formation import plot  # noqa: PLC0415
     from formation.sim.metrics import run_metrics  # noqa: PLC0415
     from formation.sim.run import simulate  # noqa: PLC0415
@@ -225,6 +298,7 @@ def cmd_compare(args) -> int:
                        comms_mode=args.comms)
         results[s] = res
         metrics[s] = run_metrics(res)
+        metrics[s]["warnings"] = warnings[s]
     rows = compare_rows(metrics)
     table = markdown_table(rows)
     first = next(iter(results.values()))
@@ -233,18 +307,20 @@ def cmd_compare(args) -> int:
             "Band: |e_l| < 2 cm and |e_phi| < 2 deg. formed = the last follower's first 3 s in the band; "
             "settle = from then on in the band; errors are the worst follower's after its settling; "
             "'-' = it never settled.")
-    (out / "compare.md").write_text(head + "\n\n" + table + "\n")
+    (out / "compare.md").write_text(head + "\n\n" + table + "\n\n" + COMPARE_FOOTER + "\n")
     (out / "compare.json").write_text(json.dumps(metrics, indent=2) + "\n")
     import csv  # noqa: PLC0415
 
     with (out / "compare.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(COLUMNS)
-        w.writerows(rows)
+        w.writerow(CSV_COLUMNS)
+        w.writerows(compare_csv_rows(metrics))
     plot.compare_plot(results, out / "compare.png")
     print(head)
     print()
     print(table)
+    print()
+    print(COMPARE_FOOTER)
     print(f"\nwrote compare.md, compare.json, compare.csv, compare.png to {out}")
     return 0
 

@@ -670,6 +670,58 @@ def parse(data, file: str = "<scenario>") -> Scenario:
                     avoidance=avoid, output=out, source=data, vision=vision)
 
 
+#: Deepest formation (leaders between a follower and the root, the root included) that a
+#: controller without shared plans is warned about not: the paper's Fig. 6 diamond is 2
+#: deep. Below it each robot is its followers' moving reference frame, and a follower
+#: that only gets its leader's velocity amplifies the heading swings of the robots ahead
+#: (docs/controller.md, "Teams").
+MAX_DEPTH_WITHOUT_PLANS = 2
+#: the controllers that send and use plans down the tree (docs/controller.md, "Teams")
+PLAN_CONTROLLERS = ("refined",)
+
+
+def follower_depths(edges: list[Edge], root: int) -> dict[int, int]:
+    """Follower ID -> how many leaders up to the root (1: follows the root)."""
+    parent = {e.follower: e.leader for e in edges}
+    depth = {root: 0}
+
+    def walk(rid):
+        chain = []
+        while rid not in depth:
+            chain.append(rid)
+            rid = parent[rid]
+        for x in reversed(chain):
+            depth[x] = depth[parent[x]] + 1
+
+    for f in parent:
+        walk(f)
+    return {f: d for f, d in depth.items() if f != root}
+
+
+def depth_warning(sc: Scenario, controller: str | None = None) -> str | None:
+    """One line when a formation deeper than MAX_DEPTH_WITHOUT_PLANS runs with a controller
+    or comms setting that does not carry plans down the tree, naming the deepest
+    followers; None otherwise. `controller`: a spec overriding the scenario's."""
+    spec = controller or sc.controller
+    name = parse_spec(spec)[0]
+    if name in PLAN_CONTROLLERS and sc.comms.share_plan:
+        return None
+    depths: dict[int, int] = {}
+    for _, edges in sc.phases():
+        for f, d in follower_depths(edges, sc.leader_id).items():
+            depths[f] = max(d, depths.get(f, 0))
+    deepest = max(depths.values(), default=0)
+    if deepest <= MAX_DEPTH_WITHOUT_PLANS:
+        return None
+    ids = sorted(f for f, d in depths.items() if d == deepest)
+    shown = ", ".join(f"R{i}" for i in ids[:6]) + (f" and {len(ids) - 6} more" if len(ids) > 6 else "")
+    why = (f"controller {spec} does not share plans" if name not in PLAN_CONTROLLERS
+           else "comms.share_plan is false")
+    return (f"{sc.file}: the formation is {deepest} leaders deep ({shown}) and {why}: deep followers get only "
+            "their leader's velocity and amplify the heading swings ahead of them (docs/controller.md, "
+            "\"Teams\"); use controller refined with comms.share_plan: true")
+
+
 def builtin_dir():
     return resources.files("formation.sim") / "scenarios"
 
