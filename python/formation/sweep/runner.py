@@ -27,6 +27,8 @@ EXTRA_HINT = "pip install formation[sweep]"
 CONNECT_TIMEOUT_S = 10
 #: [s] sweeps estimated longer than this say so first (as formation simulate does)
 NOTE_AFTER_S = 60.0
+#: the local cluster's HTTP server: loopback, any free port
+LOCAL_HTTP = "127.0.0.1:0"
 
 
 @dataclass
@@ -72,9 +74,10 @@ def open_client(workers: int | None = None, scheduler: str | None = None):
     n = default_workers() if workers is None else int(workers)
     if n < 1:
         raise UserError(f"--workers {n}: must be >= 1")
-    # processes, one thread each: the simulator holds the GIL outside the C++ step;
-    # the dashboard is off (it needs bokeh and a port).
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    # processes, one thread each: the simulator holds the GIL outside the C++ step. The
+    # scheduler's HTTP server (the dashboard, with bokeh) takes a free local port: with
+    # none given it tries 8787 and warns when another cluster has it.
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=LOCAL_HTTP,
                            silence_logs=logging.ERROR)
     return Client(cluster), cluster
 

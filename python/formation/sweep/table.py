@@ -33,9 +33,11 @@ TEAM_COLUMNS = {
 ID_COLUMNS = {"run_id": "", "scenario": "", "controller": "", "seed": "", "robots": "count",
               "duration_s": "s", "period_s": "s"}
 SLOT_COLUMNS = {"follower_id": "", "leader_id": "", "slot_l_m": "m", "slot_phi_deg": "deg"}
-#: Columns that are counts or IDs: int64 (they are never missing in a finished run).
+#: Counts that are "never" (None) when the follower never formed: float64 with NaN.
+NULLABLE_COUNTS = {"band_exits_after_formed"}
+#: Columns that are counts or IDs: int64 (never missing in a finished run).
 INT_COLUMNS = ({"seed", "robots", "follower_id", "leader_id"}
-               | {k for k, u in FOLLOWER_COLUMNS.items() if u == "count"}
+               | {k for k, u in FOLLOWER_COLUMNS.items() if u == "count" and k not in NULLABLE_COUNTS}
                | {f"team_{k}" for k, u in TEAM_COLUMNS.items() if u == "count"})
 
 #: Unit of a grid column from its key's suffix (the scenario files' naming, docs/simulator.md).
