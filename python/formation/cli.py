@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "formation.mark.cli",
     "formation.camera_cli",
     "formation.security",  # DDS Security files for a team (H3)
+    "formation.log_cli",   # robot logs: MCAP conversion and plots
     "formation.sweep.cli",  # experiment sweeps on Dask (issue 26)
 ]
 
