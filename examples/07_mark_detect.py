@@ -1,6 +1,9 @@
 """Print a mark, render a camera image of two robots wearing it, detect them.
 
-    PYTHONPATH=build/mark/cpp/bindings:python python examples/07_mark_detect.py [OUT_DIR]
+    .venv/bin/python examples/07_mark_detect.py [OUT_DIR]     (default out/example_mark)
+
+after `bash tools/quickstart.sh demo` (README, "Quick start"), which installs formation
+and formation_cpp into .venv; or `source .venv/bin/activate` and `python examples/...`.
 
 Writes OUT_DIR/mark_7.{png,pdf,json} and OUT_DIR/scene_annotated.png, prints the readings
 next to the ground truth, and the leader's pose in the camera frame from its mark

@@ -1,6 +1,7 @@
-"""Reading a user's YAML file: a regular file of bounded size, each key once, bounded
-nesting. Every problem is a one-line :class:`~formation.errors.UserError` naming the file
-(and the line), never a traceback and never a hang.
+"""Reading a user's files: a YAML file (a regular file of bounded size, each key once,
+bounded nesting) or an image (:func:`read_user_image`). Every problem is a one-line
+:class:`~formation.errors.UserError` naming the file (and the line), never a traceback
+and never a hang.
 
 Why each rule (issue 22, items 8 and 10):
 
@@ -18,7 +19,9 @@ Why each rule (issue 22, items 8 and 10):
 from __future__ import annotations
 
 import os
+import re
 import stat
+import tempfile
 
 import yaml
 
@@ -120,3 +123,46 @@ def load_yaml(text: str, file: str):
 def load_yaml_file(path, max_bytes: int = MAX_BYTES):
     """read_user_text() then load_yaml()."""
     return load_yaml(read_user_text(path, max_bytes), str(path))
+
+
+#: OpenCV's log prefix, e.g. ``[ WARN:0@0.033] global grfmt_png.cpp:855 read_chunk``
+_CV_LOG_PREFIX = re.compile(r"^\[\s*\w+:\d+@[\d.]+\]\s+(global\s+)?\S+:\d+\s+(\w+\s+)?")
+
+
+def read_user_image(path, flags=None):
+    """The image at `path` as cv2.imread reads it (BGR by default), or a one-line
+    UserError. OpenCV's and the codecs' own messages (``[ WARN:0@0.03] global
+    grfmt_png.cpp:855 ...``, libjpeg's ``Premature end of JPEG file``) are kept off the
+    terminal: a file that does not decode gives only our error, with the decoder's reason
+    in it; one that decodes with a complaint gives a ``formation: warning:`` line."""
+    import sys  # noqa: PLC0415
+
+    import cv2  # noqa: PLC0415
+    import numpy as np  # noqa: PLC0415
+
+    check_regular_file(path)  # a FIFO would block the read for ever
+    try:
+        data = np.fromfile(path, np.uint8)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    flags = cv2.IMREAD_COLOR if flags is None else flags
+    sys.stderr.flush()
+    saved, level = os.dup(2), cv2.utils.logging.getLogLevel()
+    with tempfile.TemporaryFile() as log:
+        os.dup2(log.fileno(), 2)   # the codecs write to fd 2 themselves, past OpenCV's logger
+        try:
+            cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_WARNING)
+            img = cv2.imdecode(data, flags) if data.size else None
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            cv2.utils.logging.setLogLevel(level)
+        log.seek(0)
+        said = [_CV_LOG_PREFIX.sub("", ln).strip() for ln in log.read().decode("utf-8", "replace").splitlines()]
+    said = "; ".join(x for x in said if x)
+    if img is None:
+        what = "an empty file" if not data.size else "not an image OpenCV can decode (PNG, JPEG, BMP, TIFF, ...)"
+        raise UserError(f"{path}: {what}" + (f": {said}" if said else ""))
+    if said:
+        print(f"formation: warning: {path}: {said}", file=sys.stderr)
+    return img

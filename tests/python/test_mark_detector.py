@@ -243,7 +243,7 @@ def test_cli_detect_json_and_annotate(tmp_path):
                    "  rows: 1\n  cols: 5\n  data: [0, 0, 0, 0, 0]\n")
     r = run("mark", "detect", str(tmp_path / "f.png"), "--camera", str(cam), "--json", "--annotate", str(tmp_path / "a.png"))
     assert r.returncode == 0, r.stderr
-    out = json.loads(r.stdout)
+    out, = json.loads(r.stdout)   # an array, one object per image, also for one image
     assert [d["id"] for d in out["detections"]] == [5]
     assert out["detections"][0]["distance_m"] == pytest.approx(1.4, rel=0.01)
     assert out["detections"][0]["azimuth_margin"] > 0.1 and out["detections"][0]["azimuth_ambiguous"] is False

@@ -97,6 +97,9 @@ def detection_dict(d):
 
 
 def cmd_detect(args):
+    """Detections per image: text, a JSON array of one object per image (``--json``, the
+    same shape for one image or many) or one such object per line (``--jsonl``, printed
+    as each image is done)."""
     import cv2
     import formation_cpp as fc
 
@@ -104,20 +107,19 @@ def cmd_detect(args):
     spec = _load_spec(args.spec)
     det = fc.MarkDetector(cam, spec)
     results = []
-    from formation.user_yaml import check_regular_file  # noqa: PLC0415
+    from formation.user_yaml import read_user_image  # noqa: PLC0415
 
     for k, path in enumerate(args.images):
-        check_regular_file(path)  # a FIFO would block imread for ever
-        img = cv2.imread(path, cv2.IMREAD_COLOR)
-        if img is None:
-            raise UserError(f"{path}: not a readable image")
+        img = read_user_image(path, cv2.IMREAD_COLOR)  # OpenCV's own warnings kept off the terminal
         if (img.shape[1], img.shape[0]) != (cam.width, cam.height):
             print(f"formation: warning: {path}: {img.shape[1]}x{img.shape[0]} differs from the camera's "
                   f"{cam.width}x{cam.height}", file=sys.stderr)
         dets = det.detect(img)
         results.append({"image": path, "time_ms": det.last_time * 1e3,
                         "detections": [detection_dict(d) for d in dets]})
-        if not args.json:
+        if args.jsonl:
+            print(json.dumps(results[-1]), flush=True)
+        elif not args.json:
             print(f"{path}: {len(dets)} mark(s) in {det.last_time * 1e3:.2f} ms")
             for d in dets:
                 print(f"  id {d.id:3d}  distance {d.distance:6.3f} m  bearing {math.degrees(d.bearing):+7.2f} deg  "
@@ -133,7 +135,7 @@ def cmd_detect(args):
             if not cv2.imwrite(out, annotate(img, dets)):
                 raise UserError(f"{out}: cannot write")
     if args.json:
-        json.dump(results if len(results) > 1 else results[0], sys.stdout, indent=2)
+        json.dump(results, sys.stdout, indent=2)
         print()
     return 0
 
@@ -166,7 +168,11 @@ def register(subparsers):
     d.add_argument("images", nargs="+", metavar="IMAGE")
     d.add_argument("--camera", required=True, help="camera YAML (ROS camera_info or OpenCV)")
     d.add_argument("--spec", help="mark sidecar JSON (default: the default mark)")
-    d.add_argument("--json", action="store_true", help="print JSON")
+    fmt = d.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true",
+                     help="print a JSON array with one object per image (also for one image)")
+    fmt.add_argument("--jsonl", action="store_true",
+                     help="print JSON lines: one object per image, as each is done")
     d.add_argument("--annotate", metavar="OUT.png", help="write the image with detections drawn")
     d.set_defaults(func=cmd_detect)
 
