@@ -41,7 +41,7 @@ class LiveServer:
 
     @property
     def port(self) -> int:
-        return self.server.port()
+        return self.server.port
 
     def play(self, speed: float = 1.0, clock=time.monotonic, sleep=time.sleep) -> int:
         """Sends every message when its stamp comes (``speed`` times real time); returns
