@@ -26,6 +26,12 @@ def register(subparsers) -> None:
     q.add_argument("--out", required=True, help="output directory (created)")
     _common(q)
     q.set_defaults(func=cmd_plot)
+    y = sub.add_parser("layout", help="a Foxglove layout for a team's recordings",
+                       description="Write a Foxglove layout (Layouts -> Import from file) for robots with the given "
+                                   "namespaces: 3D scene, e_l and e_phi of the followers, speeds, safety states.")
+    y.add_argument("--ns", required=True, help="comma-separated namespaces, leader first (robot1,robot2,...)")
+    y.add_argument("--out", required=True, help="the JSON file to write")
+    y.set_defaults(func=cmd_layout)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
@@ -84,6 +90,25 @@ def cmd_plot(args) -> int:
     fig.savefig(path, dpi=90)
     plots.plt.close(fig)
     print(f"wrote {path.name} to {out}")
+    return 0
+
+
+def cmd_layout(args) -> int:
+    import re  # noqa: PLC0415
+
+    from formation.record.layout import layout_text  # noqa: PLC0415
+
+    names = [n.strip().strip("/") for n in args.ns.split(",") if n.strip()]
+    bad = [n for n in names if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_/]*", n)]
+    if not names or bad:
+        raise UserError(f"--ns {args.ns!r}: give ROS namespaces such as robot1,robot2" +
+                        (f" ({bad[0]!r} is not one)" if bad else ""))
+    out = Path(args.out)
+    try:
+        out.write_text(layout_text(names))
+    except OSError as exc:
+        raise UserError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
+    print(f"wrote {out} for {', '.join(names)}")
     return 0
 
 

@@ -189,3 +189,21 @@ def test_missing_extra_is_a_one_line_error(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err
     assert "pip install formation[record]" in err and "mcap" in err and "Traceback" not in err
     assert not (tmp_path / "metrics.json").exists()           # refused before the run
+
+
+def test_shipped_foxglove_layout_reads_channels_the_run_has(run, tmp_path):
+    from formation.record import layout
+
+    shipped = json.loads(layout.SHIPPED.read_text())
+    assert layout.SHIPPED.read_text() == layout.layout_text(layout.SHIPPED_NAMESPACES)   # regenerated, not edited
+    assert layout.topics_used(shipped) <= set(run["msgs"])
+    three_d = shipped["configById"]["3D!formation"]
+    assert three_d["topics"]["/scene"]["visible"] and three_d["followTf"] == "world"
+    assert [p["value"] for p in shipped["configById"]["Plot!e_l"]["paths"]] == \
+        [f"/robot{r}/formation/error.e_l" for r in (2, 3, 4)]
+    assert main(["log", "layout", "--ns", "robot1,robot7", "--out", str(tmp_path / "l.json")]) == 0
+    two = json.loads((tmp_path / "l.json").read_text())
+    assert layout.topics_used(two) == {"/scene", "/robot7/formation/leader_pose",
+                                       "/robot7/formation/error", "/robot1/formation/command",
+                                       "/robot7/formation/command", "/robot1/formation/state",
+                                       "/robot7/formation/state"}
