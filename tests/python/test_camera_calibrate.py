@@ -55,3 +55,63 @@ def test_calibrate_round_trip(tmp_path):
     r = subprocess.run([sys.executable, "-m", "formation", "camera", "calibrate", str(tmp_path / "cam.yaml")],
                        capture_output=True, text=True, env=env, timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def _run(*args):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env["PYTHONPATH"] = os.pathsep.join([p for p in (env.get("PYTHONPATH"), str(ROOT / "python")) if p])
+    return subprocess.run([sys.executable, "-m", "formation", "camera", *args], capture_output=True, text=True,
+                          env=env, timeout=300)
+
+
+K_TEST = np.array([[520.0, 0, 322.0], [0, 520.0, 238.0], [0, 0, 1]])
+
+
+def test_rejected_images_are_listed_with_their_reasons(tmp_path):
+    board_views(tmp_path, K_TEST, n=4)
+    cv2.imwrite(str(tmp_path / "board_blank.png"), np.full((480, 640), 200, np.uint8))
+    cv2.imwrite(str(tmp_path / "board_small.png"), np.full((240, 320), 200, np.uint8))
+    (tmp_path / "board_text.png").write_text("not an image\n")
+    r = _run("calibrate", str(tmp_path / "board_*.png"), "--square-m", "0.03", "--out", str(tmp_path / "c.yaml"))
+    assert r.returncode == 0, r.stderr
+    assert f"rejected {tmp_path / 'board_blank.png'}: no 9x6 chessboard found" in r.stdout
+    assert f"rejected {tmp_path / 'board_small.png'}: size 320x240 differs from the first image's 640x480" in r.stdout
+    assert f"rejected {tmp_path / 'board_text.png'}: not an image OpenCV can decode" in r.stdout
+    rejected = [x for x in r.stdout.splitlines() if x.startswith("rejected ")]
+    used = 7 - len(rejected)
+    assert used >= 3 and f"{used}/7 images" in r.stdout and f"note: {used} views used" in r.stdout
+    assert r.stderr == ""
+
+
+def test_a_wrong_inner_corner_count_gets_a_hint(tmp_path):
+    board_views(tmp_path, K_TEST, n=3)
+    r = _run("calibrate", str(tmp_path / "board_*.png"), "--board", "10x7", "--out", str(tmp_path / "c.yaml"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    line, = r.stderr.strip().splitlines()
+    assert "chessboard 10x7: found in 0 of 3 images" in line and "no 10x7 chessboard found" in line
+    assert "shows a 9x6 board: --board counts inner corners" in line and "try --board 9x6" in line
+
+
+def test_calibrate_help_gives_the_default_out():
+    assert "default camera.yaml" in _run("calibrate", "--help").stdout
+
+
+def test_chessboard_is_printable_and_detectable(tmp_path):
+    png = tmp_path / "board.png"
+    r = _run("chessboard", "--out", str(png), "--board", "9x6", "--square-m", "0.02")
+    assert r.returncode == 0, r.stderr
+    img = cv2.imread(str(png), cv2.IMREAD_GRAYSCALE)
+    assert img.shape == (2480, 3508) or img.shape == (2480, 3507)   # A4 landscape at 300 dpi
+    small = cv2.resize(img, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA)
+    ok, corners = cv2.findChessboardCorners(small, (9, 6))
+    assert ok
+    step = np.median(np.abs(np.diff(corners.reshape(6, 9, 2)[:, :, 0], axis=1))) * 4   # px at 300 dpi
+    assert step == pytest.approx(20.0 / 25.4 * 300, rel=0.01)                       # 20 mm squares
+    pdf = tmp_path / "board.pdf"
+    assert _run("chessboard", "--out", str(pdf)).returncode == 0
+    import re  # noqa: PLC0415
+
+    box = re.search(rb"/MediaBox \[ 0 0 ([\d.]+) ([\d.]+) \]", pdf.read_bytes())
+    assert (float(box[1]), float(box[2])) == pytest.approx((297 / 25.4 * 72, 210 / 25.4 * 72))   # A4, true scale
+    r = _run("chessboard", "--out", str(pdf), "--square-m", "0.05")
+    assert r.returncode == 2 and "use --square-m 0.026 or less" in r.stderr
