@@ -98,7 +98,7 @@ def follower_errors(df, column: str = "last_half_rms_e_l_m", label: str = "last-
             data = [d[np.isfinite(d)] for d in data]
             pos = np.arange(len(fids)) + (k - (len(ctrls) - 1) / 2) * width
             b = ax.boxplot([d if len(d) else [np.nan] for d in data], positions=pos, widths=width * 0.85,
-                           showfliers=False, patch_artist=True)
+                           showfliers=False, patch_artist=True, medianprops={"color": "black"})
             for patch in b["boxes"]:
                 patch.set(facecolor=colour[c], alpha=0.6)
         ax.set_xticks(np.arange(len(fids)), [f"R{int(f)}" for f in fids])

@@ -19,7 +19,7 @@ def run_one(run: dict, plots: bool = False, timeseries: bool = False) -> dict:
     """Simulates one run; returns its record: the inputs, ``ok``, ``error`` (one line, or
     None), the metrics JSON of ``formation simulate`` and, if asked for, the bytes of its
     overview.png and timeseries.csv. Never raises for a failing run: the error is the record."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rec = {key: run[key] for key in ("id", "scenario", "controller", "seed", "grid")}
     rec.update(ok=False, error=None, metrics=None, worker=platform.node(), files={})
     try:
@@ -37,6 +37,7 @@ def run_one(run: dict, plots: bool = False, timeseries: bool = False) -> dict:
         rec["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
         rec["traceback"] = traceback.format_exc(limit=8)
     rec["run_wall_time_s"] = round(time.perf_counter() - t0, 3)
+    rec["run_cpu_time_s"] = round(time.process_time() - c0, 3)   # < wall time: the core was shared
     return rec
 
 
