@@ -21,6 +21,8 @@
 #include "robot/driver_supervisor.hpp"
 #include "robot/json_line.hpp"
 #include "robot/plan_link.hpp"
+#include "robot/recorder.hpp"
+#include "robot/ros_topics.hpp"
 #include "robot/safety.hpp"
 #include "robot/signals.hpp"
 #include "robot/vision.hpp"
@@ -162,6 +164,18 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       return kExitRuntime;
     }
   }
+  // ROS 2 topics and the MCAP recording (issue 26): the same messages to both.
+  std::unique_ptr<Recorder> rec;
+  if (cfg.recording.enabled) {
+    rec = std::make_unique<Recorder>(cfg.recording, cfg.ns, static_cast<int>(cams.size()),
+                                     cfg.comm.cmd_vel_type);
+    std::string error;
+    if (!rec->start(error)) {
+      std::fprintf(stderr, "formation-robot: recording.dir: cannot create %s\n", error.c_str());
+      return kExitRuntime;
+    }
+  }
+  RosOutputs ros(cfg, dds.get(), rec.get());
   SafetyMonitor safety(cfg.role, cfg.leader_source, cfg.safety, cfg.controller.limits);
 
   JsonLine j;
@@ -180,8 +194,12 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   const double period = cfg.period;
   event(0.0, "start",
         std::string(to_string(cfg.role)) + " " + cfg.ns + ", driver " + driver->name() +
-            (dds ? ", velocity on " + dds->velocity_topic() : ", DDS off") + "; kernels: " +
+            (dds ? ", velocity on " + dds->velocity_topic() : ", DDS off") +
+            (dds ? "; ROS topics: " + ros.published_line() : "") +
+            (rec ? "; recording to " + rec->stats().file : "") + "; kernels: " +
             formation::kernel_variants_line());
+  if (!ros.unavailable().empty())  // DDS Security permissions, say: the rest runs on
+    event(0.0, "ros_topic_unavailable", ros.unavailable());
 
   // Driver faults, reconnects and the exit after drive.error_exit_s: DriverSupervisor
   // (driver_supervisor.hpp has the rules). Never an exit at once.
@@ -205,6 +223,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
 
   while (!stop.load()) {
     const double t0 = mono_now();
+    const double rt0 = realtime_now();  // every ROS header's stamp this period
     const double t = t0 - t_start;
     const double late = t0 - deadline;  // [s] how far behind schedule this period starts
     if (cfg.duration > 0.0 && t >= cfg.duration) {
@@ -219,6 +238,9 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       if (cams[i].source->grab(cams[i].frame)) {
         got[i] = 1;
         ++frames;
+        if (rec && cfg.recording.images)  // copied; JPEG-encoded on the recorder's thread
+          rec->record_image(static_cast<int>(i), cams[i].frame, static_cast<uint32_t>(k),
+                            static_cast<uint64_t>(std::llround(rt0 * 1e9)));
       }
     const double t1 = mono_now();
 
@@ -251,6 +273,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     in.leader_seen = seen;
     Twist2 incoming;
     const formation::Plan* plan_in = nullptr;  // the leader's plan, when usable
+    bool got_cmd_vel = false;
     if (dds) {
       if (follower && dds->take_leader_velocity(incoming)) {
         leader_twist = incoming;
@@ -268,6 +291,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       if (!follower && cfg.leader_source == LeaderSource::CmdVel && dds->take_cmd_vel(incoming)) {
         leader_twist = incoming;  // for a leader: the teleop's command
         in.velocity_received = true;
+        got_cmd_vel = true;
       }
       in.leader_alive = dds->leader_alive();
     }
@@ -361,6 +385,22 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       if (have_plan_out) plan_sent = dds->publish_plan(plan_out, t);
     }
     if (dds) published = dds->publish(cmd, t);
+    {
+      PeriodOutput po;
+      po.k = k;
+      po.t = t;
+      po.realtime = rt0;
+      po.cmd = cmd;
+      po.wheels = drv.running() ? w : WheelSpeeds{};
+      po.motors_enabled = drv.running();
+      po.mode = mode;
+      po.reason = safety_reason(mode, drv.error().c_str());
+      po.detections = follower ? &obs : nullptr;
+      po.leader = follower && have_rel ? &leader_rel : nullptr;
+      po.velocity_published = published;
+      po.cmd_vel = got_cmd_vel ? &leader_twist : nullptr;
+      ros.period(po);
+    }
     const double t6 = mono_now();
 
     // 7. One JSON line.
@@ -469,6 +509,16 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       j.integer("n_plans_rejected", static_cast<long long>(c.plans_rejected));
       j.integer("n_plans_superseded", static_cast<long long>(leader_plan.superseded()));
       if (c.plans_rejected) j.str("plan_reject", dds->last_plan_reject());
+      j.integer("n_ros_written", static_cast<long long>(ros.written()));
+      j.integer("n_ros_failed", static_cast<long long>(ros.failed()));
+      j.close_object();
+    }
+    if (rec) {
+      const Recorder::Stats rs = rec->stats();
+      j.open_object("rec");
+      j.integer("n_messages", static_cast<long long>(rs.messages));
+      j.integer("n_dropped", static_cast<long long>(rs.dropped));
+      j.integer("files", static_cast<long long>(rs.files));
       j.close_object();
     }
     j.integer("overruns", static_cast<long long>(overruns));
@@ -502,7 +552,21 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   // Stop: zero, axes idle, flush.
   const double t_end = mono_now() - t_start;
   drv.stop();  // zero, axes idle, link closed
-  if (dds) dds->publish(Twist2{}, 1e12);  // followers see the leader stop
+  bool stop_published = false;
+  if (dds) stop_published = dds->publish(Twist2{}, 1e12);  // followers see the leader stop
+  {
+    PeriodOutput po;  // the final state, recorded and published: motors off
+    po.k = k;
+    po.t = t_end;
+    po.realtime = realtime_now();
+    po.velocity_published = stop_published;
+    ros.stop(po);
+  }
+  Recorder::Stats rs;
+  if (rec) {
+    rec->stop();  // everything queued reaches the file, then its summary
+    rs = rec->stats();
+  }
   j.begin();
   j.num("t", t_end);
   j.str("event", "stop");
@@ -510,6 +574,15 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   if (end_reason == "signal" && stop_signal() != 0) j.str("signal", signal_name(stop_signal()));
   j.integer("periods", static_cast<long long>(k));
   j.integer("overruns", static_cast<long long>(overruns));
+  if (rec) {
+    j.open_object("rec");
+    j.integer("n_messages", static_cast<long long>(rs.messages));
+    j.integer("n_dropped", static_cast<long long>(rs.dropped));
+    j.integer("files", static_cast<long long>(rs.files));
+    j.str("file", rs.file);
+    if (!rs.error.empty()) j.str("error", rs.error);
+    j.close_object();
+  }
   j.open_object("cmd");
   j.num("v", 0.0);
   j.num("omega", 0.0);

@@ -21,6 +21,7 @@
 #include <formation/text_file.hpp>
 #include <yaml-cpp/depthguard.h>
 
+#include "config_ros.hpp"
 #include "config_section.hpp"
 
 namespace robot {
@@ -87,11 +88,12 @@ std::string shown(const std::string& v) {
 }
 
 // RTPS limits a topic name to 256 characters with its terminator (ROS 2 design, "Topic and
-// Service name mapping to DDS"); the longest topic is rt/<ns>/formation/velocity.
+// Service name mapping to DDS"); the longest topic is rt/<ns>/formation/leader_pose
+// (ros_topics.hpp; the camera image channels are in MCAP files only, not on DDS).
 constexpr std::size_t kMaxDdsTopicChars = 255;
 constexpr std::size_t kMaxNamespaceChars =
     kMaxDdsTopicChars - std::char_traits<char>::length("rt/") -
-    std::char_traits<char>::length("/formation/velocity");
+    std::char_traits<char>::length("/formation/leader_pose");
 
 //! A ROS 2 namespace as DDS topics carry it: tokens of [A-Za-z0-9_], not starting with a
 //! digit, joined by single '/', no "__" (reserved), no leading or trailing '/'.
@@ -582,6 +584,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     }
     // --- end H3 ---
     cc.share_plan = s.boolean("share_plan", cc.share_plan);  // H5 (plans), issue 23
+    config_yaml::read_ros_topics(s, cc);                      // issue 26
     s.done();
     if (cc.lifespan <= cc.republish_interval)
       throw ConfigError("communication.lifespan_s", Section::fmt(cc.lifespan),
@@ -606,6 +609,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     c.log.flush_interval = s.number("flush_interval_s", c.log.flush_interval, 0.0, 60.0);
     s.done();
   }
+  c.recording = config_yaml::read_recording(top.sub("recording"), base_dir);  // issue 26
 
   top.done();
   return c;
@@ -746,9 +750,12 @@ std::string to_yaml(const RobotConfig& c) {
     << "private_key" << Value << m.security.private_key << Key << "permissions_ca" << Value
     << m.security.permissions_ca << Key << "governance" << Value << m.security.governance << Key
     << "permissions" << Value << m.security.permissions << Key << "plugin_dir" << Value
-    << m.security.plugin_dir << EndMap << Key << "share_plan" << Value << m.share_plan << EndMap;
+    << m.security.plugin_dir << EndMap << Key << "share_plan" << Value << m.share_plan;
+  config_yaml::emit_ros_topics(e, m);
+  e << EndMap;
   e << Key << "log" << Value << BeginMap << Key << "path" << Value << c.log.path << Key
     << "flush_interval_s" << Value << c.log.flush_interval << EndMap;
+  config_yaml::emit_recording(e, c.recording);
   e << EndMap;
   return std::string(e.c_str()) + "\n";
 }

@@ -384,7 +384,11 @@ void DdsLink::subscribe_leader_plan(const std::string& leader_ns) {
 
 void DdsLink::subscribe_cmd_vel(const std::string& ns) {
   // Any writer may be the operator (a ROS 2 teleop carries no claim); the first one holds.
-  impl_->cmd_vel.open(impl_->participant, &geometry_msgs_msg_dds__Twist__desc,
+  // communication.cmd_vel_type: Twist, or TwistStamped (Jazzy's diff-drive default).
+  impl_->cmd_vel.open(impl_->participant,
+                      cfg_.cmd_vel_type == CmdVelType::TwistStamped
+                          ? &geometry_msgs_msg_dds__TwistStamped__desc
+                          : &geometry_msgs_msg_dds__Twist__desc,
                       "rt/" + ns + "/cmd_vel", Inbox::Kind::Command, "");
 }
 
@@ -492,8 +496,12 @@ bool DdsLink::has_readers() const {
 
 bool DdsLink::take_cmd_vel(formation::Twist2& out) {
   bool got = false;
+  const bool stamped = cfg_.cmd_vel_type == CmdVelType::TwistStamped;
   impl_->cmd_vel.take(counters_, [&](const void* s, double&) {
-    const auto* m = static_cast<const geometry_msgs_msg_dds__Twist_*>(s);
+    // The header of a TwistStamped command is not checked: a teleop's clock is not the
+    // robot's, and cmd_vel_timeout_s already bounds how long a command lasts.
+    const auto* m = stamped ? &static_cast<const geometry_msgs_msg_dds__TwistStamped_*>(s)->twist
+                            : static_cast<const geometry_msgs_msg_dds__Twist_*>(s);
     const double others[4] = {m->linear.y, m->linear.z, m->angular.x, m->angular.y};
     if (!accept(m->linear.x, m->angular.z, others, 4)) return;
     out.v = m->linear.x;
@@ -508,6 +516,8 @@ bool DdsLink::take_cmd_vel(formation::Twist2& out) {
   }
   return got;
 }
+
+int32_t DdsLink::participant() const noexcept { return impl_->participant; }
 
 const DdsCounters& DdsLink::counters() const noexcept {
   counters_.type_replies_dropped = formation_dds_type_replies_dropped();

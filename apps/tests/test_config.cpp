@@ -317,8 +317,9 @@ TEST(Config, NamespacesAreRos2Names) {
   for (const char* bad : {"a#b", "a:b", "..", "a b", "9a", "a__b", "/a", "a/", "a//b", ""})
     EXPECT_EQ(leader_ns(bad), "robot.namespace") << bad;
   EXPECT_EQ(leader_ns("rob\xC3\xB4t"), "robot.namespace");
-  EXPECT_EQ(leader_ns(std::string(234, 'a')), "robot.namespace");
-  EXPECT_EQ(leader_ns(std::string(233, 'a')), "(no error)");
+  // 255 characters of DDS topic name, the longest being rt/<ns>/formation/leader_pose.
+  EXPECT_EQ(leader_ns(std::string(231, 'a')), "robot.namespace");
+  EXPECT_EQ(leader_ns(std::string(230, 'a')), "(no error)");
   EXPECT_EQ(leader_ns("team_a/robot1"), "(no error)");
 }
 
@@ -361,3 +362,51 @@ TEST(Config, AtMost16Cameras) {
             "cameras");
 }
 // --- end H2 ---
+
+// Issue 26: which ROS 2 topics are published, cmd_vel's type, and the recording section.
+TEST(RosConfig, PublishListCmdVelTypeAndRecording) {
+  const std::string base = "robot: {id: 1, role: leader}\nleader: {script: [{v: 0.1, duration_s: 1}]}\n";
+  robot::RobotConfig c = robot::parse_config(base);
+  EXPECT_TRUE(c.comm.publish.odom && c.comm.publish.tf_static && c.comm.publish.detection);
+  EXPECT_EQ(c.comm.cmd_vel_type, robot::CmdVelType::Twist);
+  EXPECT_FALSE(c.recording.enabled);
+  c = robot::parse_config(base + "communication: {publish: [odom, state], cmd_vel_type: twist_stamped}\n");
+  EXPECT_TRUE(c.comm.publish.odom && c.comm.publish.state);
+  EXPECT_FALSE(c.comm.publish.command || c.comm.publish.tf_static || c.comm.publish.error);
+  EXPECT_EQ(c.comm.cmd_vel_type, robot::CmdVelType::TwistStamped);
+  auto error_of = [&](const std::string& extra) -> std::string {
+    try {
+      robot::parse_config(base + extra);
+    } catch (const robot::ConfigError& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  EXPECT_EQ(error_of("communication: {publish: [odom, tf]}\n"),
+            "config error: communication.publish[1] = tf: must be one of: command, odom, "
+            "leader_pose, detection, error, state, tf_static");
+  EXPECT_EQ(error_of("communication: {publish: [odom, odom]}\n"),
+            "config error: communication.publish[1] = odom: is listed twice");
+  EXPECT_EQ(error_of("communication: {publish: odom}\n").rfind(
+                "config error: communication.publish = odom: must be a list", 0),
+            0u);
+  EXPECT_EQ(error_of("communication: {cmd_vel_type: Twist}\n"),
+            "config error: communication.cmd_vel_type = Twist: must be one of: twist, "
+            "twist_stamped");
+  EXPECT_EQ(error_of("recording: {dir: /nonexistent/formation}\n"),
+            "config error: recording.dir = /nonexistent/formation: directory not found");
+  EXPECT_EQ(error_of("recording: {enabled: true}\n"),
+            "config error: recording.dir = (missing): is required when recording.enabled");
+  EXPECT_EQ(error_of("recording: {dir: /tmp, max_file_mb: 0}\n"),
+            "config error: recording.max_file_mb = 0: must be in (0, 1e+06]");
+  EXPECT_EQ(error_of("recording: {dir: /tmp, imagez: true}\n"),
+            "config error: recording.imagez = true: unknown key (a typo?)");
+  c = robot::parse_config(base + "recording: {dir: /tmp, max_file_mb: 2, images: true}\n");
+  EXPECT_TRUE(c.recording.enabled && c.recording.images);
+  EXPECT_EQ(c.recording.dir, "/tmp");
+  const std::string y = robot::to_yaml(c);  // --check shows them
+  EXPECT_NE(y.find("cmd_vel_type: twist"), std::string::npos);
+  EXPECT_NE(y.find("publish: [command, odom, leader_pose, detection, error, state, tf_static]"),
+            std::string::npos);
+  EXPECT_NE(y.find("max_file_mb: 2"), std::string::npos);
+}

@@ -98,6 +98,33 @@ struct SafetyConfig {
   double cmd_vel_timeout = 0.5;      //!< [s] leader role: cmd_vel older than this: ramp to a stop
 };
 
+// --- ROS 2 topics and recording (issue 26): apps/src/config_ros.cpp reads these ---
+//! The ROS 2 topics published next to the velocity (communication.publish, a list of
+//! names; docs/deployment.md, "ROS 2 tools and the robots").
+struct RosTopicsConfig {
+  bool command = true;      //!< /<ns>/formation/command, TwistStamped, every period
+  bool odom = true;         //!< /<ns>/odom, nav_msgs/Odometry from the wheel commands
+  bool leader_pose = true;  //!< /<ns>/formation/leader_pose, PoseStamped (follower)
+  bool detection = true;    //!< /<ns>/formation/detection, formation_msgs/Detection (follower)
+  bool error = true;        //!< /<ns>/formation/error, formation_msgs/FormationError (follower)
+  bool state = true;        //!< /<ns>/formation/state, formation_msgs/SafetyState
+  bool tf_static = true;    //!< /tf_static, the camera mounts (transient-local)
+};
+//! The type of /<ns>/cmd_vel (communication.cmd_vel_type): geometry_msgs/msg/Twist, or
+//! TwistStamped (ROS 2 Jazzy's default for diff-drive controllers).
+enum class CmdVelType { Twist, TwistStamped };
+
+//! recording.*: MCAP files of the robot's ROS 2 channels (apps/src/recorder.cpp).
+struct RecordingConfig {
+  bool enabled = false;         //!< true when recording.dir is given
+  std::string dir;              //!< existing writable directory, absolute after loading
+  double max_file_mb = 256.0;   //!< [MiB] a file is closed and the next begun past this size
+  double flush_interval = 1.0;  //!< [s] the open chunk is written at least this often
+  bool images = false;          //!< also the camera frames, JPEG (CompressedImage)
+  int jpeg_quality = 80;        //!< [1, 100] for images
+};
+// --- end issue 26 ---
+
 struct CommConfig {
   bool enabled = true;
   int domain = 0;                    //!< DDS domain id (ROS_DOMAIN_ID)
@@ -131,6 +158,8 @@ struct CommConfig {
   //! (communication.share_plan); false: velocity only, as before.
   bool share_plan = true;
   // --- end H5 ---
+  RosTopicsConfig publish;                     //!< communication.publish (issue 26)
+  CmdVelType cmd_vel_type = CmdVelType::Twist; //!< communication.cmd_vel_type (issue 26)
 };
 
 struct LogConfig {
@@ -172,6 +201,7 @@ struct RobotConfig {
   SafetyConfig safety;
   CommConfig comm;
   LogConfig log;
+  RecordingConfig recording;  //!< issue 26
   bool dry_run = false;     //!< set by --dry-run: null driver
 };
 

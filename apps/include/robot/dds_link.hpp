@@ -15,7 +15,8 @@
 //!    when republish_interval_s has passed; a follower reads its leader's plan topic by
 //!    the same rules as the velocity (one writer with the claim, stamps in the window),
 //!    and refuses plans with bad values (`plans_rejected`);
-//!  - a leader in cmd_vel mode reads geometry_msgs/msg/Twist on rt/<ns>/cmd_vel (best
+//!  - a leader in cmd_vel mode reads geometry_msgs/msg/Twist (or TwistStamped, by
+//!    communication.cmd_vel_type) on rt/<ns>/cmd_vel (best
 //!    effort, so that it matches both reliable and best-effort publishers), from ONE
 //!    operator: the first writer, until it loses liveliness or goes.
 //! Samples from any other writer are dropped and counted (`foreign`); so are samples that
@@ -97,6 +98,8 @@ class DdsLink {
   bool leader_alive();
 
   const DdsCounters& counters() const noexcept;
+  //! The DDS participant (dds_entity_t), for the ROS 2 topics next to these (ros_topics.hpp).
+  int32_t participant() const noexcept;
   std::string velocity_topic() const { return velocity_topic_; }
   std::string plan_topic() const { return plan_topic_; }
 
