@@ -18,7 +18,7 @@ say() { printf '\n== %s\n' "$*"; }
 # 1. System packages (Debian names). Only missing ones are installed.
 apt_pkgs=(build-essential pkg-config python3-venv python3-dev
           libeigen3-dev libopencv-dev libgtest-dev libyaml-cpp-dev
-          cyclonedds-dev cyclonedds-tools
+          cyclonedds-dev cyclonedds-tools libzstd-dev
           openssl iproute2)  # formation security init; the DDS tests' network namespaces
 # shellcheck source=tools/apt_missing.sh
 . "$root/tools/apt_missing.sh"
