@@ -15,7 +15,8 @@ writes, with the ``openssl`` command-line tool (Debian package ``openssl``)::
 
 The CA keys stay on the machine that made them: a robot gets its own folder only. Names
 are the robots' namespaces (robot.namespace, ``robot<ID>`` by default). A robot <ns> may
-publish ``rt/<ns>/formation/*`` only (its velocity, and what joins it there), and
+publish ``rt/<ns>/formation/*`` (its velocity, and what joins it there), ``rt/<ns>/odom``
+and ``rt/tf_static`` (its camera mounts) only, and
 subscribe to ``rt/*/formation/*`` and its own ``rt/<ns>/cmd_vel``; an operator may publish
 ``rt/<robot>/cmd_vel`` for every robot of the team and subscribe to their velocities (and
 use the topics every ROS 2 node creates: ros_discovery_info, rosout, parameters).
@@ -166,8 +167,12 @@ def grants(name: str, team: list[str], operator: bool) -> tuple[list[str], list[
         # rosout, parameter events and services), so that a teleop node can start at all.
         ros = ["ros_discovery_info", "rt/rosout", "rt/parameter_events", "rq/*", "rr/*"]
         return ([f"rt/{r}/cmd_vel" for r in team] + ros,
-                ["rt/*/formation/*", "ros_discovery_info", "rt/parameter_events", "rq/*", "rr/*"])
-    return [f"rt/{name}/formation/*"], ["rt/*/formation/*", f"rt/{name}/cmd_vel"]
+                ["rt/*/formation/*", "rt/*/odom", "rt/tf_static", "ros_discovery_info",
+                 "rt/parameter_events", "rq/*", "rr/*"])
+    # A robot's ROS 2 topics (docs/deployment.md, "ROS 2 tools and the robots"): its own
+    # rt/<ns>/formation/* and odom, and /tf_static for its camera mounts.
+    return ([f"rt/{name}/formation/*", f"rt/{name}/odom", "rt/tf_static"],
+            ["rt/*/formation/*", f"rt/{name}/cmd_vel"])
 
 
 def security_yaml(folder: Path) -> str:
