@@ -1,7 +1,9 @@
-# A fuller sweep (4 scenarios x 4 controllers x 4 grid points x 5 seeds = 320 runs,
-# about 15 min on 2 cores): the paper's method against the refined controller, the
-# feedback-linearising and dynamic-window baselines, with more sensor noise and lossier
-# messages, keeping each run's overview plot.
+# A fuller sweep (4 scenarios x 4 controllers x 4 grid points x 5 seeds = 320 runs):
+# the paper's method against the refined controller, the feedback-linearising and
+# dynamic-window baselines, with more sensor noise and lossier messages, keeping each
+# run's overview plot. About 12 min of CPU (formation's estimate for the simulations,
+# 3.6 min, plus about 1.5 s per run for its plot on the 2-core AMD EPYC), so about 6 min
+# on two idle cores.
 #   formation sweep examples/sweeps/full.yaml --out out/sweep_full
 scenarios: [exp1, exp2, exp3, turns]
 controllers: [paper, refined, desai, "dwa:heading_ref=leader"]

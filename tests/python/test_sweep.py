@@ -227,6 +227,35 @@ def test_the_cli_names_the_file_and_exits_2(tmp_path, capsys):
     assert "none.yaml: no such file" in capsys.readouterr().err
 
 
+def test_the_example_sweeps_expand_to_their_runs():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "examples" / "sweeps"
+    counts = {p.name: len(sweep_spec.expand(sweep_spec.load(p))) for p in sorted(root.glob("*.yaml"))}
+    assert counts == {"full.yaml": 320, "small.yaml": 16}
+
+
+def test_overrides_index_lists_and_create_mappings():
+    data = copy.deepcopy(load_scenario("exp1").source)
+    sweep_spec.apply_override(data, "formation.0.l_m", 1.1, "s.yaml")
+    sweep_spec.apply_override(data, "sensor.cameras", [{"yaw_deg": 0, "fov_deg": 90}], "s.yaml")
+    sweep_spec.apply_override(data, "sensor.cameras[0].fov_deg", 60, "s.yaml")
+    sc = parse_scenario(data, "exp1")
+    assert sc.edges[0].l == 1.1 and sc.sensor.cameras == [(0.0, math.radians(60))]
+    assert load_scenario("exp1").source.get("sensor") is None   # the loaded scenario is untouched
+    ids = {sweep_spec.run_id(data, "refined", 1), sweep_spec.run_id(data, "refined", 2),
+           sweep_spec.run_id(data, "dwa", 1)}
+    assert len(ids) == 3 and sweep_spec.run_id(copy.deepcopy(data), "refined", 1) in ids
+
+
+def test_a_sweep_on_a_running_scheduler(client, tmp_path):
+    small = dict(SWEEP, scenarios=["exp1"], controllers=["desai"], seeds=[1],
+                 grid={"sensor.sigma_azimuth_deg": [2.0]}, duration_s=2)
+    s = Summary()
+    df = run_sweep(small, tmp_path, scheduler=client.scheduler.address, summary=s, plots=False)
+    assert (s.done, s.workers, len(df)) == (1, 2, 1)
+
+
 def test_load_results_of_a_directory_that_is_not_a_sweep(tmp_path):
     with pytest.raises(UserError, match="not a sweep's output directory"):
         load_results(tmp_path)

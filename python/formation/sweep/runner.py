@@ -156,8 +156,9 @@ def execute(sp, todo: list, out: Path, client, progress, s: Summary) -> Summary:
 
 
 def _run_todo(sp, todo, out, client, workers, scheduler, progress, s: Summary, note):
+    own = client is None   # a client (and cluster) made here is closed here
     cluster = None
-    if client is None:
+    if own:
         client, cluster = open_client(workers, scheduler)
     try:
         s.workers = worker_count(client)
@@ -167,8 +168,9 @@ def _run_todo(sp, todo, out, client, workers, scheduler, progress, s: Summary, n
                   f"{s.workers} workers", file=note)
         execute(sp, todo, out, client, progress, s)
     finally:
-        if cluster is not None:
+        if own:
             client.close()
+        if cluster is not None:
             cluster.close()
 
 
