@@ -83,8 +83,25 @@ def test_channels_and_schema_names(run):
     assert kinds["/robot1/formation/velocity"] == "geometry_msgs/msg/TwistStamped"
     assert kinds["/tf"] == kinds["/tf_static"] == "tf2_msgs/msg/TFMessage"
     assert kinds["/scene"] == "foxglove_msgs/msg/SceneUpdate"
-    qos = {c.topic: c.metadata["offered_qos_profiles"] for c in s.channels.values()}
-    assert "transient_local" in qos["/tf_static"] and "volatile" in qos["/tf"]
+    qos = {c.topic: yaml.safe_load(c.metadata["offered_qos_profiles"])[0] for c in s.channels.values()}
+    assert qos["/tf_static"]["durability"] == 1 and qos["/tf"]["durability"] == 2   # transient-local, volatile
+
+
+def test_out_dir_is_a_rosbag2_bag_that_rosbags_reads(run):
+    from rosbags.rosbag2 import Reader
+
+    want = {t: len(v) for t, v in run["msgs"].items()}
+    with Reader(run["out"]) as bag:      # metadata.yaml + run.mcap, read by rosbags' own MCAP reader
+        assert bag.message_count == sum(want.values())
+        assert {c.topic: c.msgcount for c in bag.connections} == want
+        kinds = {c.topic: c.msgtype for c in bag.connections}
+        last = {}
+        for conn, t, raw in bag.messages():
+            last[conn.topic] = (t, types.deserialize(raw, conn.msgtype))
+    assert kinds["/robot2/formation/error"] == "formation_msgs/msg/FormationError"
+    t, e = last["/robot2/formation/error"]
+    assert t == round(run["csv"]["t_s"][-1] * 1e9)
+    assert e.e_l == pytest.approx(run["csv"]["f2_e_l_m"][-1], rel=2e-5, abs=1e-6)
 
 
 def test_counts_match_the_run(run):

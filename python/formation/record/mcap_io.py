@@ -18,11 +18,19 @@ CHUNK_SIZE = 1 << 20
 LATCHED = {"/tf_static"}
 
 
+#: rmw's "infinite" duration as rosbag2 (Humble) writes it.
+_INFINITE = "\n    sec: 2147483647\n    nsec: 4294967295"
+
+
 def _qos(topic: str) -> dict:
-    durability = "transient_local" if topic in LATCHED else "volatile"
-    # the ROS 2 rosbag2 profile: offered QoS as YAML in the channel metadata
-    return {"offered_qos_profiles": f"- history: keep_last\n  depth: 1\n  reliability: reliable\n"
-                                    f"  durability: {durability}\n"}
+    """The offered QoS as rosbag2 keeps it (channel metadata and metadata.yaml): YAML with
+    Humble's integer enums (history 1 keep-last, reliability 1 reliable, durability 1
+    transient-local or 2 volatile, liveliness 1 automatic), which later releases read too."""
+    durability = 1 if topic in LATCHED else 2
+    return {"offered_qos_profiles": f"- history: 1\n  depth: 1\n  reliability: 1\n  durability: {durability}\n"
+                                    f"  deadline:{_INFINITE}\n  lifespan:{_INFINITE}\n  liveliness: 1\n"
+                                    f"  liveliness_lease_duration:{_INFINITE}\n"
+                                    f"  avoid_ros_namespace_conventions: false\n"}
 
 
 def write_mcap(path, series: list[Series], metadata: dict | None = None) -> Path:
@@ -82,3 +90,38 @@ def read_series(path) -> dict[str, list]:
 
 def stamps_s(rows) -> np.ndarray:
     return np.array([t for t, _ in rows], dtype=np.int64) / 1e9
+
+
+#: rosbag2's metadata.yaml version (Humble writes 5; later distributions read it).
+BAG_METADATA_VERSION = 5
+
+
+def write_bag_metadata(mcap_path, series: list[Series]) -> Path:
+    """metadata.yaml beside ``mcap_path``: its directory is then a rosbag2 bag
+    (``ros2 bag info DIR``, ``ros2 bag play DIR``, rosbags' Reader), the MCAP its one file."""
+    import yaml  # noqa: PLC0415
+
+    mcap_path = Path(mcap_path)
+    stamps = [s.stamps for s in series if len(s)]
+    start = int(min(s.min() for s in stamps)) if stamps else 0
+    end = int(max(s.max() for s in stamps)) if stamps else 0
+    count = sum(len(s) for s in series)
+    def span():   # a new dict each time: no YAML anchors in the file
+        return {"starting_time": {"nanoseconds_since_epoch": start}, "duration": {"nanoseconds": end - start}}
+
+    info = {
+        "version": BAG_METADATA_VERSION, "storage_identifier": "mcap", **span(), "message_count": count,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": s.topic, "type": s.typename, "serialization_format": "cdr",
+                                "offered_qos_profiles": _qos(s.topic)["offered_qos_profiles"]},
+             "message_count": len(s)} for s in series],
+        "compression_format": "", "compression_mode": "",
+        "relative_file_paths": [mcap_path.name],
+        "files": [{"path": mcap_path.name, **span(), "message_count": count}],
+    }
+    out = mcap_path.parent / "metadata.yaml"
+    try:
+        out.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+    except OSError as exc:
+        raise UserError(f"{out}: cannot write: {exc.strerror or exc}") from None
+    return out

@@ -42,7 +42,7 @@ def outputs(args, res, cap, out) -> tuple[list[str], list]:
     """Writes run.mcap if asked; returns the names written and the channels (for --live)."""
     if cap is None:
         return [], []
-    from formation.record.mcap_io import write_mcap  # noqa: PLC0415
+    from formation.record.mcap_io import write_bag_metadata, write_mcap  # noqa: PLC0415
     from formation.record.sim import run_series  # noqa: PLC0415
 
     t0 = time.perf_counter()
@@ -52,6 +52,7 @@ def outputs(args, res, cap, out) -> tuple[list[str], list]:
         meta = {"scenario": res.scenario.name, "controller": res.controller.get("spec"),
                 "seed": res.extra.get("seed"), "period_s": res.scenario.period}
         written.append(write_mcap(out / MCAP_FILE, series, meta).name)
+        written.append(write_bag_metadata(out / MCAP_FILE, series).name)   # DIR is a rosbag2 bag too
     res.extra["record_time_s"] = time.perf_counter() - t0
     return written, series
 
