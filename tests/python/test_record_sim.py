@@ -224,3 +224,9 @@ def test_shipped_foxglove_layout_reads_channels_the_run_has(run, tmp_path):
                                        "/robot7/formation/error", "/robot1/formation/command",
                                        "/robot7/formation/command", "/robot1/formation/state",
                                        "/robot7/formation/state"}
+
+
+def test_state_is_published_on_change_and_every_second():
+    t = np.arange(30) * 0.1
+    modes = ["ok"] * 12 + ["leader_lost"] * 3 + ["ok"] * 15
+    assert state_changes(t, modes).tolist() == [0, 10, 12, 15, 25]

@@ -17,8 +17,8 @@ from formation.sim import geometry as geo
 from formation.sim.comms import has_plan
 
 #: Simulated SafetyState per controller status (formation.sim.run.Result.status).
-STATUS_MODE = {0: ("ok", ""), 1: ("ok", "controller input invalid: command held"),
-               2: ("leader_lost", "leader not seen")}
+STATUS_MODE = {0: ("ok", ""), 1: ("ok", "controller input invalid"),
+               2: ("leader_lost", "leader not seen: braking")}
 
 
 def run_series(res, cap) -> list[ch.Series]:
