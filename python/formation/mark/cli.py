@@ -1,4 +1,4 @@
-"""``formation mark generate | detect | evaluate``."""
+"""``formation mark generate | detect | evaluate | scenes``."""
 
 from __future__ import annotations
 
@@ -140,10 +140,21 @@ def cmd_detect(args):
     return 0
 
 
-def cmd_evaluate(args):
-    from formation.mark import evaluate as E
+def cmd_scenes(args):
+    """`formation mark scenes`: cached frames + ground truth (formation.pbr.cache)."""
+    from formation.pbr import cache as C
 
-    return E.main_evaluate(args)
+    seeds = C.parse_seeds(args.seeds)
+    if args.spp < 1:
+        raise UserError(f"--spp: must be >= 1, got {args.spp}")
+    spec = _load_spec(args.spec)
+    if args.background:
+        pid, log = C.spawn_background(sys.argv[1:], args.out)
+        print(f"rendering {len(seeds)} {args.renderer} frames into {args.out} in the background: pid {pid}, log {log}")
+        return 0
+    n = C.write_scenes(args.renderer, seeds, args.out, spec, spp=args.spp)
+    print(f"{args.out}: {n} frame(s) rendered, {len(seeds) - n} already there")
+    return 0
 
 
 def register(subparsers):
@@ -176,14 +187,20 @@ def register(subparsers):
     d.add_argument("--annotate", metavar="OUT.png", help="write the image with detections drawn")
     d.set_defaults(func=cmd_detect)
 
-    e = sub.add_parser("evaluate", help="Fig. 7 sweeps, random scenes and AprilTag side by side")
-    e.add_argument("--out", default="out/mark_eval", help="directory for plots and the table")
-    e.add_argument("--frames", type=int, default=400, help="random scenes per design")
-    e.add_argument("--sweep", type=int, default=20, help="frames per sweep point")
-    e.add_argument("--seed", type=int, default=100)
-    e.add_argument("--no-apriltag", action="store_true", help="skip the AprilTag comparison")
-    e.add_argument("--designs", default="coded,zigzag,triangle",
-                   help="comma list of mark designs to compare (coded, zigzag, triangle)")
-    e.add_argument("--no-timing", action="store_true", help="skip the same-frames timing (see bench/bench_mark.py)")
-    e.set_defaults(func=cmd_evaluate)
+    from formation.mark import protocol
+
+    protocol.register_evaluate(sub)
+
+    import argparse
+
+    s = sub.add_parser("scenes", help="render frames with ground truth into a cache directory (resumable)",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    s.add_argument("--renderer", choices=["project", "pbr"], default="pbr",
+                   help="project: formation.render; pbr: Mitsuba 3 (pip install formation[pbr])")
+    s.add_argument("--seeds", default="0:300", help="seeds A:B (B excluded)")
+    s.add_argument("--out", default="out/pbr_cache", help="cache directory (frames are not for git)")
+    s.add_argument("--spp", type=int, default=8, help="pbr: path-tracing samples per pixel over the exposure")
+    s.add_argument("--spec", help="mark sidecar JSON (default: the default mark)")
+    s.add_argument("--background", action="store_true", help="detach and log to OUT/render.log")
+    s.set_defaults(func=cmd_scenes)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])

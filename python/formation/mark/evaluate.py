@@ -161,16 +161,28 @@ class TagReading:
         self.quality = 1.0
 
 
+def tag_pose(corners, cam, tag_size):
+    """(R, t) of a tag from its four corners, in apriltag's frame (x right, y down, z into
+    the tag): OpenCV's IPPE for squares, which picks the better of the two planar poses.
+    pupil-apriltags' own estimate_tag_pose gives the same pose but prints "Error, more
+    than one new minima found." to stderr whenever its second minimum is ambiguous (its
+    orthogonal iteration's fix_pose_ambiguities), so we do not call it."""
+    import cv2
+
+    h = tag_size / 2
+    obj = np.array([[-h, h, 0], [h, h, 0], [h, -h, 0], [-h, -h, 0]], float)  # pupil-apriltags' corner order
+    _, rvec, tvec = cv2.solvePnP(obj, np.asarray(corners, float), cam.K(), None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    return cv2.Rodrigues(rvec)[0], tvec.ravel()
+
+
 def apriltag_read(gray, cam, spec, tag_size):
     """Detects tags and turns each box's most face-on tag into (id, d, bearing, azimuth)."""
     det = apriltag_detector()
-    tags = det.detect(gray, estimate_tag_pose=True, camera_params=(cam.fx, cam.fy, cam.cx, cam.cy),
-                      tag_size=tag_size)
+    tags = det.detect(gray, estimate_tag_pose=False)
     best = {}
     for t in tags:
+        R_, tv = tag_pose(t.corners, cam, tag_size)
         rid, face = divmod(int(t.tag_id), 4)
-        R_ = np.asarray(t.pose_R)
-        tv = np.asarray(t.pose_t).ravel()
         z = R_[:, 2]  # into the tag, camera optical frame
         axis = tv + spec.radius_m * z
         fwd, left = axis[2], -axis[0]
