@@ -173,15 +173,14 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(client, tmp_path):
 
 def test_the_cli_runs_a_sweep_and_resumes_without_a_cluster(tmp_path, capsys):
     spec = tmp_path / "s.yaml"
-    spec.write_text("scenarios: [exp1]\ncontrollers: [desai]\nseeds: [1, 2]\nduration_s: 3\n"
-                    "outputs: {plots: true, timeseries: true}\n")
+    spec.write_text("scenarios: [exp1]\ncontrollers: [desai]\nseeds: [1]\nduration_s: 3\n")
     out = tmp_path / "out"
-    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress", "--no-plots"]) == 0
     text = capsys.readouterr().out
-    assert "2 runs: 2 done, 0 skipped" in text and "1 workers" in text
-    assert len(list((out / "runs").glob("*.png"))) == 2 and len(list((out / "runs").glob("*.csv"))) == 2
-    assert main(["sweep", str(spec), "--out", str(out), "--no-progress"]) == 0
-    assert "2 runs: 0 done, 2 skipped" in capsys.readouterr().out
+    assert "1 runs: 1 done, 0 skipped" in text and "1 workers" in text
+    assert (out / "results.csv").is_file() and not (out / "distributions.png").exists()
+    assert main(["sweep", str(spec), "--out", str(out), "--no-progress", "--no-plots"]) == 0
+    assert "1 runs: 0 done, 1 skipped" in capsys.readouterr().out
 
 
 BAD = [
@@ -214,6 +213,18 @@ def test_bad_sweep_files_are_one_line_errors(data, message):
         sweep_spec.expand(sweep_spec.load(data))
     assert message in str(exc.value)
     assert "\n" not in str(exc.value)
+
+
+def test_kept_run_outputs_and_a_missing_one_is_redone(client, tmp_path):
+    small = {"scenarios": ["exp1"], "controllers": ["desai"], "seeds": [1], "duration_s": 3,
+             "outputs": {"plots": True, "timeseries": True}}
+    run_sweep(small, tmp_path, client=client, plots=False)
+    (png,), (csv,) = (tmp_path / "runs").glob("*.png"), (tmp_path / "runs").glob("*.csv")
+    assert png.read_bytes().startswith(b"\x89PNG") and csv.read_text().startswith("t_s,")
+    csv.unlink()   # (without a plot this time: the same sweep, as its runs' ids do not depend on outputs)
+    s = Summary()
+    run_sweep(dict(small, outputs={"timeseries": True}), tmp_path, client=client, plots=False, summary=s)
+    assert (s.done, s.skipped) == (1, 0) and csv.is_file()
 
 
 def test_the_cli_names_the_file_and_exits_2(tmp_path, capsys):
