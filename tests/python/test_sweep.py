@@ -38,10 +38,12 @@ TIMING = {"team_wall_time_s", "team_real_time_factor"}
 
 @pytest.fixture(scope="module")
 def client():
+    import logging
+
     from dask.distributed import Client, LocalCluster
 
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address="127.0.0.1:0")
+                           dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     c = Client(cluster)
     yield c
     c.close()
