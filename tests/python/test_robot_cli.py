@@ -237,7 +237,7 @@ def test_follower_template_passes(tmp_path):
     ("a#b", "character '#'"), ("a:b", "character ':'"), ("..", "character '.'"),
     ("rob\u00f4t", "character 0xC3"), ("robot 1", "character ' '"), ("9robot", "start with a digit"),
     ("a__b", '"__"'), ("/robot1", "start or end with '/'"), ("a//b", '"//"'), ("", "empty"),
-    ("a" * 65_600, "at most 233 characters")])
+    ("a" * 65_600, "at most 230 characters")])
 def test_namespace_must_be_a_ros_name(tmp_path, ns, why):
     cfg = write_config(tmp_path / "ns.yaml", leader_config(tmp_path, robot={
         "id": 1, "role": "leader", "period_s": 0.05, "namespace": ns}))
