@@ -188,7 +188,7 @@ def _gif_background(res, title):
         handles = [Line2D([], [], color=col[k], lw=2, label=f"R{r}" + (" (leader)" if k == 0 else ""))
                    for k, r in enumerate(ids)]
         ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.93)   # tight_layout cost 0.4 s
     fig.canvas.draw()
     rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     height = rgb.shape[0]
@@ -219,6 +219,18 @@ def _gif_palette(background, colours):
     return bg
 
 
+def _gif_label(text, font):
+    """`text` as a two-level mask (no antialiasing: a palette image cannot blend)."""
+    from PIL import Image, ImageDraw  # noqa: PLC0415
+
+    left, top, right, bottom = font.getbbox(text)
+    mask = Image.new("L", (right + 1, bottom + 1), 0)
+    draw = ImageDraw.Draw(mask)
+    draw.fontmode = "1"
+    draw.text((0, 0), text, fill=255, font=font)
+    return mask
+
+
 def animation(res, path, fps: float = 10.0, max_frames: int = 150, trail_s: float = 8.0) -> Path:
     """An animated GIF of the run: every robot in its overview.png colour with its ID, a
     legend, recent trails, the time and the worst error.
@@ -242,7 +254,7 @@ def animation(res, path, fps: float = 10.0, max_frames: int = 150, trail_s: floa
     px = to_px(res.poses[:, :, :2].reshape(-1, 2)).reshape(len(res.t), n, 2)
     rad = max(2.0, ROBOT_RADIUS_M * ppm)
     trail = max(1, int(trail_s / sc.period))
-    labels = n <= GIF_MAX_LABELS
+    labels = [_gif_label(f"R{r}", font) for r in ids] if n <= GIF_MAX_LABELS else None
     images = []
     for s_ in frames:
         img = bg.copy()
@@ -256,8 +268,9 @@ def animation(res, path, fps: float = 10.0, max_frames: int = 150, trail_s: floa
             th = res.poses[s_, k, 2]
             draw.ellipse([x - rad, y - rad, x + rad, y + rad], outline=c)
             draw.line([(x, y), (x + rad * np.cos(th), y - rad * np.sin(th))], fill=c)
-            if labels:
-                draw.text((x + rad + 1, y - rad - 1), f"R{ids[k]}", fill=c, font=font, anchor="lb")
+            if labels:   # drawn once, pasted: rendering text took half of the frames' time
+                mask = labels[k]
+                img.paste(c, (int(x + rad + 1), int(y - rad - 1) - mask.height), mask)
         worst = np.abs(res.errors[s_, :, 0]).max() if res.errors.shape[1] else 0.0
         draw.text(corner, f"t = {res.t[s_]:5.1f} s   max |e_l| = {100 * worst:5.1f} cm", fill=black, font=font)
         images.append(img)
