@@ -109,7 +109,7 @@ def detection(topic, ns, t_ns, camera, rows) -> Series:
     typename = "formation_msgs/msg/Detection"
     rows = np.asarray(rows, dtype=float).reshape(-1, 5)
     camera = np.asarray(camera, dtype=np.int64)
-    frames = np.array([f"{ns}/camera_{c}" for c in camera], dtype=object)
+    frames = np.array([f"{ns}/camera_{c}" for c in range(int(camera.max(initial=0)) + 1)], dtype=object)[camera]
     vals = {"camera": camera, "id": rows[:, 0].astype(np.int64), "distance": rows[:, 1], "bearing": rows[:, 2],
             "azimuth": rows[:, 3], "quality": rows[:, 4]}
     return grouped(topic, typename, t_ns, {"header.frame_id": frames}, vals)
@@ -157,18 +157,19 @@ def grouped(topic, typename, t_ns, strings: dict, values: dict) -> Series:
     """Messages whose strings vary: encoded in groups of equal strings, back in time order."""
     t_ns = np.asarray(t_ns, dtype=np.int64)
     n = len(t_ns)
-    payloads = [b""] * n
+    payloads = np.empty(n, dtype=object)
     keys = list(strings)
-    combos = {}
-    for i in range(n):
-        combos.setdefault(tuple(strings[k][i] for k in keys), []).append(i)
-    for combo, idx in combos.items():
-        idx = np.asarray(idx)
+    uniq, codes = zip(*(np.unique(np.asarray(strings[k], dtype=str), return_inverse=True) for k in keys)) \
+        if n else ((), ())
+    combo = np.ravel_multi_index([c.ravel() for c in codes], [len(u) for u in uniq]) if n else np.zeros(0, int)
+    for c in np.unique(combo):
+        idx = np.nonzero(combo == c)[0]
+        which = np.unravel_index(c, [len(u) for u in uniq])
         vals = {k: (np.asarray(v)[idx] if np.ndim(v) else v) for k, v in values.items()}
-        enc = _encode(typename, t_ns[idx], dict(zip(keys, combo)), vals)
-        for i, p in zip(idx, enc):
-            payloads[i] = p
-    return Series(topic, typename, t_ns, payloads)
+        fixed = {k: str(u[w]) for k, u, w in zip(keys, uniq, which)}
+        enc = _encode(typename, t_ns[idx], fixed, vals)
+        payloads[idx] = np.array(enc, dtype=object)
+    return Series(topic, typename, t_ns, list(payloads))
 
 
 def state_changes(t_s, modes, republish_s: float = STATE_REPUBLISH_S) -> np.ndarray:
