@@ -58,3 +58,18 @@ def test_response_curve_is_monotone_and_bounded():
     for gamma, contrast in ((2.2, 0.0), (1.8, 0.35), (2.6, 0.2)):
         y = S.response(x, gamma, contrast)
         assert y.min() >= 0 and y.max() <= 1 and (np.diff(y) >= -1e-7).all()
+
+
+def test_motion_blur_is_rendered_as_a_smear_not_ghosts():
+    """One camera pose per pixel of image motion (up to one per sample): a 5 px turn
+    blur takes 5 poses, a still camera one."""
+    from formation.pbr import render as PR
+    from formation.pbr.scene import PbrScene
+
+    sc = PbrScene(seed=0, room=(-1, 1, -1, 1, 2.5), wall_seeds=(0,) * 6, spp=8, subframes=1)
+    sc.camera.omega, sc.camera.v, sc.camera.exposure_s = 0.0, 0.0, 0.01
+    assert PR.subframes_for(sc) == 1
+    sc.camera.omega = 5.0 / (0.01 * sc.camera.f)  # 5 px during the exposure
+    assert PR.blur_px(sc.camera) == pytest.approx(5.0) and PR.subframes_for(sc) == 5
+    sc.camera.omega *= 10
+    assert PR.subframes_for(sc) == 8

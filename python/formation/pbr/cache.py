@@ -31,6 +31,9 @@ import time
 
 from formation.errors import UserError
 
+#: Bumped when a renderer's images change for the same seed (pbr 2: one pose per pixel
+#: of motion blur, not two ghosts); load_frames refuses records of another version.
+RENDERER_VERSION = {"project": 1, "pbr": 2}
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 #: Sources that are not the detector's: a change there does not make seeds stale.
 _NOT_DETECTOR = ("controller", "plan", "predictor", "text_file", "file_storage", "fast_math")
@@ -194,7 +197,8 @@ def write_scenes(renderer, seeds, out, spec, spp=8, stream=sys.stderr):
         png, js = frame_paths(out, seed)
         if not cv2.imwrite(png, img):
             raise UserError(f"{png}: cannot write")
-        rec = {"seed": int(seed), "renderer": renderer, "camera": cam, "truth": truth,
+        rec = {"seed": int(seed), "renderer": renderer, "renderer_version": RENDERER_VERSION[renderer],
+               "camera": cam, "truth": truth,
                "detector_hash": detector_hash(), "commit": commit,
                "rendered_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
                "render_s": round(time.time() - t1, 2), "scene": scene}
@@ -218,6 +222,10 @@ def load_frames(out):
                     rec = json.load(f)
             except (OSError, ValueError) as exc:
                 raise UserError(f"{p}: not a frame record ({exc})") from None
+            want = RENDERER_VERSION.get(rec.get("renderer"))
+            if want is not None and rec.get("renderer_version", 1) != want:
+                raise UserError(f"{p}: rendered by {rec.get('renderer')} version {rec.get('renderer_version', 1)}, "
+                                f"this is version {want}: render the directory again")
             png = p[:-5] + ".png"
             if not os.path.exists(png):
                 raise UserError(f"{png}: missing (its record {p} exists)")

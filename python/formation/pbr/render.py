@@ -7,7 +7,7 @@
 Light transport is Mitsuba's (``path`` integrator, ``scalar_rgb``: area and point lights,
 soft shadows, inter-reflection, a glossy ``roughplastic``/``plastic`` coating over the
 printed mark); the camera is a pinhole on a canvas larger than the frame, rendered at
-``scene.subframes`` poses along the camera's motion (motion blur), then
+poses along the camera's motion, one per pixel of image motion (motion blur), then
 ``formation.pbr.sensor`` adds the lens distortion and the sensor.
 
 The mark is the PNG that ``formation mark generate`` writes, on a cylinder mesh whose
@@ -36,6 +36,7 @@ from formation.pbr.scene import TAU
 
 _MESH_SEGMENTS = 720  # facets of the mark's cylinder: 0.1 m radius -> 1 um sagitta
 GT_SCALE = 2  # the mask pass renders 2 x 2 samples per frame pixel
+MAX_STEP_PX = 1.0  # [px] of image motion between two rendered camera poses
 SAMPLER = "multijitter"  # stratified: less noise than independent samples at a few spp
 
 
@@ -205,6 +206,20 @@ def scene_dict(sc, spec, mark_dir):
     return d
 
 
+def blur_px(cam):
+    """The longest image motion during the exposure [px]: the turn's, plus the forward
+    motion's at the frame's edge for something 0.5 m away."""
+    return (abs(cam.omega) + 1.2 * abs(cam.v) / 0.5) * cam.exposure_s * cam.f
+
+
+def subframes_for(sc):
+    """Camera poses to render along the motion: at least scene.subframes, and one per
+    pixel of motion up to one per sample, so that the blur is a smear, not a few ghosts
+    (the samples per pixel are shared out, so the cost stays the same)."""
+    want = math.ceil(blur_px(sc.camera) / MAX_STEP_PX)
+    return int(max(1, sc.subframes, min(want, max(sc.spp, 1))))
+
+
 def render(sc, spec, mark_dir):
     """(BGR uint8 frame, truth list) of a PbrScene."""
     mi = mitsuba()
@@ -212,11 +227,11 @@ def render(sc, spec, mark_dir):
     grid = S.undistorted_grid(cam)
     canvas = S.canvas_for(cam, grid)
     scene = mi.load_dict(scene_dict(sc, spec, mark_dir))
-    n = max(1, int(sc.subframes))
+    n = subframes_for(sc)
     acc = None
     for k in range(n):
         t = ((k + 0.5) / n - 0.5) * cam.exposure_s
-        sensor = _sensor(mi, cam, canvas, cam.pose_at(t), math.ceil(sc.spp / n))
+        sensor = _sensor(mi, cam, canvas, cam.pose_at(t), max(1, round(sc.spp / n)))
         img = np.array(mi.render(scene, sensor=sensor, seed=sc.seed * 16 + k), dtype=np.float32)
         acc = img if acc is None else acc + img
     rng = np.random.default_rng([sc.seed, 0x5E])
