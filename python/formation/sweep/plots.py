@@ -20,6 +20,11 @@ RUN_METRICS = [
 ]
 #: points are jittered by at most this share of a box's spacing
 JITTER = 0.15
+#: [in] width per box of the per-follower plot, and the widest figure (a 100-robot team)
+BOX_IN = 0.35
+MAX_WIDTH_IN = 40.0
+#: a panel is at least this many followers wide, so a one-follower scenario stays narrow
+MIN_PANEL_FOLLOWERS = 3
 
 
 def per_run(df):
@@ -81,34 +86,46 @@ def distributions(df, metrics=None):
 
 def follower_errors(df, column: str = "last_half_rms_e_l_m", label: str = "last-half RMS e_l [mm]",
                     scale: float = 1000.0):
-    """Per-follower errors: one panel per scenario, a box per (follower, controller) over
-    the runs (seeds and grid points), one colour per controller."""
+    """Per-follower errors: one panel per scenario (side by side, as wide as its team), a
+    box and the points per (follower, controller) over the runs (seeds and grid points),
+    one colour per controller."""
     scen = list(dict.fromkeys(df["scenario"]))
     ctrls = list(dict.fromkeys(df["controller"]))
     colour = dict(zip(ctrls, _colours(len(ctrls))))
-    fig, axes = plt.subplots(len(scen), 1, figsize=(max(6.0, 1.2 * len(ctrls) * 2), 3.2 * len(scen)),
-                             squeeze=False)
-    width = 0.8 / max(1, len(ctrls))
-    for ax, s in zip(axes[:, 0], scen):
-        sel = df[df["scenario"] == s]
-        fids = sorted(sel["follower_id"].unique())
-        for k, c in enumerate(ctrls):
-            data = [sel[(sel["controller"] == c) & (sel["follower_id"] == f)][column].to_numpy(dtype=float) * scale
-                    for f in fids]
-            data = [d[np.isfinite(d)] for d in data]
-            pos = np.arange(len(fids)) + (k - (len(ctrls) - 1) / 2) * width
-            b = ax.boxplot([d if len(d) else [np.nan] for d in data], positions=pos, widths=width * 0.85,
-                           showfliers=False, patch_artist=True, medianprops={"color": "black"})
-            for patch in b["boxes"]:
-                patch.set(facecolor=colour[c], alpha=0.6)
-        ax.set_xticks(np.arange(len(fids)), [f"R{int(f)}" for f in fids])
+    sizes = [max(MIN_PANEL_FOLLOWERS, df[df["scenario"] == s]["follower_id"].nunique()) for s in scen]
+    width = min(MAX_WIDTH_IN, max(6.0, BOX_IN * sum(sizes) * len(ctrls)))
+    fig, axes = plt.subplots(1, len(scen), squeeze=False, figsize=(width, 3.8),
+                             gridspec_kw={"width_ratios": sizes})
+    for ax, s in zip(axes[0], scen):
+        _follower_panel(ax, df[df["scenario"] == s], column, scale, ctrls, colour)
         ax.set_title(s, fontsize=9)
-        ax.set_ylabel(label)
-        ax.grid(True, axis="y", alpha=0.3)
+    axes[0, 0].set_ylabel(label)
     handles = [plt.Rectangle((0, 0), 1, 1, color=colour[c], alpha=0.6, label=c) for c in ctrls]
-    axes[0, 0].legend(handles=handles, fontsize=8, loc="upper right")
-    fig.tight_layout()
+    fig.legend(handles=handles, fontsize=8, loc="upper right", title="controller")
+    fig.tight_layout(rect=(0, 0, 0.9, 1))
     return fig
+
+
+def _follower_panel(ax, sel, column, scale, ctrls, colour):
+    fids = sorted(sel["follower_id"].unique())
+    width = 0.8 / max(1, len(ctrls))
+    rng = np.random.default_rng(0)
+    for k, c in enumerate(ctrls):
+        data = [sel[(sel["controller"] == c) & (sel["follower_id"] == f)][column].to_numpy(dtype=float) * scale
+                for f in fids]
+        data = [d[np.isfinite(d)] for d in data]
+        pos = np.arange(len(fids)) + (k - (len(ctrls) - 1) / 2) * width
+        b = ax.boxplot([d if len(d) else [np.nan] for d in data], positions=pos, widths=width * 0.85,
+                       showfliers=False, patch_artist=True, medianprops={"color": "black"})
+        for patch in b["boxes"]:
+            patch.set(facecolor=colour[c], alpha=0.45)
+        for p, d in zip(pos, data):
+            ax.scatter(p + rng.uniform(-JITTER, JITTER, len(d)) * width, d, s=6, color=colour[c], zorder=3)
+    many = len(fids) > 20
+    ax.set_xticks(np.arange(len(fids)), [f"R{int(f)}" for f in fids], fontsize=5 if many else 8,
+                  rotation=90 if many else 0)
+    ax.set_xlim(-0.6, max(len(fids), MIN_PANEL_FOLLOWERS) - 0.4)
+    ax.grid(True, axis="y", alpha=0.3)
 
 
 def write_all(df, out: Path) -> list[Path]:

@@ -141,6 +141,7 @@ def execute(sp, todo: list, out: Path, client, progress, s: Summary) -> Summary:
             except Exception as exc:  # noqa: BLE001 (a worker died: recorded, the sweep goes on)
                 rec = {**{key: _payload(run)[key] for key in ("id", "scenario", "controller", "seed", "grid")},
                        "ok": False, "error": f"{type(exc).__name__}: {exc}".splitlines()[0], "metrics": None}
+            rec["scenario_data"] = run.data   # what was simulated: formation simulate reproduces it
             _store(out, rec)
             if rec["ok"]:
                 s.done += 1
