@@ -31,7 +31,9 @@ controller:
 
 cameras:
   - name: front
-    source: /dev/video0    # or a video file, or an image pattern: frames/img_%04d.png
+    # The shipped frames (tools/make_sample_frames.py) make a dry run work without a
+    # camera; on the robot name the camera: /dev/video0 (or a video file, or a pattern).
+    source: sample_frames/front_%02d.jpg
     camera_info: camera_front.yaml   # ROS camera_info YAML from camera_calibration
     mount: {x_m: 0.12, y_m: 0.0, yaw_deg: 0}   # optical centre on the robot, axis direction
     width: 640

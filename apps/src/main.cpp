@@ -1,10 +1,13 @@
 //! formation-robot: the on-robot app. See docs/deployment.md.
 #include <atomic>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
+
+#include <sys/stat.h>
 
 #include "robot/app.hpp"
 #include "robot/config.hpp"
@@ -19,6 +22,25 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 
+//! Makes the log file's directory when it is missing (as `mkdir -p`, mode 0755), so that a
+//! run by hand finds what systemd's LogsDirectory= makes for the service. When it cannot
+//! be made, --check and the run stop here (exit 2) and say why and what to do.
+void make_log_dir(const std::string& path) {
+  if (path == "-") return;
+  const std::size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos || slash == 0) return;
+  const std::string dir = path.substr(0, slash);
+  for (std::size_t end = dir.find('/', 1);; end = dir.find('/', end + 1)) {
+    const std::string part = dir.substr(0, end);
+    if (::mkdir(part.c_str(), 0755) != 0 && errno != EEXIST)
+      throw robot::ConfigError("log.path", path,
+                               "its directory " + dir + " is missing and cannot be made (" + part +
+                                   ": " + std::strerror(errno) + "): create it, e.g. sudo install -d -o "
+                                   "$(id -un) " + dir + ", or give --log FILE");
+    if (end == std::string::npos) return;
+  }
+}
+
 void usage(FILE* out) {
   std::fprintf(out,
                "usage: formation-robot --config ROBOT.yaml [--check] [--dry-run] [--duration S]\n"
@@ -28,8 +50,9 @@ void usage(FILE* out) {
                "ROS 2 geometry_msgs/msg/TwistStamped on rt/<ns>/formation/velocity.\n"
                "\n"
                "  --config PATH   the robot's YAML file (apps/config/*.yaml are examples)\n"
-               "  --check         validate the file and the files it names, print the resolved\n"
-               "                  config as YAML, exit 0 (2 on an error)\n"
+               "  --check         validate the file and the files it names (making log.path's\n"
+               "                  directory when missing), print the resolved config as YAML,\n"
+               "                  exit 0 (2 on an error)\n"
                "  --dry-run       run everything but the motors (the null driver)\n"
                "  --duration S    stop after S seconds (overrides robot.duration_s)\n"
                "  --log PATH      override log.path (\"-\" is stdout)\n"
@@ -99,6 +122,7 @@ int main(int argc, char** argv) {
     cfg.dry_run = dry_run;
     if (duration > 0.0) cfg.duration = duration;
     if (!log_override.empty()) cfg.log.path = log_override;
+    make_log_dir(cfg.log.path);
     robot::check_resources(cfg);
   } catch (const robot::ConfigError& e) {
     std::fprintf(stderr, "formation-robot: %s: %s\n", config_path.c_str(), e.what());

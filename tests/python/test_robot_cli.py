@@ -53,6 +53,49 @@ def test_check_prints_resolved_example_configs(tmp_path):
         assert "wheel_radius_m:" in r.stdout  # defaults filled in
 
 
+def test_check_makes_the_log_directory_or_says_why(tmp_path):
+    # A run by hand has no systemd LogsDirectory=: --check makes log.path's directory.
+    log = tmp_path / "logs" / "robot1" / "robot.jsonl"
+    cfg = write_config(tmp_path / "leader.yaml", leader_config(tmp_path, log={"path": str(log)}))
+    r = run_check(cfg)
+    assert r.returncode == 0, r.stderr
+    assert log.parent.is_dir() and not log.exists()
+    # One it cannot make (a file where a directory should be; root passes permission
+    # bits): exit 2 at --check and at the run, naming the key, the directory and the fix.
+    (tmp_path / "blocker").write_text("")
+    bad = tmp_path / "blocker" / "logs" / "robot.jsonl"
+    cfg = write_config(tmp_path / "bad.yaml", leader_config(tmp_path, log={"path": str(bad)}))
+    for mode in ("--check", "--dry-run"):
+        r = subprocess.run([str(robot_binary()), "--config", str(cfg), mode, "--duration", "1"],
+                           capture_output=True, text=True, timeout=20)
+        assert r.returncode == 2, (mode, r.stderr)
+        assert "log.path" in r.stderr and str(bad.parent) in r.stderr, r.stderr
+        assert "--log FILE" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_example_follower_dry_run_works_out_of_the_box(tmp_path):
+    # apps/config/follower.yaml as shipped: its camera is the rendered sample sequence
+    # (tools/make_sample_frames.py), the leader closing in from 1.6 m to 1.0 m. Only the
+    # log goes elsewhere (into a directory that does not exist yet), and DDS stays on lo.
+    import robot_helpers
+    log = tmp_path / "new_dir" / "robot2.jsonl"
+    env = {**os.environ, "CYCLONEDDS_URI": robot_helpers.cyclone_config(tmp_path).as_uri()}
+    r = subprocess.run([str(robot_binary()), "--config", str(EXAMPLE_CONFIG_DIR / "follower.yaml"),
+                        "--dry-run", "--duration", "1.5", "--log", str(log)],
+                       capture_output=True, text=True, timeout=30, env=env)
+    assert r.returncode == 0, r.stderr
+    periods, events = read_log(log)
+    assert events[0]["event"] == "start" and "driver null" in events[0]["detail"]
+    assert len(periods) >= 8, r.stderr
+    dist = []
+    for p in periods:
+        assert p["frames"] == 1 and p["leader"]["seen"], p
+        (det,) = [d for d in p["detections"] if d["id"] == 1]
+        dist.append(det["d"])
+    assert dist[0] == pytest.approx(1.6, rel=0.03)
+    assert dist[-1] == pytest.approx(1.0, rel=0.03)  # the last frame is held
+
+
 def test_bad_config_exits_2_naming_the_key(tmp_path):
     cases = [
         ({"drive": {"wheel_radius_m": -0.05}}, "drive.wheel_radius_m"),
