@@ -32,8 +32,9 @@ import time
 from formation.errors import UserError
 
 #: Bumped when a renderer's images change for the same seed (pbr 2: one pose per pixel
-#: of motion blur, not two ghosts); load_frames refuses records of another version.
-RENDERER_VERSION = {"project": 1, "pbr": 2}
+#: of motion blur, not two ghosts; 3: a follower's motion, omega sigma 0.25 rad/s, v up
+#: to 0.5 m/s, 3-15 ms exposures); load_frames refuses records of another version.
+RENDERER_VERSION = {"project": 1, "pbr": 3}
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 #: Sources that are not the detector's: a change there does not make seeds stale.
 _NOT_DETECTOR = ("controller", "plan", "predictor", "text_file", "file_storage", "fast_math")

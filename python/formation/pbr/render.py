@@ -208,8 +208,8 @@ def scene_dict(sc, spec, mark_dir):
 
 def blur_px(cam):
     """The longest image motion during the exposure [px]: the turn's, plus the forward
-    motion's at the frame's edge for something 0.5 m away."""
-    return (abs(cam.omega) + 1.2 * abs(cam.v) / 0.5) * cam.exposure_s * cam.f
+    motion's at the frame's corner (400 px out) for something 1 m away."""
+    return (abs(cam.omega) * cam.f + 400.0 * abs(cam.v) / 1.0) * cam.exposure_s
 
 
 def subframes_for(sc):

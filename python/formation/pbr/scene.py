@@ -236,8 +236,8 @@ def random_scene(seed, spec, n_robots=None, spp=8, subframes=2, f=None):
     cam = PbrCamera(f=f, dist=random_distortion(rng), x=float(rng.uniform(room[0] + 0.4, 0.3)),
                     y=float(rng.uniform(room[2] + 1.2, room[3] - 1.2)),
                     z=float(spec.base_height_m + spec.height_m * rng.uniform(-0.25, 1.5)),
-                    yaw=float(rng.uniform(-0.5, 0.5)), v=float(rng.uniform(0.0, 0.6)),
-                    omega=float(rng.normal(0.0, 0.5)), exposure_s=float(rng.uniform(0.004, 0.02)))
+                    yaw=float(rng.uniform(-0.5, 0.5)), v=float(rng.uniform(0.0, 0.5)),
+                    omega=float(rng.normal(0.0, 0.25)), exposure_s=float(rng.uniform(0.003, 0.015)))
     sc = PbrScene(seed=int(seed), room=room, wall_seeds=tuple(int(s) for s in rng.integers(1 << 30, size=6)),
                   camera=cam, sensor=_random_sensor(rng), spp=int(spp), subframes=int(subframes))
     _place_robots(rng, sc, spec, int(rng.integers(1, 5)) if n_robots is None else int(n_robots))
