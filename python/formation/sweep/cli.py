@@ -37,7 +37,7 @@ def cmd_sweep(args) -> int:
     df = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
                    progress=args.progress, plots=not args.no_plots, summary=s)
     print(f"sweep: {s.total} runs: {s.done} done, {s.skipped} skipped (finished before), {s.failed} failed; "
-          f"{s.workers} workers, {s.wall_time_s:.1f} s wall time")
+          f"{f'{s.workers} workers' if s.workers else 'no cluster needed'}, {s.wall_time_s:.1f} s wall time")
     for rid, err in s.failures[:5]:
         print(f"  failed {rid}: {err}")
     if len(s.failures) > 5:
