@@ -514,11 +514,12 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       j.close_object();
     }
     if (rec) {
-      const Recorder::Stats rs = rec->stats();
+      uint64_t n = 0, dropped = 0, files = 0;
+      rec->counts(n, dropped, files);
       j.open_object("rec");
-      j.integer("n_messages", static_cast<long long>(rs.messages));
-      j.integer("n_dropped", static_cast<long long>(rs.dropped));
-      j.integer("files", static_cast<long long>(rs.files));
+      j.integer("n_messages", static_cast<long long>(n));
+      j.integer("n_dropped", static_cast<long long>(dropped));
+      j.integer("files", static_cast<long long>(files));
       j.close_object();
     }
     j.integer("overruns", static_cast<long long>(overruns));

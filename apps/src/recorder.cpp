@@ -258,6 +258,13 @@ void Recorder::stop() noexcept {
   if (w_ && w_->mcap.is_open()) w_->mcap.close();  // start() failed half way, or no thread
 }
 
+void Recorder::counts(uint64_t& messages, uint64_t& dropped, uint64_t& files) const {
+  std::lock_guard<std::mutex> g(m_);
+  messages = stats_.messages;
+  dropped = stats_.dropped;
+  files = stats_.files;
+}
+
 Recorder::Stats Recorder::stats() const {
   std::lock_guard<std::mutex> g(m_);
   return stats_;

@@ -72,6 +72,8 @@ class Recorder {
   //! Writes everything queued, closes the file (summary, footer) and ends the thread.
   void stop() noexcept;
   Stats stats() const;
+  //! The counts of stats() alone, for every period's log line (no string copied).
+  void counts(uint64_t& messages, uint64_t& dropped, uint64_t& files) const;
 
   //! Topic and ROS type of a channel (images: kFirstImage + camera index).
   std::string topic(uint16_t ch) const;
