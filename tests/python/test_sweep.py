@@ -189,6 +189,8 @@ BAD = [
     ({"scenarios": ["nosuch"], "controllers": ["refined"]}, "scenarios[0]: nosuch: no such built-in scenario"),
     ({"scenarios": ["exp1"], "controllers": ["refined:m=x"]}, "controllers[0]: 'refined:m=x': m must be"),
     ({"scenarios": ["exp1"], "controllers": ["nope"]}, "controllers[0]: unknown controller 'nope'"),
+    ({"scenarios": ["exp1"], "controllers": ["refined", "paper:m=0"]},
+     "exp1 with no overrides: controller paper: ControllerConfig.horizon = 0: must be in [1, 1000]"),
     ({"scenarios": ["exp1"], "controllers": []}, "controllers: give at least one"),
     ({"scenarios": ["exp1"], "controllers": ["refined"], "grid": {}}, "grid: expected a mapping"),
     ({"scenarios": ["exp1"], "controllers": ["refined"], "grid": {"limits.v_max_m_s": []}},

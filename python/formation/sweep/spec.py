@@ -238,6 +238,20 @@ def _join(tokens) -> str:
     return s
 
 
+def _check_controller(sc, controller: str) -> None:
+    """Builds the controller for the scenario's limits and period, as simulate() will: a
+    parameter out of range (paper:m=0) is an error here, not 100 failed runs. Skipped where
+    this process lacks formation_cpp (the workers may have it)."""
+    import importlib.util  # noqa: PLC0415
+
+    from formation.sim.controllers import make_controller  # noqa: PLC0415
+
+    name, params = parse_spec(controller)
+    if name in ("paper", "refined") and importlib.util.find_spec("formation_cpp") is None:
+        return
+    make_controller(name, params, sc.limits, sc.period)
+
+
 def run_id(data: dict, controller: str, seed: int) -> str:
     """16 hex digits of SHA-256 over the resolved inputs (canonical JSON)."""
     blob = json.dumps({"v": RUN_ID_VERSION, "scenario": data, "controller": controller, "seed": seed},
@@ -270,6 +284,8 @@ def expand(spec: SweepSpec) -> list[Run]:
             try:
                 variant = scn.parse(data, sc.file)
                 estimate = {c: check_time(variant, [c], out=io.StringIO()) for c in spec.controllers}
+                for c in spec.controllers:
+                    _check_controller(variant, c)
             except UserError as exc:
                 shown = ", ".join(f"{k} = {v!r}" for k, v in grid.items()) or "no overrides"
                 raise UserError(f"{spec.file}: {entry} with {shown}: {exc}") from None
