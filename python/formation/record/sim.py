@@ -73,8 +73,10 @@ def _follower_series(res, cap, names, t_ns):
 def _detection_series(res, cap, names, t_ns):
     tick, rows = cap.detections()
     out = []
+    order = np.argsort(rows[:, 0], kind="stable")      # by observer, in time order within each
+    bounds = np.searchsorted(rows[order, 0], np.arange(len(names) + 1))
     for i, ns in enumerate(names):
-        w = np.nonzero(rows[:, 0] == i)[0]
+        w = order[bounds[i]:bounds[i + 1]]
         if len(w):   # the simulated robots have one camera at their centre, quality 1
             r = np.column_stack([rows[w, 1:5], np.ones(len(w))])
             out.append(ch.detection(f"/{ns}/formation/detection", ns, t_ns[tick[w]], np.zeros(len(w), np.int64), r))
