@@ -63,7 +63,8 @@ RecordingConfig read_recording(Section rec, const std::string& base_dir) {
     dir = base_dir + "/" + dir;
   r.dir = dir;
   r.enabled = rec.boolean("enabled", !dir.empty());
-  r.max_file_mb = rec.number("max_file_mb", r.max_file_mb, 0.0, 1e6, true);
+  // At least 0.05 MiB: a file begins with every schema and channel (about 8 kB).
+  r.max_file_mb = rec.number("max_file_mb", r.max_file_mb, 0.05, 1e6);
   r.flush_interval = rec.number("flush_interval_s", r.flush_interval, 0.0, 60.0, true);
   r.images = rec.boolean("images", r.images);
   r.jpeg_quality = rec.integer("jpeg_quality", r.jpeg_quality, 1, 100);

@@ -398,7 +398,7 @@ TEST(RosConfig, PublishListCmdVelTypeAndRecording) {
   EXPECT_EQ(error_of("recording: {enabled: true}\n"),
             "config error: recording.dir = (missing): is required when recording.enabled");
   EXPECT_EQ(error_of("recording: {dir: /tmp, max_file_mb: 0}\n"),
-            "config error: recording.max_file_mb = 0: must be in (0, 1e+06]");
+            "config error: recording.max_file_mb = 0: must be in [0.05, 1e+06]");
   EXPECT_EQ(error_of("recording: {dir: /tmp, imagez: true}\n"),
             "config error: recording.imagez = true: unknown key (a typo?)");
   c = robot::parse_config(base + "recording: {dir: /tmp, max_file_mb: 2, images: true}\n");
