@@ -3,8 +3,6 @@ other outputs, --live serves the run over the Foxglove WebSocket protocol."""
 
 from __future__ import annotations
 
-import time
-
 from formation.errors import UserError
 from formation.record import require
 
@@ -45,7 +43,6 @@ def outputs(args, res, cap, out) -> tuple[list[str], list]:
     from formation.record.mcap_io import write_bag_metadata, write_mcap  # noqa: PLC0415
     from formation.record.sim import run_series  # noqa: PLC0415
 
-    t0 = time.perf_counter()
     series = run_series(res, cap)
     written = []
     if args.mcap:
@@ -53,7 +50,6 @@ def outputs(args, res, cap, out) -> tuple[list[str], list]:
                 "seed": res.extra.get("seed"), "period_s": res.scenario.period}
         written.append(write_mcap(out / MCAP_FILE, series, meta).name)
         written.append(write_bag_metadata(out / MCAP_FILE, series).name)   # DIR is a rosbag2 bag too
-    res.extra["record_time_s"] = time.perf_counter() - t0
     return written, series
 
 
