@@ -116,8 +116,15 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
     fids = ids[1:]
     fidx = np.arange(1, len(ids))
     start = initial_poses(sc, rng_init)
-    world = World(ids, [start[int(r)] for r in ids], [sc.limits] * len(ids))
-    if sensor is None and sc.vision is not None:
+    if sc.world is not None:   # world: mujoco (formation.sim.mujoco; the optional extra)
+        from formation.sim.mujoco.world import MujocoWorld  # noqa: PLC0415
+        world = MujocoWorld.from_scenario(sc, ids, [start[int(r)] for r in ids])
+    else:
+        world = World(ids, [start[int(r)] for r in ids], [sc.limits] * len(ids))
+    if sensor is None and sc.vision is not None and sc.world is not None:
+        from formation.sim.mujoco.camera import MujocoVisionSensor  # noqa: PLC0415
+        sensor = MujocoVisionSensor(world, sc.vision)
+    elif sensor is None and sc.vision is not None:
         from formation.sim.vision import VisionSensor  # noqa: PLC0415 (needs formation_cpp)
         sensor = VisionSensor(sc.vision)
     sensor = sensor or MarkSensor(sc.sensor)
@@ -245,6 +252,8 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
         bar.update(k + 1)
     bar.close()
     wall = _time.perf_counter() - t_wall
+    if sc.world is not None:
+        world.close()   # the renderers' GL contexts
     res = Result(scenario=sc, controller={**ctrl.describe(), "spec": spec, "avoidance": use_avoid},
                  ids=ids, follower_ids=fids, t=rec_t, collisions=collisions,
                  messages_sent=net.sent.copy(), messages_delivered=net.delivered, messages_lost=net.lost,
@@ -252,6 +261,7 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
                  peak_accel=world.peak_accel.copy(), peak_alpha=world.peak_alpha.copy(),
                  phase_starts=[p[0] for p in phases], wall_time=wall, controller_time=t_ctrl,
                  extra={"seed": seed, "comms_mode": comms_cfg.mode, "timing_s": timing,
+                        "world": "mujoco" if sc.world is not None else "kinematic",
                         "tracker_rejected": group.tracker.rejected_total,
                         "avoidance_interventions": getattr(ctrl, "interventions", 0)},
                  **rec)

@@ -49,7 +49,7 @@ MAX_MAGNITUDE = 1e9
 #: (tests/python/test_sim_scenarios.py compares them).
 SCHEMA = {
     "": ("name", "description", "duration_s", "period_s", "substeps", "seed", "controller", "limits",
-         "leader", "formation", "switches", "initial", "sensor", "comms", "tracker", "avoidance", "output"),
+         "leader", "formation", "switches", "initial", "sensor", "comms", "tracker", "avoidance", "output", "world"),
     "limits": ("v_min_m_s", "v_max_m_s", "omega_max_rad_s", "a_max_m_s2", "alpha_max_rad_s2"),
     "leader": ("id", "path", "accel_m_s2", "alpha_deg_s2"),
     "leader.path[]": ("type", "speed_m_s", "duration_s", "distance_m", "radius_m", "angle_deg", "turns",
@@ -72,6 +72,12 @@ SCHEMA = {
                 "lost_after_s"),
     "avoidance": ("enabled", "safe_distance_m", "horizon_s", "weight"),
     "output": ("gif", "gif_fps", "gif_max_frames", "outline_every_s"),
+    # world: kinematic (default) or mujoco (formation/sim/mujoco/config.py reads these)
+    "world": ("model", "timestep_s", "seed", "room_margin_m", "clutter", "posters", "image_noise",
+              "msaa_samples", "camera_info", "drive"),
+    "world.drive": ("wheel_radius_m", "wheel_separation_m", "wheel_width_m", "wheel_mass_kg", "chassis_mass_kg",
+                    "chassis_height_m", "wheel_torque_max_nm", "velocity_gain_nms", "wheel_friction",
+                    "caster_radius_m"),
 }
 
 
@@ -453,6 +459,8 @@ class Scenario:
     #: ``sensor: {model: vision}``: render each follower's cameras and read them with the
     #: real detector (formation.sim.vision); None: the noise model ``sensor`` above
     vision: object = None
+    #: ``world: mujoco``: formation.sim.mujoco.MujocoConfig; None: the kinematic World
+    world: object = None
 
     @property
     def robot_ids(self) -> list[int]:
@@ -654,6 +662,13 @@ def parse(data, file: str = "<scenario>") -> Scenario:
                       weight=ar.num("weight", 50.0, lo=0))
     ar.done()
 
+    from formation.sim.mujoco.config import parse_world  # noqa: PLC0415 (imports no MuJoCo)
+
+    world = parse_world(top.raw("world", None), Reader, file)
+    if world is not None and max(robots) > MAX_MARK_ID:
+        top.fail(f"robot {max(robots)}: in the MuJoCo world every robot carries its mark, IDs 0..{MAX_MARK_ID}",
+                 "world")
+
     orr = top.sub("output", {})
     out = OutputConfig(gif=orr.boolean("gif", True), gif_fps=orr.num("gif_fps", 10.0, lo=0, lo_open=True, hi=50),
                        gif_max_frames=orr.num("gif_max_frames", 150, integer=True, lo=2, hi=MAX_PLOT_ITEMS),
@@ -667,7 +682,7 @@ def parse(data, file: str = "<scenario>") -> Scenario:
                     substeps=substeps, seed=seed, controller=controller, limits=lim, leader_id=leader_id,
                     leader_path=LeaderPath(segs), leader_accel=accel, leader_alpha=alpha, edges=edges,
                     switches=switches, initial=init, sensor=sensor, comms=comms, tracker=tracker,
-                    avoidance=avoid, output=out, source=data, vision=vision)
+                    avoidance=avoid, output=out, source=data, vision=vision, world=world)
 
 
 #: Deepest formation (leaders between a follower and the root, the root included) that a
