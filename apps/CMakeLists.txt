@@ -39,6 +39,7 @@ add_library(formation_robot_objs OBJECT
   src/config.cpp
   src/config_section.cpp
   src/config_ros.cpp
+  src/config_sources.cpp
   src/driver.cpp
   src/driver_supervisor.cpp
   src/serial_port.cpp
@@ -48,6 +49,8 @@ add_library(formation_robot_objs OBJECT
   src/plan_link.cpp
   src/dds_type_lookup_guard.c
   src/vision.cpp
+  src/dds_camera.cpp
+  src/sim_clock.cpp
   src/app.cpp
   src/signals.cpp
   src/ros_msgs.cpp

@@ -36,7 +36,7 @@ say "pip: build requirements and test peers"
 "$py" -m pip install -q "pybind11>=2.12" "scikit-build-core>=0.9" \
   numpy opencv-python-headless matplotlib pyyaml pytest \
   pyserial python-can cantools cyclonedds odrive-can pupil-apriltags \
-  mcap foxglove-sdk rosbags "dask[distributed]" pandas mitsuba
+  mcap foxglove-sdk rosbags "dask[distributed]" pandas mitsuba mujoco
 say "pip: building and installing formation (C++ core + formation_cpp)"
 "$py" -m pip install -q --no-build-isolation --no-deps "$root"
 
