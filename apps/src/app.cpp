@@ -16,6 +16,7 @@
 #include <formation/kernels.hpp>
 #include <formation/predictor.hpp>
 
+#include "robot/dds_camera.hpp"
 #include "robot/dds_link.hpp"
 #include "robot/driver.hpp"
 #include "robot/driver_supervisor.hpp"
@@ -25,6 +26,7 @@
 #include "robot/ros_topics.hpp"
 #include "robot/safety.hpp"
 #include "robot/signals.hpp"
+#include "robot/sim_clock.hpp"
 #include "robot/vision.hpp"
 
 namespace robot {
@@ -38,14 +40,6 @@ double mono_now() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-void sleep_until(double t) {
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(t);
-  ts.tv_nsec = static_cast<long>((t - static_cast<double>(ts.tv_sec)) * 1e9);
-  // EINTR (a signal) returns early: the loop then sees the stop flag.
-  clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
 }
 
 //! The leader's pose after one more period, in the follower's frame, when it was not seen:
@@ -108,11 +102,11 @@ void plan_json(JsonLine& j, const formation::Plan& p) {
   j.integer("hold", p.hold);
 }
 
-double realtime_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
+//! Message stamps: CLOCK_REALTIME, or ROS time under robot.clock: ros.
+double realtime_now() { return stamp_now(); }
+
+//! How long a robot on robot.clock: ros waits for the first rt/clock message at start.
+constexpr double kFirstClockTimeout = 30.0;  // [s] real time: the simulator may start later
 
 }  // namespace
 
@@ -124,7 +118,8 @@ void check_resources(const RobotConfig& cfg) {
     for (std::size_t i = 0; i < cfg.cameras.size(); ++i) {
       (void)make_mark_finder(cfg.cameras[i].camera_info, cfg.mark_spec,
                              "cameras[" + std::to_string(i) + "]", cfg.cameras[i].mount.pitch);
-      check_frame_source(cfg.cameras[i], static_cast<int>(i));
+      // A dds: source is a topic: the config checked its name; nothing to open here.
+      if (!is_dds_source(cfg.cameras[i].source)) check_frame_source(cfg.cameras[i], static_cast<int>(i));
     }
 }
 
@@ -141,16 +136,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     return kExitRuntime;
   }
   std::unique_ptr<MotorDriver> driver = make_driver(drive_cfg);
-  std::vector<Camera> cams;
-  if (follower) {
-    for (std::size_t i = 0; i < cfg.cameras.size(); ++i) {
-      Camera c;
-      c.finder = make_mark_finder(cfg.cameras[i].camera_info, cfg.mark_spec,
-                                  "cameras[" + std::to_string(i) + "]", cfg.cameras[i].mount.pitch);
-      c.source = open_frame_source(cfg.cameras[i], static_cast<int>(i));
-      cams.push_back(std::move(c));
-    }
-  }
+  std::vector<Camera> cams;  // opened after DDS: a dds: camera reads on its participant
   formation::FormationController ctrl(cfg.controller);
   std::unique_ptr<DdsLink> dds;
   if (cfg.comm.enabled) {
@@ -161,6 +147,36 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       if (!follower && cfg.leader_source == LeaderSource::CmdVel) dds->subscribe_cmd_vel(cfg.ns);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "formation-robot: %s\n", e.what());
+      return kExitRuntime;
+    }
+  }
+  if (follower) {
+    for (std::size_t i = 0; i < cfg.cameras.size(); ++i) {
+      Camera c;
+      c.finder = make_mark_finder(cfg.cameras[i].camera_info, cfg.mark_spec,
+                                  "cameras[" + std::to_string(i) + "]", cfg.cameras[i].mount.pitch);
+      c.source = is_dds_source(cfg.cameras[i].source)
+                     ? open_dds_camera(cfg.cameras[i], static_cast<int>(i), dds->participant())
+                     : open_frame_source(cfg.cameras[i], static_cast<int>(i));
+      cams.push_back(std::move(c));
+    }
+  }
+  // robot.clock: ros: from here on the loop, the driver's timeouts and the stamps run on
+  // the simulator's time (sim_clock.hpp); the run starts with its first message.
+  std::unique_ptr<RosClock> ros_clock;
+  if (cfg.clock == RobotConfig::Clock::Ros) {
+    try {
+      ros_clock = std::make_unique<RosClock>(dds->participant());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "formation-robot: %s\n", e.what());
+      return kExitRuntime;
+    }
+    std::fprintf(stderr, "formation-robot: robot.clock is ros: waiting for rt/clock\n");
+    if (!ros_clock->wait_first(stop, kFirstClockTimeout)) {
+      if (stop.load()) return kExitOk;
+      std::fprintf(stderr, "formation-robot: robot.clock is ros, but no rosgraph_msgs/Clock came on "
+                           "rt/clock within %.0f s (is the simulator running on this DDS domain?)\n",
+                   kFirstClockTimeout);
       return kExitRuntime;
     }
   }
@@ -190,13 +206,14 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     std::fprintf(stderr, "formation-robot: %s: %s\n", what, detail.c_str());
   };
 
-  const double t_start = mono_now();
+  const double t_start = clock_now();
   const double period = cfg.period;
   event(0.0, "start",
         std::string(to_string(cfg.role)) + " " + cfg.ns + ", driver " + driver->name() +
             (dds ? ", velocity on " + dds->velocity_topic() : ", DDS off") +
             (dds ? "; ROS topics: " + ros.published_line() : "") +
-            (rec ? "; recording to " + rec->stats().file : "") + "; kernels: " +
+            (rec ? "; recording to " + rec->stats().file : "") +
+            (ros_clock ? "; clock: ros (rt/clock)" : "") + "; kernels: " +
             formation::kernel_variants_line());
   if (!ros.unavailable().empty())  // DDS Security permissions, say: the rest runs on
     event(0.0, "ros_topic_unavailable", ros.unavailable());
@@ -222,10 +239,11 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   double last_flush = 0.0;
 
   while (!stop.load()) {
-    const double t0 = mono_now();
+    const double t0 = mono_now();       // stage timings: real time, whatever the clock
+    const double c0 = clock_now();      // the robot's time (robot.clock)
     const double rt0 = realtime_now();  // every ROS header's stamp this period
-    const double t = t0 - t_start;
-    const double late = t0 - deadline;  // [s] how far behind schedule this period starts
+    const double t = c0 - t_start;
+    const double late = c0 - deadline;  // [s] how far behind schedule this period starts
     if (cfg.duration > 0.0 && t >= cfg.duration) {
       end_reason = "duration";
       break;
@@ -407,7 +425,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     j.begin();
     j.num("t", t);
     j.integer("k", static_cast<long long>(k));
-    j.num("dt", t0 - prev_start);
+    j.num("dt", c0 - prev_start);
     j.num("late_ms", 1e3 * late);
     j.str("mode", to_string(mode));
     j.open_object("stage_ms");
@@ -535,23 +553,23 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     }
 
     last_cmd = cmd;
-    prev_start = t0;
+    prev_start = c0;
     ++k;
     // Next period on the monotonic clock; a late period is counted, the schedule skips
     // ahead instead of bursting to catch up.
     deadline += period;
-    const double after = mono_now();
+    const double after = clock_now();
     if (after > deadline) {
       while (deadline <= after) {
         deadline += period;
         ++overruns;
       }
     }
-    sleep_until(deadline);
+    clock_sleep_until(deadline, stop);
   }
 
   // Stop: zero, axes idle, flush.
-  const double t_end = mono_now() - t_start;
+  const double t_end = clock_now() - t_start;
   drv.stop();  // zero, axes idle, link closed
   bool stop_published = false;
   if (dds) stop_published = dds->publish(Twist2{}, 1e12);  // followers see the leader stop

@@ -23,6 +23,7 @@
 
 #include "config_ros.hpp"
 #include "config_section.hpp"
+#include "config_sources.hpp"  // issue 25: robot.clock, dds: cameras
 
 namespace robot {
 
@@ -298,6 +299,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
                                                                                : Role::Follower;
     c.period = r.number("period_s", 0.1, 0.005, 2.0);
     c.duration = r.number("duration_s", 0.0, 0.0, kInf);
+    c.clock = config_yaml::read_clock(r);  // issue 25
     r.done();
   }
 
@@ -422,9 +424,12 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
         CameraConfig cam;
         cam.name = s.string("name", "cam" + std::to_string(i));
         if (!s.has("source")) throw ConfigError(p + ".source", "", "is required");
-        cam.source = resolve(base_dir, s.string("source", ""));
-        if (cam.source.empty()) throw ConfigError(p + ".source", "", "must name a device, file or pattern");
-        check_image_pattern(p + ".source", cam.source);
+        cam.source = s.string("source", "");
+        if (!config_yaml::read_dds_source(p + ".source", cam.source)) {  // dds:<topic>, issue 25
+          cam.source = resolve(base_dir, cam.source);
+          if (cam.source.empty()) throw ConfigError(p + ".source", "", "must name a device, file or pattern");
+          check_image_pattern(p + ".source", cam.source);
+        }
         if (!s.has("camera_info")) throw ConfigError(p + ".camera_info", "", "is required");
         cam.camera_info = resolve(base_dir, s.string("camera_info", ""));
         require_file(p + ".camera_info", cam.camera_info);
@@ -611,6 +616,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
   }
   c.recording = config_yaml::read_recording(top.sub("recording"), base_dir);  // issue 26
 
+  config_yaml::check_sources(c);  // issue 25
   top.done();
   return c;
 }
@@ -671,7 +677,8 @@ std::string to_yaml(const RobotConfig& c) {
   e << BeginMap;
   e << Key << "robot" << Value << BeginMap << Key << "id" << Value << c.id << Key << "namespace"
     << Value << c.ns << Key << "role" << Value << to_string(c.role) << Key << "period_s" << Value
-    << c.period << Key << "duration_s" << Value << c.duration << EndMap;
+    << c.period << Key << "duration_s" << Value << c.duration << Key << "clock" << Value
+    << config_yaml::clock_name(c.clock) << EndMap;
   const auto& l = c.controller.limits;
   e << Key << "limits" << Value << BeginMap << Key << "v_min" << Value << l.v_min << Key << "v_max"
     << Value << l.v_max << Key << "omega_max" << Value << l.omega_max << Key << "a_max" << Value

@@ -15,6 +15,7 @@
 #include "robot/plan_link.hpp"
 #include "robot/plan_msg.hpp"
 #include "robot/safety.hpp"
+#include "robot/sim_clock.hpp"
 
 extern "C" uint64_t formation_dds_type_replies_dropped(void);  // dds_type_lookup_guard.c
 
@@ -28,10 +29,14 @@ void check(dds_entity_t e, const char* what) {
   if (e < 0) throw std::runtime_error(std::string("DDS: ") + what + ": " + dds_strretcode(e));
 }
 
-double realtime_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+//! [s] CLOCK_REALTIME, or ROS time under robot.clock: ros (sim_clock.hpp).
+double realtime_now() { return stamp_now(); }
+
+builtin_interfaces_msg_dds__Time_ stamp_of(double s) {
+  builtin_interfaces_msg_dds__Time_ t{};
+  t.sec = static_cast<int32_t>(std::floor(s));
+  t.nanosec = static_cast<uint32_t>(std::min(999999999.0, std::round((s - std::floor(s)) * 1e9)));
+  return t;
 }
 
 //! What a robot's writers carry in their user_data QoS: the namespace they speak for.
@@ -285,14 +290,7 @@ void set_security(dds_qos_t* q, const CommConfig::Security& s) {
   dds_qset_prop(q, "dds.sec.access.permissions", file(s.permissions).c_str());
 }
 
-builtin_interfaces_msg_dds__Time_ realtime_stamp() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  builtin_interfaces_msg_dds__Time_ t{};
-  t.sec = static_cast<int32_t>(ts.tv_sec);
-  t.nanosec = static_cast<uint32_t>(ts.tv_nsec);
-  return t;
-}
+builtin_interfaces_msg_dds__Time_ realtime_stamp() { return stamp_of(realtime_now()); }
 
 uint16_t to_u16(int n) { return static_cast<uint16_t>(std::max(0, std::min(n, 65535))); }
 
@@ -399,10 +397,7 @@ bool DdsLink::publish(const formation::Twist2& t, double now) {
   const bool due = now - last_publish_time_ >= cfg_.republish_interval;
   if (!changed && !due) return false;
   geometry_msgs_msg_dds__TwistStamped_ m{};
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  m.header.stamp.sec = static_cast<int32_t>(ts.tv_sec);
-  m.header.stamp.nanosec = static_cast<uint32_t>(ts.tv_nsec);
+  m.header.stamp = realtime_stamp();
   m.header.frame_id = const_cast<char*>(impl_->frame_id.c_str());
   m.twist.linear.x = t.v;
   m.twist.angular.z = t.omega;

@@ -54,7 +54,9 @@ struct Mount {
 
 struct CameraConfig {
   std::string name;         //!< for logs; defaults to cam<index>
-  std::string source;       //!< /dev/videoN, a video file, or an image pattern (%d or *)
+  //! /dev/videoN, a video file, an image pattern (%d or *), or dds:<ROS 2 topic>
+  //! (sensor_msgs/Image over DDS, dds_camera.hpp)
+  std::string source;
   std::string camera_info;  //!< ROS camera_info or OpenCV FileStorage YAML
   Mount mount;
   int width = 0, height = 0;  //!< [px] requested capture size for /dev/video (0: driver's)
@@ -174,6 +176,9 @@ struct RobotConfig {
   Role role = Role::Follower;
   double period = 0.1;      //!< [s] control period
   double duration = 0.0;    //!< [s] stop after this long (0: run until signalled)
+  //! robot.clock: what the period, watchdogs and timeouts run on (sim_clock.hpp):
+  //! CLOCK_MONOTONIC, or ROS time from rosgraph_msgs/Clock on rt/clock (use_sim_time).
+  enum class Clock { Monotonic, Ros } clock = Clock::Monotonic;
 
   // Follower.
   int leader_id = -1;

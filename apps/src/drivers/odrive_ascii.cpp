@@ -14,6 +14,7 @@
 //! fault, not `ok` (issue 22, item 6); no reply within drive.heartbeat_timeout_s is one
 //! too (cable, or a peer that stopped reading).
 #include "robot/odrive_ascii.hpp"
+#include "robot/sim_clock.hpp"
 
 #include <cstdio>
 #include <cstdlib>
@@ -186,11 +187,7 @@ class OdriveAsciiDriver final : public MotorDriver {
     long long error = -1;  // error bitmask, -1: not read since the open
   };
 
-  static double now() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-  }
+  static double now() { return clock_now(); }  // the robot's clock (robot.clock)
 
   std::string query_property(int q) const {
     const int axis = cfg_.axes[q % 2];

@@ -1,5 +1,6 @@
 #include "robot/odrive_can.hpp"
 #include "robot/serial_port.hpp"
+#include "robot/sim_clock.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -105,11 +106,7 @@ using namespace cansimple;
 OdriveCanDriver::OdriveCanDriver(const DriveConfig& cfg, std::unique_ptr<CanBus> bus, Clock clock,
                                  WatchdogEndpoints watchdog)
     : cfg_(cfg), bus_(std::move(bus)), clock_(std::move(clock)), watchdog_(watchdog) {
-  if (!clock_)
-    clock_ = [] {
-      return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-          .count();
-    };
+  if (!clock_) clock_ = [] { return clock_now(); };  // the robot's clock (robot.clock)
   for (int i = 0; i < 2; ++i) axes_[i].node = cfg_.node_ids[i];
 }
 
