@@ -20,6 +20,7 @@ apt_pkgs=(build-essential pkg-config python3-venv python3-dev
           libeigen3-dev libopencv-dev libgtest-dev libyaml-cpp-dev
           cyclonedds-dev cyclonedds-tools libzstd-dev
           openssl iproute2)  # formation security init; the DDS tests' network namespaces
+apt_pkgs+=(libegl1 libgl1-mesa-dri)  # world: mujoco renders offscreen through EGL (Mesa)
 # shellcheck source=tools/apt_missing.sh
 . "$root/tools/apt_missing.sh"
 apt_install_missing "${apt_pkgs[@]}"
