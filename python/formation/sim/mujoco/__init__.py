@@ -47,7 +47,14 @@ MuJoCo until a world is built: :mod:`formation.sim.mujoco.config` parses the sce
 section without it.
 """
 
-from formation.sim.mujoco.config import DriveParams, MujocoConfig, parse_world
+import os
+
+# MuJoCo picks its GL backend when it is first imported: EGL renders without a display
+# (Mesa's software rasteriser on a headless machine). A user's own MUJOCO_GL wins; code
+# that imports mujoco itself before this package must set MUJOCO_GL=egl first.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from formation.sim.mujoco.config import DriveParams, MujocoConfig, parse_world  # noqa: E402
 
 __all__ = ["DriveParams", "MujocoConfig", "MujocoWorld", "parse_world"]
 

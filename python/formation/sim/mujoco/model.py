@@ -149,7 +149,7 @@ def robot_xml(rid: int, pose, drive: DriveParams, spec, radius: float, cameras=(
                      f'rgba="{TYRE_RGBA}"/>')
     for side, sy in (("left", 1.0), ("right", -1.0)):
         parts += [f'<body name="{name}_wheel_{side}" pos="0 {sy * half:.6g} {r_w:.6g}">',
-                  f'<joint name="{name}_{side}" type="hinge" axis="0 1 0" damping="0.001"/>',
+                  f'<joint name="{name}_{side}" type="hinge" axis="0 1 0"/>',
                   # the tyre as the floor feels it: a sphere of the wheel's radius, one contact
                   # point under the axle (a flat cylinder touches at both tread edges, which
                   # scrub when turning and cost the velocity loop 6 % of omega at 0.5 rad/s)
