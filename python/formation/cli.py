@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "formation.security",  # DDS Security files for a team (H3)
     "formation.log_cli",   # robot logs: MCAP conversion and plots
     "formation.sweep.cli",  # experiment sweeps on Dask (issue 26)
+    "formation.sil.cli",    # the real formation-robot binaries in closed loop (issue 25)
 ]
 
 

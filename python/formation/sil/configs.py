@@ -1,0 +1,160 @@
+"""Each robot's `formation-robot` config for a SIL run, written from the scenario.
+
+The configs use the robot's own vocabulary (apps/config/*.yaml, docs/deployment.md):
+limits with the same names and units as the scenario's, the slot in `l_m` / `phi_deg`,
+the controller's options under `controller:`. What the scenario says in other terms is
+converted here, and :func:`conversions` lists it:
+
+- the leader's path segments (line, arc, circle, twist, stop: each a constant velocity)
+  become the robot's `leader.script` of (v, omega, duration_s) entries; a `sine`
+  segment becomes one entry per control period at the segment's velocity in the middle
+  of that period;
+- the controller spec (`refined:m=10`) becomes `controller.method` and
+  `controller.horizon` (`m`), its other options keep their names;
+- each camera of `sensor: {model: vision}` (default one at the robot's centre) becomes a
+  `cameras:` entry with `source: dds:/<ns>/<camera>/image_raw` and a camera_info file of
+  the camera model the world renders with;
+- the drive is `odrive_can` over SLCAN on the robot's pseudo-terminal, with the wheel
+  radius and track of the world's drive and the emulated firmware's watchdog endpoints.
+
+Whatever the robot cannot be told (collision avoidance, for one, until the binary has
+it) is not written: the runner says so in its summary and in metrics.json.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from formation.errors import UserError
+from formation.sil import odrive_emulator as emu
+
+#: The robot's controller keys (apps/src/config.cpp, section `controller`) that the
+#: simulator's controller specs share by name.
+ROBOT_CONTROLLER_KEYS = ("samples_v", "samples_omega", "weight_l", "weight_phi", "terminal_weight",
+                         "refine_levels", "refine_samples")
+#: [turns/s] hard clamp of the motors: well above what v_max and omega_max need
+MAX_WHEEL_TURNS_S = 4.0
+#: [s] the emulated ODrive's watchdog, written and read back by the robot at every open
+WATCHDOG_TIMEOUT_S = 0.5
+
+
+@dataclass
+class RobotPlan:
+    """One robot of the run: who it is and where its files and ports are."""
+
+    id: int
+    role: str                  #: "leader" or "follower"
+    ns: str
+    port: str                  #: the pty slave the robot's SLCAN adapter is
+    config: Path
+    log: Path
+    cameras: list              #: [(name, mount (x, y, yaw), topic)]
+
+
+def leader_script(sc) -> list[dict]:
+    """The scenario's leader path as the robot's script of constant velocities."""
+    script = []
+    for seg in sc.leader_path.segments:
+        if seg.kind == "sine":
+            n = max(1, int(round(seg.duration / sc.period)))
+            for k in range(n):
+                tau = (k + 0.5) * seg.duration / n
+                w = seg.omega + seg.omega_amp * math.sin(2 * math.pi * tau / seg.sine_period)
+                script.append({"v": seg.v, "omega": w, "duration_s": seg.duration / n})
+        else:
+            script.append({"v": seg.v, "omega": seg.omega, "duration_s": seg.duration})
+    return script
+
+
+def controller_section(sc) -> dict:
+    """`controller:` of the robot from the scenario's controller spec."""
+    from formation.sim.controllers import DEFAULT_PAPER_M, parse_spec  # noqa: PLC0415
+
+    name, params = parse_spec(sc.controller, f"{sc.file}: controller")
+    if name not in ("paper", "refined"):
+        raise UserError(f"{sc.file}: controller: {name!r} runs in the simulator only; formation-robot "
+                        "has the paper and refined controllers (controller.method)")
+    out = {"method": name, "horizon": int(params.pop("m", DEFAULT_PAPER_M))}
+    for k, v in params.items():
+        out[k] = v   # any other option by its own name: --check says if the robot lacks it
+    return out
+
+
+def camera_info_yaml(model) -> str:
+    """A ROS camera_info YAML (as camera_calibration writes it) of a render CameraModel."""
+    k = [model.fx, 0.0, model.cx, 0.0, model.fy, model.cy, 0.0, 0.0, 1.0]
+    p = [model.fx, 0.0, model.cx, 0.0, 0.0, model.fy, model.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    d = [float(x) for x in model.dist]
+    lines = [f"image_width: {int(model.width)}", f"image_height: {int(model.height)}", "camera_name: sil",
+             "camera_matrix: {rows: 3, cols: 3, data: " + json.dumps(k) + "}",
+             "distortion_model: plumb_bob",
+             "distortion_coefficients: {rows: 1, cols: 5, data: " + json.dumps(d) + "}",
+             "rectification_matrix: {rows: 3, cols: 3, data: [1, 0, 0, 0, 1, 0, 0, 0, 1]}",
+             "projection_matrix: {rows: 3, cols: 4, data: " + json.dumps(p) + "}"]
+    if model.pitch:
+        lines.append(f"pitch_deg: {math.degrees(model.pitch)!r}")
+    return "\n".join(lines) + "\n"
+
+
+def robot_config(sc, rid: int, plan: RobotPlan, *, period: float, domain: int, cyclone_xml: Path,
+                 mark_json: Path, camera_info: Path, drive, slot=None) -> dict:
+    """The config of robot `rid` as a dict (written as YAML, of which JSON is a subset)."""
+    lim = sc.limits
+    cfg = {
+        "robot": {"id": rid, "namespace": plan.ns, "role": plan.role, "period_s": period, "clock": "ros"},
+        "limits": {"v_min": lim.v_min, "v_max": lim.v_max, "omega_max": lim.omega_max,
+                   "a_max": lim.a_max, "alpha_max": lim.alpha_max},
+        "controller": controller_section(sc),
+        "drive": {
+            "driver": "odrive_can", "wheel_radius_m": drive.wheel_radius,
+            "wheel_separation_m": drive.wheel_separation, "max_wheel_turns_s": MAX_WHEEL_TURNS_S,
+            "direction": [1, -1],
+            "can": {"interface": "slcan", "channel": plan.port, "bitrate": 500000},
+            "node_ids": [0, 1], "heartbeat_timeout_s": 0.5, "watchdog_timeout_s": WATCHDOG_TIMEOUT_S,
+            "options": {"watchdog_timeout_endpoint": emu.WATCHDOG_TIMEOUT_ENDPOINT,
+                        "enable_watchdog_endpoint": emu.ENABLE_WATCHDOG_ENDPOINT},
+            "error_exit_s": 5.0, "retry_initial_s": 0.2, "retry_max_s": 2.0,
+        },
+        "communication": {"domain": domain, "cyclone_config": str(cyclone_xml), "share_plan": True},
+        "log": {"path": str(plan.log), "flush_interval_s": 0.5},
+    }
+    if plan.role == "leader":
+        cfg["leader"] = {"source": "script", "loop": False, "script": leader_script(sc)}
+    else:
+        cfg["follower"] = {"leader_id": slot.leader, "slot": {"l_m": slot.l, "phi_deg": math.degrees(slot.phi)},
+                           "mark_spec": str(mark_json)}
+        cfg["cameras"] = [{"name": name, "source": "dds:" + topic, "camera_info": str(camera_info),
+                           "mount": {"x_m": m[0], "y_m": m[1], "yaw_deg": math.degrees(m[2])}}
+                          for name, m, topic in plan.cameras]
+    return cfg
+
+
+def write_configs(sc, plans: list[RobotPlan], out: Path, *, domain: int, cyclone_xml: Path, spec,
+                  camera_model, drive) -> None:
+    """Writes out/configs/{mark.json, camera_info.yaml, robot<ID>.yaml}."""
+    from formation.mark.generate import sidecar  # noqa: PLC0415
+
+    cdir = out / "configs"
+    cdir.mkdir(parents=True, exist_ok=True)
+    mark_json = cdir / "mark.json"
+    mark_json.write_text(json.dumps(sidecar(spec, 0), indent=2) + "\n")
+    camera_info = cdir / "camera_info.yaml"
+    camera_info.write_text(camera_info_yaml(camera_model))
+    slots = {e.follower: e for e in sc.edges}
+    for p in plans:
+        cfg = robot_config(sc, p.id, p, period=sc.period, domain=domain, cyclone_xml=cyclone_xml,
+                           mark_json=mark_json, camera_info=camera_info, drive=drive, slot=slots.get(p.id))
+        p.config.write_text(json.dumps(cfg, indent=2) + "\n")
+
+
+def conversions(sc) -> list[str]:
+    """What the config writer turned into the robot's terms, and what it could not."""
+    notes = ["leader path segments -> leader.script (v, omega, duration_s)"]
+    if any(s.kind == "sine" for s in sc.leader_path.segments):
+        notes.append("sine segments -> one script entry per control period")
+    if len(sc.switches):
+        notes.append("formation switches: formation-robot has one slot per run; the first phase is used")
+    return notes
