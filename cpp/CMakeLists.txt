@@ -9,6 +9,8 @@ add_library(formation_core STATIC
   src/plan.cpp
   src/controller_kernel_generic.cpp
   src/camera.cpp src/mark.cpp src/detector.cpp src/colour_blobs.cpp
+  src/detector/parameters.cpp src/detector/debug.cpp src/detector/ring_decoder.cpp
+  src/detector/zones.cpp src/detector/seeds.cpp src/detector/suppress.cpp src/detector/extent.cpp
   src/text_file.cpp src/file_storage.cpp
   src/detector_kernel_generic.cpp
   src/kernels.cpp
@@ -41,6 +43,7 @@ set_source_files_properties(src/controller_kernel_generic.cpp PROPERTIES COMPILE
   "${_formation_vect_cost}")
 target_include_directories(formation_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_include_directories(formation_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)  # src/detector/*: "detector/..."
 # Link only the OpenCV modules in use (FIELD_NOTES: not ${OpenCV_LIBS}).
 target_link_libraries(formation_core PUBLIC Eigen3::Eigen opencv_core)
 target_compile_options(formation_core PRIVATE

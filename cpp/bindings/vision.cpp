@@ -51,6 +51,7 @@ std::string design_name(AzimuthDesign d) { return azimuth_design_name(d); }
 struct LockedDetector {
   MarkDetector det;
   std::mutex mu;
+  std::string debug_dir;  // where the debug sink writes ("": off)
 };
 
 }  // namespace
@@ -224,27 +225,90 @@ void bind_vision(py::module_& m) {
         return os.str();
       });
 
-  py::class_<DetectorConfig>(m, "DetectorConfig")
-      .def(py::init<>())
-      .def_readwrite("min_chroma", &DetectorConfig::min_chroma)
-      .def_readwrite("min_dominance", &DetectorConfig::min_dominance)
-      .def_readwrite("min_height_px", &DetectorConfig::min_height_px)
-      .def_readwrite("min_id_margin", &DetectorConfig::min_id_margin)
-      .def_readwrite("max_id_rms", &DetectorConfig::max_id_rms)
-      .def_readwrite("min_ring_px", &DetectorConfig::min_ring_px)
-      .def_readwrite("max_width_mismatch", &DetectorConfig::max_width_mismatch)
-      .def_readwrite("min_azimuth_inliers", &DetectorConfig::min_azimuth_inliers);
+  py::class_<DetectorParameters> params(m, "DetectorParameters",
+      "The detector's public parameters (docs/mark.md, \"Parameters\"); keyword arguments set\n"
+      "fields. Validated when a MarkDetector is built (ValueError naming the field).");
+  params.def(py::init([](py::kwargs kw) {
+            DetectorParameters p;
+            py::object o = py::cast(p);
+            for (auto item : kw) {
+              const std::string key = py::str(item.first);
+              const auto& names = DetectorParameters::field_names();
+              if (std::find(names.begin(), names.end(), key) == names.end())
+                throw py::type_error("DetectorParameters: unknown parameter '" + key + "'");
+              o.attr(key.c_str()) = item.second;
+            }
+            return o.cast<DetectorParameters>();
+          }))
+      .def_readwrite("min_chroma", &DetectorParameters::min_chroma, "[grey levels 0-255] a zone pixel's saturation")
+      .def_readwrite("min_dominance", &DetectorParameters::min_dominance, "[0, 1] the zone channel's lead, of the chroma")
+      .def_readwrite("min_height_px", &DetectorParameters::min_height_px, "[px] smallest mark height")
+      .def_readwrite("min_id_margin", &DetectorParameters::min_id_margin, "[-] best vs second codeword")
+      .def_readwrite("max_id_rms", &DetectorParameters::max_id_rms, "[-] largest codeword misfit")
+      .def_readwrite("min_ring_px", &DetectorParameters::min_ring_px, "[px] smallest ring pitch decoded")
+      .def_readwrite("max_width_mismatch", &DetectorParameters::max_width_mismatch, "[-] width vs height distance")
+      .def_readwrite("min_azimuth_inliers", &DetectorParameters::min_azimuth_inliers, "[0, 1] azimuth fit inliers")
+      .def("validate", [](const DetectorParameters& p) { p.validate(); }, "ValueError naming the first bad field.")
+      .def("to_yaml", &DetectorParameters::to_yaml)
+      .def_static("from_yaml", &DetectorParameters::from_yaml, py::arg("text"),
+                  "Parameters from `name: value` lines; unknown keys and bad values raise ValueError.")
+      .def("to_dict", [](const DetectorParameters& p) {
+        py::dict d;
+        py::object o = py::cast(p);
+        for (const std::string& n : DetectorParameters::field_names()) d[n.c_str()] = o.attr(n.c_str());
+        return d;
+      })
+      .def_static("from_dict", [](const py::dict& d) {
+        DetectorParameters p;
+        py::object o = py::cast(p);
+        const auto& names = DetectorParameters::field_names();
+        for (auto item : d) {
+          const std::string key = py::str(item.first);
+          if (std::find(names.begin(), names.end(), key) == names.end())
+            throw py::value_error("DetectorParameters: " + key + ": unknown parameter");
+          try {
+            o.attr(key.c_str()) = item.second;
+          } catch (const py::error_already_set&) {
+            throw py::value_error("DetectorParameters: " + key + ": expected a number, got " +
+                                  std::string(py::repr(item.second)));
+          }
+        }
+        DetectorParameters out = o.cast<DetectorParameters>();
+        out.validate();
+        return out;
+      }, py::arg("d"), "Parameters from a dict (missing keys keep their defaults); validated.")
+      .def("__eq__", [](const DetectorParameters& a, const DetectorParameters& b) { return a.to_yaml() == b.to_yaml(); })
+      .def("__repr__", [](const DetectorParameters& p) {
+        std::string r = "DetectorParameters(";
+        py::object o = py::cast(p);
+        bool first = true;
+        for (const std::string& n : DetectorParameters::field_names()) {
+          r += (first ? "" : ", ") + n + "=" + std::string(py::repr(o.attr(n.c_str())));
+          first = false;
+        }
+        return r + ")";
+      })
+      .def(py::pickle([](const DetectorParameters& p) { return p.to_yaml(); },
+                      [](const std::string& y) { return DetectorParameters::from_yaml(y); }));
+
+  py::enum_<Rejection> rej(m, "Rejection", "Why the detector turned a candidate down (docs/mark.md).");
+  for (int i = 0; i < kRejectionCount; ++i) rej.value(to_string(static_cast<Rejection>(i)), static_cast<Rejection>(i));
 
   py::class_<LockedDetector>(m, "MarkDetector",
                              "Finds identity marks in raw BGR images. Safe to share between threads:\n"
                              "detect() calls on one detector run one at a time (each detector has one\n"
                              "set of scratch buffers); use one detector per thread to run in parallel.")
-      .def(py::init([](const Camera& c, const MarkSpec& s, py::object cfg) {
-             DetectorConfig k;
-             if (!cfg.is_none()) k = cfg.cast<DetectorConfig>();
-             return std::unique_ptr<LockedDetector>(new LockedDetector{MarkDetector(c, s, k), {}});
+      .def(py::init([](const Camera& c, const MarkSpec& s, py::object params) {
+             DetectorParameters k;
+             if (py::isinstance<py::dict>(params)) {
+               k = py::module_::import("formation_cpp").attr("DetectorParameters").attr("from_dict")(params).cast<DetectorParameters>();
+             } else if (!params.is_none()) {
+               k = params.cast<DetectorParameters>();
+             }
+             return std::unique_ptr<LockedDetector>(new LockedDetector{MarkDetector(c, s, k), {}, {}});
            }),
-           py::arg("camera"), py::arg("spec"), py::arg("config") = py::none())
+           py::arg("camera"), py::arg("spec"), py::arg("parameters") = py::none(),
+           "parameters: a DetectorParameters or a dict of its fields (None: the defaults).")
       .def("detect",
            [](LockedDetector& d, const py::array& image) {
              cv::Mat view = view_bgr(image);
@@ -270,14 +334,51 @@ void bind_vision(py::module_& m) {
              return d.det.last_time();
            }, "[s] time of the last detect()")
       .def_property_readonly("reject_counts", [](LockedDetector& d) {
-             std::array<int, 32> r;
+             RejectionCounts r;
              {
                py::gil_scoped_release release;
                std::lock_guard<std::mutex> lock(d.mu);
                r = d.det.reject_counts();
              }
-             return std::vector<int>(r.begin(), r.end());
-           })
+             py::dict out;
+             for (int i = 0; i < kRejectionCount; ++i) out[to_string(static_cast<Rejection>(i))] = r.n[i];
+             return out;
+           }, "Candidates rejected per reason since construction: {Rejection name: count}.")
+      .def_property_readonly("last_stage_times", [](LockedDetector& d) {
+             std::array<double, kStageCount> t;
+             {
+               py::gil_scoped_release release;
+               std::lock_guard<std::mutex> lock(d.mu);
+               t = d.det.last_stage_times();
+             }
+             py::dict out;
+             for (int i = 0; i < kStageCount; ++i) out[to_string(static_cast<Stage>(i))] = t[i];
+             return out;
+           }, "[s] per stage of the last detect(): {stage name: time}; they sum to about last_time.")
+      .def_property("debug_dir",
+           [](LockedDetector& d) -> py::object {
+             if (d.debug_dir.empty()) return py::none();
+             return py::str(d.debug_dir);
+           },
+           [](LockedDetector& d, py::object dir) {
+             std::shared_ptr<DetectorDebug> sink;
+             std::string path;
+             if (!dir.is_none()) {
+               path = py::str(py::module_::import("os").attr("fspath")(dir));
+               sink = debug_to_directory(path);
+             }
+             py::gil_scoped_release release;
+             std::lock_guard<std::mutex> lock(d.mu);
+             d.det.set_debug(std::move(sink));
+             d.debug_dir = path;
+           },
+           "None (default: off) or a directory: each detect() then writes frame_NNNNNN.txt (per-stage\n"
+           "text) and per-stage images (the colour masks as .pgm) there.")
+      .def_property_readonly("parameters", [](LockedDetector& d) {
+             py::gil_scoped_release release;
+             std::lock_guard<std::mutex> lock(d.mu);
+             return d.det.parameters();
+           }, "A copy of the detector's parameters.")
       .def_property_readonly("camera", [](LockedDetector& d) {
              py::gil_scoped_release release;
              std::lock_guard<std::mutex> lock(d.mu);

@@ -7,409 +7,19 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <string>
 
-#include "colour_blobs.hpp"
+#include "detector/impl.hpp"
+#include "detector/suppress.hpp"
 #include "detector_kernel.hpp"
 #include "formation/types.hpp"
 
 namespace formation {
-namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kTau = 2.0 * kPi;
-constexpr int kMaxColumns = 48;
-constexpr int kMaxSamples = 320;
-constexpr size_t kMaxBlobs = 64;  // colour blobs per zone and frame
-
-// Red and blue chroma of a BGR pixel: the channel's lead over the larger of the others.
-int red_chroma(const uint8_t* p) { return std::max(0, p[2] - std::max(p[0], p[1])); }
-int blue_chroma(const uint8_t* p) { return std::max(0, p[0] - std::max(p[1], p[2])); }
-// Luma (0.299 R + 0.587 G + 0.114 B) of a BGR pixel.
-float luma_of(const uint8_t* p) { return 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2]; }
-
-double wrap2pi(double a) {
-  a = std::fmod(a, kTau);
-  if (a < 0) a += kTau;
-  if (a >= kTau) a -= kTau;
-  return a;
-}
-
-double wrappi(double a) {
-  a = wrap2pi(a);
-  return a > kPi ? a - kTau : a;
-}
-
 using kernel::bounded_fit_residual;  // detector_kernel.hpp: the codeword fit of both ring models
-
-struct Blob {
-  int x0, y0, x1, y1;  // full-resolution, inclusive-exclusive
-  int area;
-  double cx, cy;
-};
-
-// One vertical line of the cylinder sampled into a profile (section 3).
-struct Column {
-  double x_n = 0;      // normalised undistorted x of the line
-  double theta = 0;    // [rad] its horizontal angle, image-right positive
-  double psi = 0;      // [rad] surface angle from the facing point, viewer's right positive
-  bool valid = false;
-  int n = 0;           // samples
-  double y0 = 0, dy = 0;  // sample i is at normalised y0 + i*dy
-  float lum[kMaxSamples];   // luma: the (dark) colour zones and the black print are below half
-  float red[kMaxSamples];   // R - max(G, B)
-  float blue[kMaxSamples];  // B - max(G, R)
-  // Vertical mapping y_n = a + b * Y (Y: fraction of the mark height from the top).
-  double a = 0, b = 0;
-  double lo = 0, hi = 0, thr = 0;  // luminance levels in the ring region
-  double f_coarse = -1, f_fine = -1;
-  double zone_px = 0;  // [px] mark height at this column
-  double rho = 0;      // [m] horizontal range to the surface point of this line
-  double fit_rms = 1;  // misfit of the decoded codeword's rings, relative to their contrast
-};
-
-}  // namespace
-
-struct MarkDetector::Impl {
-  Camera cam;
-  MarkSpec spec;
-  DetectorConfig cfg;
-  double last_time = 0;
-  cv::Mat mask_top, mask_bottom;
-  detail::BlobLabeller labeller_;
-  std::vector<detail::BlobStats> blob_stats_;
-  cv::Mat planes_[3];  // classify(): the image's B, G and R planes
-  std::vector<Blob> tops, bottoms;
-  std::vector<char> used_bottom;
-  std::vector<char> pair_measured;  // [top * bottoms + bottom]: measured as a regular pair
-  // measure() with the columns' own vertical mappings on a far mark (joint_off_), and a
-  // far read of some pass of the candidate that failed on the joint mapping (far_retry_).
-  bool joint_off_ = false, far_retry_ = false;
-  bool merged_seed_ = false;  // measure() of a seed from overlapping merged zones
-  // Extents that failed in this frame. A mark's red and blue blobs seed up to three
-  // candidates (the pair, and each blob alone with its partner placed), and the extent
-  // along the central column is the same for all whose centres round to one column:
-  // everything measure() does after the extent depends on that column, the two colour
-  // edges and the pass (merged seed, joint mapping), so such a candidate fails again.
-  struct FailedExtent {
-    int uc;
-    double v_rb, v_bt;
-    bool merged, joint_off, far_retry;
-  };
-  std::vector<FailedExtent> failed_extents_;
-  std::vector<Column> cols;
-  // cols of a first pass, kept while measure() tries a second one with forced limbs (which
-  // lays its own columns): the first pass goes on with them if the second fails.
-  std::vector<Column> cols_first_;
-  std::vector<Detection> cand;
-  const cv::Mat* img = nullptr;
-  std::array<int, 32> rejects{};
-  bool debug_ = std::getenv("FORMATION_MARK_DEBUG") != nullptr;  // per reason, since construction (tuning aid)
-
-  std::vector<std::array<uint8_t, MarkSpec::kRings>> codebook_;
-  static constexpr int kAlphas = 4;  // blur leak 0, 0.1, 0.2, 0.3 into each neighbour ring
-  static constexpr double kAlphaStep = 0.1;
-  struct Model {
-    double pred[MarkSpec::kRings];
-    double sp, spp, inv_den;
-  };
-  std::vector<Model> models_;
-  // The leak model's fit of codeword cid at leak level ai, given the reads' sums sv, svv
-  // and their product svp with its prediction.
-  double leak_residual(int cid, int ai, double svp, double sv, double svv) const {
-    constexpr double n = MarkSpec::kRings;
-    const Model& mdl = models_[cid * kAlphas + ai];
-    return bounded_fit_residual((n * svp - mdl.sp * sv) * mdl.inv_den, n, sv, svv, mdl.sp, mdl.spp, svp);
-  }
-  // The same sums per leak level over all codewords (kernel::CodeFitArgs), and the leak's
-  // coefficients 2 (1 - 2 alpha) and 2 alpha.
-  std::vector<double> fit_sp_, fit_spp_, fit_inv_den_;
-  double fit_cb_[kAlphas], fit_cn_[kAlphas];
-  static constexpr int kLoRings = 7;  // decode tables: rings 0-6 and 7-12
-  static constexpr int kCodes = MarkSpec::kMaxId + 1;
-  static_assert(kCodes % kernel::kCodeBlock == 0, "the codeword tables need no padding");
-  std::vector<uint16_t> code_mask_;  // bit k: ring k of the codeword is black
-  // The far-mark ring model (section 5): a pixel row's response to the print above an
-  // image row y is edge_cdf(row - y), the integral of a 1 px box (the pixel) blurred by
-  // a Gaussian; tabulated for a few blur levels over +-kEdgeHalf px in 1/kEdgeSteps px.
-  static constexpr int kSigmas = 4;
-  static constexpr double kSigmaPx[kSigmas] = {0.4, 0.55, 0.7, 0.85};
-  static constexpr double kEdgeHalf = 4.5;
-  // A far read whose registration search fell short of the margin stands only on a far
-  // model fit this clear (its usual bar: min_id_margin and max_id_rms).
-  static constexpr double kLooseFarMargin = 0.15;
-  static constexpr double kLooseFarRms = 0.12;
-  static constexpr double kFrameWhite = 0.3;   // a frame ring this white: the registration is off
-  static constexpr double kGuardDark = -0.8;   // a guard this dark: the rings are a ring off
-  static constexpr double kMaxWhiteChroma = 0.45;  // chroma / luma of the print's white rings (section 5)
-  // Chroma / luma of colour print at least (section 3): white print under coloured light
-  // reads 0.1-0.2, a colour zone 1 or more.
-  static constexpr float kPrintSaturation = 0.5f;
-  static constexpr double kTightPitchPx = 1.2;  // [px] rings this small need kLooseFarMargin
-  // One vertical mapping for the columns of a far mark (section 4): rings under this many
-  // pixels, and the colour edges' mean within this many samples of their median.
-  static constexpr double kJointRingPx = 2.5, kJointWindow = 1.5;
-  // A lone zone's partner from a colour run in its central column: tried when the mark it
-  // makes is at least kLoneNarrow and at most kLoneTaller times as tall as the zone's
-  // width says (a dim zone's chroma fades before the limbs: its blob is narrow; a 3.1 m
-  // mark in a dim room had a blue blob 16 px wide under a 34 px mark, and no red blob).
-  // On 30,000 cached frames (seeds 2025-2027): 11 / 9 / 12 more unoccluded marks read
-  // within 4 m, no wrong ID or false detection, for 8 % more time per frame (1.88 ->
-  // 2.03 ms, the best of 3 runs in separate processes): the failing tries on clutter run
-  // the far search. Dropped once for that cost; back since the ring reads and the
-  // azimuth fit lost their divisions and calls (12-15 % of the frame time).
-  static constexpr double kLoneNarrow = 1.2, kLoneTaller = 3.2;
-  // A limb's profile is notched (section 6) when it comes back by more than kNotch of its
-  // step within 2 px of dipping: then the limb scan's axis lies off that side. Only
-  // on marks at least kNotchWidthPx wide (within about 3 m): the square root that makes
-  // the notch is a near mark's (at 3.7-3.8 m the steps moved 4 reads by 0.01-0.03 deg,
-  // two of them the wrong way).
-  static constexpr double kNotch = 0.2, kNotchWidthPx = 35.0;
-  // The coded fine zone's fraction at 7.5 deg knots: every slope of the pattern starts on
-  // one, so interpolating them is exact, and inline (the azimuth fit evaluates it ~10^4
-  // times per mark: 7 % of the frame time as a call).
-  static constexpr int kFineKnots = 48;
-  bool fine_table_ = false;
-  double fine_knot_[kFineKnots + 1] = {};
-  double fine_at(double a) const {
-    if (!fine_table_) return fine_fraction(spec, a);
-    double x = a * (kFineKnots / kTau);
-    x -= kFineKnots * std::floor(x / kFineKnots);
-    const int i = std::min(static_cast<int>(x), kFineKnots - 1);
-    return fine_knot_[i] + (x - i) * (fine_knot_[i + 1] - fine_knot_[i]);
-  }
-  static constexpr int kEdgeSteps = 64;
-  std::vector<double> edge_cdf_[kSigmas];
-  double edge_cdf(int si, double x) const {
-    if (x <= -kEdgeHalf) return 0.0;
-    if (x >= kEdgeHalf) return 1.0;
-    const double t = (x + kEdgeHalf) * kEdgeSteps;
-    const int i = static_cast<int>(t);
-    const double* e = edge_cdf_[si].data();
-    return e[i] + (t - i) * (e[i + 1] - e[i]);
-  }
-
-  Impl(const Camera& c, const MarkSpec& s, const DetectorConfig& k) : cam(c), spec(s), cfg(k) {
-    for (int id = 0; id <= MarkSpec::kMaxId; ++id) {
-      codebook_.push_back(mark_rings(id));
-      uint16_t mask = 0;
-      for (int k = 0; k < MarkSpec::kRings; ++k) mask |= static_cast<uint16_t>(codebook_.back()[k] ? 1u << k : 0u);
-      code_mask_.push_back(mask);
-    }
-    // Predicted normalised ring samples of every codeword for a few blur leak levels.
-    models_.resize(codebook_.size() * kAlphas);
-    for (size_t id = 0; id < codebook_.size(); ++id)
-      for (int ai = 0; ai < kAlphas; ++ai) {
-        const double alpha = kAlphaStep * ai;
-        const auto& c = codebook_[id];
-        Model& m = models_[id * kAlphas + ai];
-        double sp = 0, spp = 0;
-        for (int k = 0; k < MarkSpec::kRings; ++k) {
-          const double left = k > 0 ? c[k - 1] : 0.0, right = k + 1 < MarkSpec::kRings ? c[k + 1] : 0.0;
-          m.pred[k] = 1.0 - 2.0 * ((1 - 2 * alpha) * c[k] + alpha * (left + right));
-          sp += m.pred[k];
-          spp += m.pred[k] * m.pred[k];
-        }
-        m.sp = sp;
-        m.spp = spp;
-        const double den = MarkSpec::kRings * spp - sp * sp;
-        m.inv_den = den > 1e-9 ? 1.0 / den : 0.0;
-      }
-    fit_sp_.resize(kAlphas * kCodes);
-    fit_spp_.resize(kAlphas * kCodes);
-    fit_inv_den_.resize(kAlphas * kCodes);
-    for (int ai = 0; ai < kAlphas; ++ai) {
-      const double alpha = kAlphaStep * ai;
-      fit_cb_[ai] = 2.0 * (1.0 - 2.0 * alpha);
-      fit_cn_[ai] = 2.0 * alpha;
-      for (int id = 0; id < kCodes; ++id) {
-        const Model& m = models_[id * kAlphas + ai];
-        fit_sp_[ai * kCodes + id] = m.sp;
-        fit_spp_[ai * kCodes + id] = m.spp;
-        fit_inv_den_[ai * kCodes + id] = m.inv_den;
-      }
-    }
-    // Box (-1/2, 1/2) * N(0, sigma): its CDF at x is sigma (psi((x + 1/2) / sigma) -
-    // psi((x - 1/2) / sigma)), psi(z) = z Phi(z) + phi(z).
-    for (int si = 0; si < kSigmas; ++si) {
-      const double sg = kSigmaPx[si];
-      auto psi = [](double z) { return z * 0.5 * std::erfc(-z / std::sqrt(2.0)) + std::exp(-0.5 * z * z) / std::sqrt(2.0 * kPi); };
-      edge_cdf_[si].resize(2 * static_cast<int>(kEdgeHalf * kEdgeSteps) + 2);
-      for (size_t i = 0; i < edge_cdf_[si].size(); ++i) {
-        const double x = -kEdgeHalf + static_cast<double>(i) / kEdgeSteps;
-        edge_cdf_[si][i] = sg * (psi((x + 0.5) / sg) - psi((x - 0.5) / sg));
-      }
-    }
-    if (s.azimuth_design == AzimuthDesign::Coded) {
-      fine_table_ = true;
-      for (int j = 0; j <= kFineKnots; ++j) fine_knot_[j] = fine_fraction(s, kTau * j / kFineKnots);
-    }
-    cols.resize(kMaxColumns);
-    cols_first_.resize(kMaxColumns);
-    tops.reserve(64);
-    bottoms.reserve(64);
-    cand.reserve(16);
-  }
-
-  // Bilinear sample of pixel (u, v) -> B, G, R; false when outside the image.
-  bool bilinear(double u, double v, float c[3]) const {
-    const int W = img->cols, H = img->rows;
-    if (!(u >= 0 && v >= 0 && u <= W - 1.001 && v <= H - 1.001)) return false;
-    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
-    const float fu = static_cast<float>(u - iu), fv = static_cast<float>(v - iv);
-    const uint8_t* p0 = img->ptr<uint8_t>(iv) + 3 * iu;
-    const uint8_t* p1 = img->ptr<uint8_t>(iv + 1) + 3 * iu;
-    for (int k = 0; k < 3; ++k) {
-      const float t = p0[k] + fu * (p0[k + 3] - p0[k]);
-      const float bt = p1[k] + fu * (p1[k + 3] - p1[k]);
-      c[k] = t + fv * (bt - t);
-    }
-    return true;
-  }
-  // Luma: the only full-resolution signal of a JPEG (4:2:0 halves the chroma, and a
-  // per-channel value bleeds red into the white below the coarse edge).
-  static float luma(const float c[3]) { return 0.114f * c[0] + 0.587f * c[1] + 0.299f * c[2]; }
-  // The pixel's luma, red and blue chroma.
-  bool sample(double u, double v, float* lum, float* red, float* blue) const {
-    float c[3];
-    if (!bilinear(u, v, c)) return false;
-    *lum = luma(c);
-    *red = c[2] - std::max(c[0], c[1]);
-    *blue = c[0] - std::max(c[1], c[2]);
-    return true;
-  }
-  // Its luma alone (the limb scans read only luma: a tenth of the frame time).
-  bool sample_luma(double u, double v, float* lum) const {
-    float c[3];
-    if (!bilinear(u, v, c)) return false;
-    *lum = luma(c);
-    return true;
-  }
-
-  void find_blobs(const cv::Mat& mask, std::vector<Blob>& out) {
-    out.clear();
-    labeller_.label(mask, blob_stats_);
-    for (const detail::BlobStats& st : blob_stats_) {
-      if (st.area < 3) continue;
-      Blob b;
-      b.x0 = 2 * st.x0;  // the masks hold every other column
-      b.x1 = 2 * st.x1;
-      b.y0 = st.y0;
-      b.y1 = st.y1;
-      b.area = st.area;
-      b.cx = 2 * st.cx + 0.5;
-      b.cy = st.cy;
-      out.push_back(b);
-    }
-    // A cluttered frame can hold hundreds of specks: keep the largest 64 (raster order
-    // would drop the marks low in the image, whatever their size).
-    if (out.size() > kMaxBlobs) {
-      std::nth_element(out.begin(), out.begin() + kMaxBlobs, out.end(),
-                       [](const Blob& a, const Blob& b) { return a.area > b.area; });
-      out.resize(kMaxBlobs);
-    }
-  }
-
-  // Colour classification on every other column (section 2): a pixel is "top colour"
-  // when R dominates with enough chroma, "bottom colour" when B does.
-  void classify(const cv::Mat& bgr) {
-    const int H = bgr.rows, W2 = bgr.cols / 2;
-    mask_top.create(H, W2, CV_8U);
-    mask_bottom.create(H, W2, CV_8U);
-    const int min_chroma = cfg.min_chroma;
-    const int dom = static_cast<int>(cfg.min_dominance * 256);
-    // A pixel is a colour zone's when saturated (chroma >= min_chroma and >= 50 % of its
-    // max) and its channel dominates (detail::classify_pixel): straight from the BGR rows
-    // where the CPU has a kernel for that, else on the channel planes (cv::split is SIMD),
-    // where the branch-free rule vectorises. validate() keeps both thresholds in its
-    // 16-bit range.
-    const uint16_t minc = static_cast<uint16_t>(min_chroma), dm = static_cast<uint16_t>(dom);
-    if (detail::classify_bgr_row(bgr.ptr<uint8_t>(0), mask_top.ptr<uint8_t>(0), mask_bottom.ptr<uint8_t>(0), W2, minc, dm)) {
-      for (int y = 1; y < H; ++y)
-        detail::classify_bgr_row(bgr.ptr<uint8_t>(y), mask_top.ptr<uint8_t>(y), mask_bottom.ptr<uint8_t>(y), W2, minc, dm);
-      return;
-    }
-    cv::split(bgr, planes_);
-    for (int y = 0; y < H; ++y) {
-      detail::classify_row(planes_[0].ptr<uint8_t>(y), planes_[1].ptr<uint8_t>(y), planes_[2].ptr<uint8_t>(y),
-                           mask_top.ptr<uint8_t>(y), mask_bottom.ptr<uint8_t>(y), W2, minc, dm);
-    }
-  }
-
-  // Sub-pixel position of the strongest gradient of the colour score along a row between
-  // u_from and u_to (sign +1: rising to the right). Returns NaN when none is clear.
-  double row_edge(int v, double u_from, double u_to, int sign, bool use_red, bool smooth = false) const {
-    const int W = img->cols;
-    int a = std::max(1, static_cast<int>(std::floor(std::min(u_from, u_to))));
-    int b = std::min(W - 2, static_cast<int>(std::ceil(std::max(u_from, u_to))));
-    if (b - a < 2) return std::numeric_limits<double>::quiet_NaN();
-    const uint8_t* p = img->ptr<uint8_t>(v);
-    const uint8_t* pu = smooth && v > 0 ? img->ptr<uint8_t>(v - 1) : p;
-    const uint8_t* pd = smooth && v + 1 < img->rows ? img->ptr<uint8_t>(v + 1) : p;
-    auto one = [&](const uint8_t* q, int u) {
-      const int bb = q[3 * u], gg = q[3 * u + 1], rr = q[3 * u + 2];
-      const int s = use_red ? rr - std::max(gg, bb) : bb - std::max(gg, rr);
-      return std::max(s, 0);
-    };
-    // Optionally the mean of three rows: the zone is tall enough and noise dominates.
-    auto score = [&](int u) {
-      return smooth ? (one(pu, u) + 2 * one(p, u) + one(pd, u)) * 0.25 : static_cast<double>(one(p, u));
-    };
-    double best = 0;
-    int bi = -1;
-    double prev = score(a - 1), cur = score(a);
-    double peak = 0;
-    for (int u = a; u <= b; ++u) {
-      const double next = score(u + 1);
-      const double g = sign * (next - prev) * 0.5;
-      peak = std::max(peak, std::max(cur, next));
-      if (g > best) {
-        best = g;
-        bi = u;
-      }
-      prev = cur;
-      cur = next;
-    }
-    if (bi < 0 || best < 0.1 * peak || best < (smooth ? 4 : 5)) return std::numeric_limits<double>::quiet_NaN();
-    // Parabola through the gradient at bi-1, bi, bi+1.
-    auto grad = [&](int u) { return sign * (score(u + 1) - score(u - 1)) * 0.5; };
-    if (bi - 1 < 1 || bi + 1 > W - 2) return bi;
-    const double gm = grad(bi - 1), g0 = grad(bi), gp = grad(bi + 1);
-    const double den = gm - 2 * g0 + gp;
-    double off = den < 0 ? 0.5 * (gm - gp) / den : 0.0;
-    off = std::clamp(off, -0.5, 0.5);
-    return bi + off;
-  }
-
-  // `forced`: limb angles (left, right) to use instead of measuring the silhouette: the
-  // second pass of a candidate whose silhouette disagreed with its height (section 6).
-  // forced: limbs to lay the columns on (a second pass); limbs_verified: they are a luma
-  // pair that agreed with the rings' distance, so the outer columns need not vouch for them.
-  bool measure(const Blob& T, const Blob& B, Detection& det, const double* forced = nullptr, bool limbs_verified = false);
-  // measure() of a candidate, and once more without the joint vertical mapping of far
-  // marks (section 4) when a pass failed on the code with it. The joint mapping reads more
-  // far marks than the columns' own edges do, but not all of those: on 30,000 cached
-  // frames (seeds 2025-2027) it gained 71-118 reads and lost 36-43. The second try takes
-  // many of those back: on the six fresh seeds 2028-2033 (15,000 frames), 20 more marks
-  // within 4 m (3 / 3 / 4 / 4 / 2 / 4), none lost, no wrong ID and no false detection.
-  // The cost is a second measure of the far candidates that fail on the code, clutter
-  // mostly: 9.6 % more instructions per frame on bench_mark.py's rooms, paid for by the
-  // vectorised codeword fits and the inline projection (the build before: 13.69 M
-  // instructions per frame; this one 13.14 M).
-  bool measure_candidate(const Blob& T, const Blob& B, Detection& det) {
-    far_retry_ = false;
-    if (measure(T, B, det)) return true;
-    if (!far_retry_) return false;
-    joint_off_ = true;
-    const bool ok = measure(T, B, det);
-    joint_off_ = false;
-    return ok;
-  }
-  void detect(const cv::Mat& bgr, std::vector<Detection>& out);
-};
 
 // Silhouette, columns, code, distance and azimuth of one candidate (sections 3-6).
 bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, const double* forced, bool limbs_verified) {
@@ -418,14 +28,15 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // The extent (section 4) of a first pass, once measured: a failure is kept for the
   // candidates after it (failed_extents_).
   FailedExtent extent{-1, 0.0, 0.0, merged_seed_, joint_off_, false};
-  auto reject = [&](int why) {
-    ++rejects[std::min(why, 31)];
-    if (extent.uc >= 0 && why != 31) {
+  const StageScope scope(*this, Stage::Extent);
+  auto reject = [&](Rejection why) {
+    ++rejects[why];
+    if (extent.uc >= 0 && why != Rejection::RepeatedExtent) {
       extent.far_retry = far_retry_;
       failed_extents_.push_back(extent);
     }
     if (debug_)
-      std::fprintf(stderr, "reject %d: top [%d,%d]x[%d,%d] bottom [%d,%d]x[%d,%d]%s\n", why, T.x0, T.x1, T.y0, T.y1, B.x0,
+      say("reject %s: top [%d,%d]x[%d,%d] bottom [%d,%d]x[%d,%d]%s", to_string(why), T.x0, T.x1, T.y0, T.y1, B.x0,
                    B.x1, B.y0, B.y1, forced ? " (second pass)" : "");
     return false;
   };
@@ -433,124 +44,22 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // edges of both colour zones (red -> black, black -> blue) do not depend on the ID. ---
   const int W = img->cols, Hh = img->rows;
   if (debug_)
-    std::fprintf(stderr, "measure: top [%d,%d]x[%d,%d] bottom [%d,%d]x[%d,%d]%s\n", T.x0, T.x1, T.y0, T.y1, B.x0, B.x1, B.y0, B.y1,
+    say("measure: top [%d,%d]x[%d,%d] bottom [%d,%d]x[%d,%d]%s", T.x0, T.x1, T.y0, T.y1, B.x0, B.x1, B.y0, B.y1,
                  joint_off_ ? " (own edges)" : "");
-  const double h_seed = B.y1 - T.y0;
-  const int uc = static_cast<int>(std::lround(0.5 * (T.cx + B.cx)));
-  if (uc < 2 || uc > W - 3) return reject(17);
-  const int v_from = std::max(1, static_cast<int>(T.y0 - 0.25 * h_seed) - 2);
-  const int v_to = std::min(Hh - 2, static_cast<int>(T.y0 + 1.35 * h_seed) + 2);
-  if (v_to - v_from < 8) return reject(18);
-  float rs[4096], bs[4096], ls[4096];
-  const int nv = std::min(4096, v_to - v_from + 1);
-  for (int i = 0; i < nv; ++i) {
-    const uint8_t* p = img->ptr<uint8_t>(v_from + i) + 3 * (uc - 1);
-    float ra = 0, ba = 0, la = 0;
-    for (int k = 0; k < 3; ++k, p += 3) {
-      ra += red_chroma(p);
-      ba += blue_chroma(p);
-      la += luma_of(p);
-    }
-    rs[i] = ra / 3;
-    bs[i] = ba / 3;
-    ls[i] = la / 3;
-  }
-  // A colour plateau: at least the dominance share of the minimum chroma.
-  const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
-  // The maximum of one run of plateau samples in [i0, i1]: the last run (lowest) or the
-  // first. The mark's red zone is the lowest red above its rings, and its blue the
-  // highest below them: a zone that merged with a background of its colour (or of
-  // orange, which is red too) brings other runs into the seed's rows.
-  // A run counts when its peak is at least half the window's: JPEG's chroma leaves weak
-  // blips of colour in the black print.
-  auto plateau_run = [&](const float* x, int i0, int i1, bool last, float* peak) {
-    float top = 0;
-    for (int i = i0; i <= i1; ++i) top = std::max(top, x[i]);
-    const float lim = std::max(min_plateau, 0.5f * top);
-    int best = -1, cur = -1;
-    float pk = 0;
-    for (int i = i0; i <= i1 + 1; ++i) {
-      if (i <= i1 && x[i] >= lim) {
-        if (cur < 0 || x[i] > x[cur]) cur = i;
-        continue;
-      }
-      if (cur < 0) continue;  // end of a run
-      best = cur;
-      pk = x[cur];
-      cur = -1;
-      if (!last) break;
-    }
-    *peak = pk;
-    return best;
-  };
-  float pr = 0;
-  const int red_pad = static_cast<int>(0.06 * h_seed) + 1;
-  const int ir = plateau_run(rs, std::max(0, T.y0 - red_pad - v_from), std::min(nv - 1, T.y1 + red_pad - v_from), true, &pr);
-  if (ir < 0) return reject(19);
-  // The half crossing from a zone's peak towards the rings (dir +1: down from the red
-  // peak, -1: up from the blue one), in samples; -1: none before `stop`.
-  // A zone merged with a brighter background of its colour (a light blue box right below
-  // the mark, a red one behind it): the run's peak is the background's, its half level
-  // falls where background meets zone, and the zone's own plateau lies past it (a 1.21 m
-  // mark's blue top 7 px low, its code unreadable). The samples right past that
-  // crossing that read a quarter of the peak or more, as saturated as print
-  // (kPrintSaturation: white print under coloured light is not), are the zone when
-  // their median is a zone's chroma (cfg.min_chroma) and 4 of them or more, and half the
-  // zone's thickness, lie within 25 % of it: a plateau, where the black print next to a
-  // zone holds up to 3 px of its chroma (JPEG's half resolution and the blur; on a
-  // 2.16 m mark 16-20 grey levels against the zone's 60, flat). The edge is then the
-  // half crossing of that median. A zone with a background no brighter than itself reads
-  // as before.
-  auto zone_edge = [&](const float* x, int peak_i, float peak, int dir, int stop, auto&& zone_of) {
-    int i = peak_i + dir;
-    auto cross = [&](float level) {  // on from i: the crossing before the first sample under half
-      for (; i != stop; i += dir)
-        if (x[i] < 0.5f * level)
-          return dir > 0 ? i - 1 + (x[i - 1] - 0.5 * level) / (x[i - 1] - x[i]) : i + (0.5 * level - x[i]) / (x[i + 1] - x[i]);
-      return -1.0;
-    };
-    const double e = cross(peak);
-    if (e < 0) return e;
-    float run[256];
-    int k = 0;
-    for (int q = i; q != stop && k < 256 && x[q] >= 0.25f * peak && x[q] >= kPrintSaturation * ls[q]; q += dir) run[k++] = x[q];
-    if (k < 4) return e;
-    std::nth_element(run, run + k / 2, run + k);
-    const float level = run[k / 2];  // the median: the sample next to the crossing is part of the step
-    int flat = 0;  // a plateau, not the chroma JPEG bleeds into the black print next to a zone
-    for (int n = 0; n < k; ++n) flat += std::abs(run[n] - level) <= 0.25f * level;
-    if (flat < 4 || flat < 0.5 * zone_of(e) || level < cfg.min_chroma) return e;
-    const double e2 = cross(level);
-    if (debug_) std::fprintf(stderr, "zone merged with a brighter background: edge %.2f -> %.2f\n", e + v_from, e2 + v_from);
-    return e2 < 0 ? e : e2;
-  };
-  // The red zone's thickness: from the seed's height, or from the blue zone's width when
-  // that is less (a red zone merged with a red box has a tall seed).
-  const double h_from_width = (B.x1 - B.x0) * Hm / (2.0 * r);
-  double v_rb = zone_edge(rs, ir, pr, +1, nv, [&](double) { return s.top_colour * std::min(h_seed, h_from_width); });
-  // The red zone's top edge is not a reference: a red background continues above the
-  // mark often. Only its bottom edge (red -> white guard) is.
-  if (v_rb < 0) return reject(20);
-  // Blue: the first strong blue run below the red, where the layout puts it.
+  ZoneEdges edges;
+  if (const std::optional<Rejection> why = zone_edges(T, B, edges)) return reject(*why);
+  const int uc = edges.uc;
+  double v_rb = edges.v_rb, v_bt = edges.v_bt;
+  const float min_plateau = plateau_chroma();
   const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
-  const int ib0 = static_cast<int>(v_rb + 0.45 * h_seed), ib1 = std::min(nv - 1, static_cast<int>(v_rb + 1.2 * h_seed) + 1);
-  float pb = 0;
-  const int ib = plateau_run(bs, std::max(0, ib0), ib1, false, &pb);
-  if (ib < 0) return reject(21);
-  // Its thickness from the red edge to the blue one: the blue blob may have merged with
-  // what lies below, the seed's height with it.
-  double v_bt = zone_edge(bs, ib, pb, -1, static_cast<int>(v_rb), [&](double e) { return s.bottom_colour / (Yb - Yr) * (e - v_rb); });
-  if (v_bt < 0) return reject(22);
-  v_rb += v_from;
-  v_bt += v_from;
   double tmp, yn_rb, yn_bt;
   cam.undistort_pixel(uc, v_rb, &tmp, &yn_rb);
   cam.undistort_pixel(uc, v_bt, &tmp, &yn_bt);
-  if (!(yn_bt > yn_rb)) return reject(4);
+  if (!(yn_bt > yn_rb)) return reject(Rejection::EdgesOutOfOrder);
   const double yscale = (yn_bt - yn_rb) / (Yb - Yr);
   const double yn_top = yn_rb - Yr * yscale, yn_bot = yn_rb + (1.0 - Yr) * yscale;
   const double height_px = (yn_bot - yn_top) * cam.fy;
-  if (debug_) std::fprintf(stderr, "extent uc %d red bottom %.2f blue top %.2f height %.2f px\n", uc, v_rb, v_bt, height_px);
+  if (debug_) say("extent uc %d red bottom %.2f blue top %.2f height %.2f px", uc, v_rb, v_bt, height_px);
   if (!forced) {
     // The same extent as a candidate that failed: the same failure (and the same retry
     // on the columns' own edges, which finds its own failure here). The edges are equal
@@ -559,13 +68,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (f.uc == uc && std::abs(f.v_rb - v_rb) < 1e-9 && std::abs(f.v_bt - v_bt) < 1e-9 && f.merged == merged_seed_ &&
           f.joint_off == joint_off_) {
         far_retry_ = f.far_retry;
-        return reject(31);
+        return reject(Rejection::RepeatedExtent);
       }
     extent.uc = uc;
     extent.v_rb = v_rb;
     extent.v_bt = v_bt;
   }
-  if (height_px < cfg.min_height_px || height_px * s.ring < cfg.min_ring_px) return reject(5);
+  if (height_px < cfg.min_height_px || height_px * s.ring < cfg.min_ring_px) return reject(Rejection::TooSmall);
   // The mark's top and bottom rows at the seed's column, through the lens: extrapolating
   // the two edges linearly in distorted pixels put a 0.59 m mark's top 1.7 px above the
   // image (through the lens: 1.8 px inside it) and the border test below rejected it.
@@ -578,6 +87,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     cam.project_normalized(xu, yn_bot, &uu, &v_bot_px);
   }
 
+  enter(Stage::Silhouette);
   // --- Silhouette (section 4): limb edges in the rows of both colour zones; the tangent
   // lines are symmetric about the axis direction. ---
   const double w_exp = height_px * 2.0 * r / Hm;
@@ -587,7 +97,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   cam.undistort_pixel(uc, 0.5 * (v_rb + v_bt), &xc_n, &yc_n);
   const double g0 = std::atan(xc_n);
   const double d0 = Hm * cam.fy / height_px / std::cos(g0) + r;
-  if (!(d0 > 1.05 * r)) return reject(5);
+  if (!(d0 > 1.05 * r)) return reject(Rejection::TooSmall);
   const double dl0 = std::asin(r / d0);
   const double zc0 = (d0 - r) * std::cos(g0);
   const double tl0 = std::sqrt(d0 * d0 - r * r);
@@ -670,7 +180,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   const double th_l = th_side[0], th_r = th_side[1];
   const double gamma = 0.5 * (th_l + th_r);      // axis direction, image-right positive
   const double delta = 0.5 * (th_r - th_l);      // half the angular width
-  if (!(delta > 1e-3 && delta < 1.2)) return reject(2);
+  if (!(delta > 1e-3 && delta < 1.2)) return reject(Rejection::SilhouetteWidth);
   const double d_width = r / std::sin(delta);
   // Border: a limb at the image edge means the mark is cut. A limb 2 px inside still has
   // the background beyond it that its edge needs (marks with the right limb 2.4-2.5 px
@@ -679,16 +189,17 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     double u_l, u_r, vv;
     cam.project_normalized(std::tan(th_l), yn_rb, &u_l, &vv);
     cam.project_normalized(std::tan(th_r), yn_rb, &u_r, &vv);
-    if (debug_) std::fprintf(stderr, "border u %.2f %.2f v %.2f %.2f\n", u_l, u_r, v_top_px, v_bot_px);
-    if (!(u_l >= 2.0 && u_r <= W - 3.0 && v_top_px >= 1.5 && v_bot_px <= Hh - 2.5)) return reject(3);  // NaN too
+    if (debug_) say("border u %.2f %.2f v %.2f %.2f", u_l, u_r, v_top_px, v_bot_px);
+    if (!(u_l >= 2.0 && u_r <= W - 3.0 && v_top_px >= 1.5 && v_bot_px <= Hh - 2.5)) return reject(Rejection::CutByBorder);  // NaN too
   }
 
+  enter(Stage::Columns);
   // --- Columns (section 3): vertical lines of the cylinder at surface angles psi. ---
   double d = d_width;
   const double width_px = 2.0 * std::tan(delta) * cam.fx;
   const double psi_vis = std::acos(std::min(1.0, r / d));
   const double psi_max = std::min(65.0 * kPi / 180, psi_vis - 10.0 * kPi / 180);
-  if (psi_max < 0.3) return reject(6);
+  if (psi_max < 0.3) return reject(Rejection::NarrowFace);
   int ncol = std::clamp(static_cast<int>(width_px * 0.8), 10, 36);
   // Samples every ~0.4 px on small marks; near marks need less than a pixel's precision.
   const int nsamp = std::clamp(static_cast<int>(height_px * 1.3 / std::max(0.4, height_px / 160.0)), 60, kMaxSamples);
@@ -779,7 +290,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     col.valid = true;
     ++nvalid;
   }
-  if (nvalid < std::max(5, ncol / 3)) return reject(7);
+  if (nvalid < std::max(5, ncol / 3)) return reject(Rejection::FewColumns);
   // Far marks (rings under kJointRingPx): one vertical mapping for all columns. Every
   // line's samples are the mark's at the same fractions of its height (each line is
   // scaled by its depth), so the colour edges of all columns fall on one sample position,
@@ -795,7 +306,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // edges (measure_candidate()).
   auto far_reject = [&]() {
     if (joint) far_retry_ = true;
-    return reject(10);
+    return reject(Rejection::CodeUnread);
   };
   if (joint) {
     double tmp_e[kMaxColumns];
@@ -814,6 +325,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       if (cols[c].valid) map_edges(cols[c], er, eb);
   }
 
+  enter(Stage::RingCode);
   // --- Ring code (section 5). ---
   const double r0 = s.rings_top(), r1 = s.rings_bottom(), rh = s.ring;
   auto lum_at = [&](const Column& col, double Y) -> double {
@@ -842,7 +354,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       --nvalid;
     }
   }
-  if (nvalid < std::max(5, ncol / 3)) return reject(8);
+  if (nvalid < std::max(5, ncol / 3)) return reject(Rejection::LowContrast);
   // Mean normalised ring samples over the central columns, with a small shift search
   // (the colour edges are good to about half a pixel only).
   const double Yc = 0.5 * (r0 + r1);
@@ -950,89 +462,10 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
     ++ng;
   });
-  if (best_energy < 0) return reject(9);
-  // Maximum-likelihood decoding over the 256 codewords (section 5): a ring's sample
-  // leaks a fraction alpha into its neighbours (blur at ~1 px per ring), gain and offset
-  // are free. The margin between the best and the second-best codeword, relative to the
-  // contrast, is the error detection on top of the CRC.
-  // The codeword's fitted leak level goes to *alpha_out (an index of the levels) if given.
+  if (best_energy < 0) return reject(Rejection::NoRegistration);
+  // Maximum-likelihood decoding over the codebook (detector/ring_decoder.hpp).
   auto decode = [&](const double* vv, double* margin, double* rms_out, int* alpha_out = nullptr) {
-    constexpr int n = MarkSpec::kRings;
-    double sv = 0, svv = 0;
-    for (int k = 0; k < n; ++k) {
-      sv += vv[k];
-      svv += vv[k] * vv[k];
-    }
-    // sum_k v_k pred_k = sv - 2 (1 - 2 alpha) B - 2 alpha N, where B sums the samples over
-    // the codeword's black rings and N sums each black ring's neighbours' samples: both
-    // from tables over the code's upper and lower ring halves (4 lookups per codeword
-    // instead of 13 products per codeword and leak level).
-    double tb_lo[1 << kLoRings], tb_hi[1 << (n - kLoRings)], tn_lo[1 << kLoRings], tn_hi[1 << (n - kLoRings)];
-    double w[n];
-    for (int k = 0; k < n; ++k) w[k] = (k > 0 ? vv[k - 1] : 0.0) + (k + 1 < n ? vv[k + 1] : 0.0);
-    tb_lo[0] = tn_lo[0] = tb_hi[0] = tn_hi[0] = 0;
-    for (int m = 1; m < (1 << kLoRings); ++m) {
-      const int k = __builtin_ctz(m);
-      tb_lo[m] = tb_lo[m & (m - 1)] + vv[k];
-      tn_lo[m] = tn_lo[m & (m - 1)] + w[k];
-    }
-    for (int m = 1; m < (1 << (n - kLoRings)); ++m) {
-      const int k = kLoRings + __builtin_ctz(m);
-      tb_hi[m] = tb_hi[m & (m - 1)] + vv[k];
-      tn_hi[m] = tn_hi[m & (m - 1)] + w[k];
-    }
-    double sb[kCodes], sn[kCodes], id_best[kCodes];
-    for (int id = 0; id < kCodes; ++id) {
-      const uint16_t mask = code_mask_[id];
-      const int lo = mask & ((1 << kLoRings) - 1), hi = mask >> kLoRings;
-      sb[id] = tb_lo[lo] + tb_hi[hi];
-      sn[id] = tn_lo[lo] + tn_hi[hi];
-    }
-    kernel::CodeFitArgs fa;
-    fa.n_codes = kCodes;
-    fa.n_alphas = kAlphas;
-    fa.n = n;
-    fa.sp = fit_sp_.data();
-    fa.spp = fit_spp_.data();
-    fa.inv_den = fit_inv_den_.data();
-    fa.cb = fit_cb_;
-    fa.cn = fit_cn_;
-    fa.sb = sb;
-    fa.sn = sn;
-    fa.sv = sv;
-    fa.svv = svv;
-    fa.best = id_best;
-    kernel::fit_codes(fa);
-    double best = 1e18, second = 1e18;
-    int best_id = -1;
-    for (int id = 0; id < kCodes; ++id) {
-      if (id_best[id] < best) {
-        second = best;
-        best = id_best[id];
-        best_id = id;
-      } else if (id_best[id] < second) {
-        second = id_best[id];
-      }
-    }
-    // The winner's leak level (the first that fits it best, as the fits were scanned).
-    int best_alpha = 0;
-    if (alpha_out && best_id >= 0) {
-      double b = 1e18;
-      for (int ai = 0; ai < kAlphas; ++ai) {
-        const double svp = sv - fit_cb_[ai] * sb[best_id] - fit_cn_[ai] * sn[best_id];
-        const double res = leak_residual(best_id, ai, svp, sv, svv);
-        if (res < b) {
-          b = res;
-          best_alpha = ai;
-        }
-      }
-    }
-    best = std::max(best, 0.0);
-    second = std::max(second, 0.0);
-    *rms_out = std::sqrt(best / n);
-    *margin = std::sqrt(second / n) - std::sqrt(best / n);
-    if (alpha_out) *alpha_out = best_alpha;
-    return best_id;
+    return dec_.decode(vv, margin, rms_out, alpha_out);
   };
   // The far-mark model (see its use below): at the current registration and shifted by
   // +-0.08 ring, each codeword's best fit over the blur levels; the best codeword over
@@ -1132,7 +565,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         for (int m = 0; m < kHiN; ++m) sums(H[m], &sH[m], &vH[m], &aH[m]);
         double c_sp[kCodes], c_spp[kCodes], c_svp[kCodes];
         for (int cid = 0; cid < kCodes; ++cid) {
-          const int lo = code_mask_[cid] & (kLo - 1), hi = code_mask_[cid] >> kLoRings;
+          const int lo = dec_.code_mask(cid) & (kLo - 1), hi = dec_.code_mask(cid) >> kLoRings;
           double cross = 0;
           for (int k = kc0; k <= kc1; ++k) cross += L[lo][k] * H[hi][k];
           c_sp[cid] = sb - sL[lo] - sH[hi];
@@ -1168,23 +601,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     *out_id = regs[bi].id;
     *out_rms = regs[bi].r1;
   };
-  // One codeword's misfit (rms, over the leak levels) to samples vv.
-  auto code_rms = [&](const double* vv, int cid) {
-    constexpr int n = MarkSpec::kRings;
-    double sv = 0, svv = 0;
-    for (int k = 0; k < n; ++k) {
-      sv += vv[k];
-      svv += vv[k] * vv[k];
-    }
-    double bestr = 1e18;
-    for (int ai = 0; ai < kAlphas; ++ai) {
-      const double* pred = models_[cid * kAlphas + ai].pred;
-      double svp = 0;
-      for (int k = 0; k < n; ++k) svp += vv[k] * pred[k];
-      bestr = std::min(bestr, leak_residual(cid, ai, svp, sv, svv));
-    }
-    return std::sqrt(std::max(0.0, bestr) / n);
-  };
+  auto code_rms = [&](const double* vv, int cid) { return dec_.code_rms(vv, cid); };
   best_shift = grid_sh[g_best];
   best_scale = grid_sc[g_best];
   fold_registration(best_shift, best_scale);  // from here on the mappings are registered
@@ -1197,7 +614,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // A frame ring (black in every codeword) that reads white: the rings lie half a ring or
   // more off, where a codeword one ring off can fit (below).
   const bool frame_white = std::max(v[0], v[MarkSpec::kRings - 1]) > kFrameWhite;
-  if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms || frame_white) && height_px * s.ring < 2.5) {
+  if ((id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms || frame_white) && height_px * s.ring < kFarRingPx) {
     // Far marks (rings under 2.5 px): the colour edges register the rings to a few per
     // cent only, and the largest contrast can pick a wrong registration. Decode at every
     // registration of the grid and keep the best fit; its margin is to the best other
@@ -1223,8 +640,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       bool bright[MarkSpec::kRings];
       for (int k = 0; k < MarkSpec::kRings; ++k) bright[k] = v[k] > 0;
       const double bc = white_chroma(bright);
-      if (debug_) std::fprintf(stderr, "far entry: bright-ring chroma %.3f height %.1f px\n", bc, height_px);
-      if (bc > kMaxWhiteChroma) return reject(29);
+      if (debug_) say("far entry: bright-ring chroma %.3f height %.1f px", bc, height_px);
+      if (bc > kMaxWhiteChroma) return reject(Rejection::ColouredWhite);
     }
     // The best fit over the first grids whose margin fell short (r2 - r1): only for the
     // layout without a coarse zone, whose far reads the far model checks as well.
@@ -1246,7 +663,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       const int bi = best_fit(regs, nr, &g_margin);
       if (bi < 0) return 0;
       if (debug_)
-        std::fprintf(stderr, "far grid to %+.1f %%: id %d margin %.3f rms %.3f at %.2f %.3f\n", 1.2 * g_to, regs[bi].id, g_margin,
+        say("far grid to %+.1f %%: id %d margin %.3f rms %.3f at %.2f %.3f", 1.2 * g_to, regs[bi].id, g_margin,
                      regs[bi].r1, regs[bi].sh, regs[bi].sc);
       if (g_margin < cfg.min_id_margin || regs[bi].r1 > cfg.max_id_rms) {
         // Short of the margin, but not of half of it: kept for the far model (below).
@@ -1306,13 +723,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
   }
   if (debug_) {
-    std::fprintf(stderr, "decode id=%d margin=%.3f rms=%.3f shift=%.2f scale=%.3f v:", id, margin, rms, best_shift, best_scale);
-    for (double x : v) std::fprintf(stderr, " %.2f", x);
-    std::fprintf(stderr, "\n");
+    std::string line = format("decode id=%d margin=%.3f rms=%.3f shift=%.2f scale=%.3f v:", id, margin, rms, best_shift, best_scale);
+    for (double x : v) line += format(" %.2f", x);
+    say_line(line);
   }
   double far_margin = -1, far_rms = 1;  // the far model's fit (far marks only)
   bool far_tight = false;  // ... within the bar of a near miss (kLooseFarMargin, kLooseFarRms)
-  if (height_px * s.ring < 2.5 && s.coarse_zone == 0) {
+  if (height_px * s.ring < kFarRingPx && s.coarse_zone == 0) {
     // Far marks: a second model must agree. Under 2.5 px a ring's read depends on where
     // it falls on the pixel rows (centred on a row it keeps its contrast, across two it
     // loses half), which the uniform leak above cannot follow: it leaves rms ~0.1 and
@@ -1331,7 +748,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     int far_id = -1;
     decode_far(&far_id, &far_margin, &far_rms);
     far_tight = far_margin >= kLooseFarMargin && far_rms <= kLooseFarRms;
-    if (debug_) std::fprintf(stderr, "far model id=%d margin=%.3f rms=%.3f\n", far_id, far_margin, far_rms);
+    if (debug_) say("far model id=%d margin=%.3f rms=%.3f", far_id, far_margin, far_rms);
     if (far_id != id || far_margin < cfg.min_id_margin || far_rms > cfg.max_id_rms) return far_reject();
     // The far model must be clearer for a near miss (far_loose), and at the smallest rings
     // (under 1.2 px, 4 m and beyond) whatever the path: a 4.22 m mark 58 (rings
@@ -1356,14 +773,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (!far_tight) {
       double up[MarkSpec::kRings], dn[MarkSpec::kRings];
       const bool up_ok = read_rings(-1.0, 1.0, up, 0, ncol) > 0, dn_ok = read_rings(1.0, 1.0, dn, 0, ncol) > 0;
-      if (debug_) std::fprintf(stderr, "guards: %.2f above, %.2f below\n", up_ok ? up[0] : 0.0, dn_ok ? dn[MarkSpec::kRings - 1] : 0.0);
+      if (debug_) say("guards: %.2f above, %.2f below", up_ok ? up[0] : 0.0, dn_ok ? dn[MarkSpec::kRings - 1] : 0.0);
       if ((up_ok && up[0] < kGuardDark) || (dn_ok && dn[MarkSpec::kRings - 1] < kGuardDark)) return far_reject();
     }
     // The registration, and the margin the later checks use, stay the leak model's: the
     // far model's best registration is loosely held by long runs of one colour (a 2.7 m
     // mark 213 folded to it read 3.7 % near and 130 deg off in azimuth).
   } else if (id < 0 || margin < cfg.min_id_margin || rms > cfg.max_id_rms) {
-    return reject(10);
+    return reject(Rejection::CodeUnread);
   }
   // The code's white rings must read white, as white as the guards the samples were
   // normalised with (+1): a striped poster fits a codeword's shape with all its rings
@@ -1388,13 +805,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // reading dark (<= 0), which a read registered a ring off does not (the wrong 157
     // above had its start ring at +0.80; the 153 posters reach 0.6 of their model's
     // contrast). On 3,000 cached rooms: 3,297 marks read within 4 m instead of 3,282.
-    const Model& mm = models_[id * kAlphas + face_alpha];
+    const det::LeakModel& mm = dec_.model(id, face_alpha);
     double pw = 0, pk = 0;
     for (int i = 0; i < MarkSpec::kRings; ++i) (c[i] ? pk : pw) += mm.pred[i];
     pw /= std::max(1, nw);
     pk /= std::max(1, nk);
     const bool blurred_ok = w >= 0.2 && w - k >= 0.6 && w - k >= 0.9 * (pw - pk) && v[0] <= 0 && v[MarkSpec::kRings - 1] <= 0;
-    if (debug_) std::fprintf(stderr, "levels white %.2f black %.2f (model %.2f %.2f)\n", w, k, pw, pk);
+    if (debug_) say("levels white %.2f black %.2f (model %.2f %.2f)", w, k, pw, pk);
     // Or, on a far mark, the phase-aware model explains the read tightly (rms <= 0.1)
     // and clearly (margin >= 0.2): where the leak model's registration is half a ring off
     // (its frame rings then read white), the samples say little about the levels, and 24
@@ -1404,7 +821,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // 2026: 50 more marks within 4 m, no wrong ID (none either at margin 0.12, rms 0.14).
     // The bar is that of a far read registered short of the margin (0.15, 0.12; it was
     // 0.2, 0.1): 11 more on those frames.
-    if ((w < 0.3 || w - k < 0.9) && !blurred_ok && !far_tight) return reject(25);
+    if ((w < 0.3 || w - k < 0.9) && !blurred_ok && !far_tight) return reject(Rejection::WhiteLevels);
     // And neutral: the print's white rings are grey under any light, while a striped box
     // or poster has coloured 'white' stripes (a blue box with black stripes read as ID
     // 153, whose rings are a period of four). Per white ring, the column mean of the
@@ -1415,14 +832,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     bool white[MarkSpec::kRings];
     for (int i = 0; i < MarkSpec::kRings; ++i) white[i] = !c[i];
     const double wc = white_chroma(white);
-    if (debug_) std::fprintf(stderr, "white chroma %.3f\n", wc);
-    if (wc > kMaxWhiteChroma) return reject(29);
+    if (debug_) say("white chroma %.3f", wc);
+    if (wc > kMaxWhiteChroma) return reject(Rejection::ColouredWhite);
   }
   // Both halves of the face must agree on their own.
   {
     double vh[MarkSpec::kRings], mh, rh2;
-    if (read_rings(0.0, 1.0, vh, 0, ncol / 2) > 0 && decode(vh, &mh, &rh2) != id) return reject(11);
-    if (read_rings(0.0, 1.0, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(12);
+    if (read_rings(0.0, 1.0, vh, 0, ncol / 2) > 0 && decode(vh, &mh, &rh2) != id) return reject(Rejection::LeftHalfDisagrees);
+    if (read_rings(0.0, 1.0, vh, ncol / 2, ncol) > 0 && decode(vh, &mh, &rh2) != id) return reject(Rejection::RightHalfDisagrees);
   }
   if (!far_folded) {
     // The ID is decided; now the geometry. The largest contrast is not the best
@@ -1458,7 +875,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // Per-column levels from the decoded codeword's model: the threshold halfway between
   // the modelled white and black, not between the extremes of the (blurred) samples.
   {
-    const Model& mdl = models_[id * kAlphas + face_alpha];
+    const det::LeakModel& mdl = dec_.model(id, face_alpha);
     for (int c = 0; c < ncol; ++c) {
       Column& col = cols[c];
       if (!col.valid) continue;
@@ -1505,10 +922,11 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   }
   auto outer_missed = [&](int side) { return outer_n[side] == 0 || outer_good[side] * 4 < outer_n[side] * 3; };
   if (debug_)
-    std::fprintf(stderr, "outer columns fit: %d/%d left, %d/%d right\n", outer_good[0], outer_n[0], outer_good[1], outer_n[1]);
+    say("outer columns fit: %d/%d left, %d/%d right", outer_good[0], outer_n[0], outer_good[1], outer_n[1]);
   bool outer_unsound = false;
   if ((forced && !limbs_verified) || no_limbs) outer_unsound = outer_missed(0) || outer_missed(1);  // decided on the luma limbs (below)
 
+  enter(Stage::Range);
   // --- Refined vertical mapping from the ring edges (section 6). ---
   // Known luminance transitions: guard->start, between rings of different colour, stop->guard.
   double edgesY[MarkSpec::kRings + 1];
@@ -1590,8 +1008,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     return acc / (nd - 2 * (nd / 4));
   };
   d = axis_distance(gamma);
-  if (nd < 3) return reject(13);
+  if (nd < 3) return reject(Rejection::FewRangeColumns);
 
+  enter(Stage::LumaLimbs);
   // --- Limbs in luma (section 6): the silhouette above came from the colour zones, whose
   // edges JPEG's half-resolution chroma shifts and a background of the same colour hides.
   // With the ID and the distance known, the limbs are where the decoded ring pattern
@@ -1604,7 +1023,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   double luma_limb[2] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
   if (d > 1.02 * r) {
     const double dd = std::asin(r / d);
-    const Model& mdl = models_[id * kAlphas + face_alpha];
+    const det::LeakModel& mdl = dec_.model(id, face_alpha);
     // y_n = a + b Y on every line, with a / b the same for all (camera height over Hm).
     double q[kMaxColumns];
     int nq = 0;
@@ -1666,9 +1085,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             gain[j] = (MarkSpec::kRings * svp - mdl.sp * sv) * mdl.inv_den;
           }
           if (debug_) {
-            std::fprintf(stderr, "limb %d g_mid %.1f:", k, g_mid);
-            for (int j = 0; j < ns; j += 2) std::fprintf(stderr, " %.0f", gain[j]);
-            std::fprintf(stderr, "\n");
+            std::string line = format("limb %d g_mid %.1f:", k, g_mid);
+            for (int j = 0; j < ns; j += 2) line += format(" %.0f", gain[j]);
+            say_line(line);
           }
           // The pattern's level before a drop at line j: the mean gain 0.75-1.75 px before it.
           auto level_before = [&](int j) {
@@ -1777,7 +1196,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             int je = 0;
             const double le = crossing(bj_echo - 3, bj_echo + 6, 0.5 * (lv + fl), &je);
             const double in_px = out_sign * (le - th_side[k]) * cam.fx;
-            if (debug_) std::fprintf(stderr, "limb %d: echo? out %.2f px, inner drop %.2f px (level %.1f echo %.1f)\n", k, out_px, in_px, lv, fl);
+            if (debug_) say("limb %d: echo? out %.2f px, inner drop %.2f px (level %.1f echo %.1f)", k, out_px, in_px, lv, fl);
             if (out_px > 3.0 && std::abs(in_px) < 1.5) {
               limb[k] = le;
               j = je;
@@ -1807,7 +1226,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
               for (int i = jm + 1; i <= jm + 8 && i < ns; ++i) back = std::max(back, gain[i]);
               for (int i = j + 10; i <= j + 18; ++i) floor_after += gain[i] / 9;
               notch[k] = (back - std::min(gain[jm], floor_after)) / std::max(level - floor_after, 1e-9);
-              if (debug_) std::fprintf(stderr, "limb %d notch %.2f (low %.1f, back %.1f, floor %.1f, level %.1f)\n", k, notch[k], gain[jm], back, floor_after, level);
+              if (debug_) say("limb %d notch %.2f (low %.1f, back %.1f, floor %.1f, level %.1f)", k, notch[k], gain[jm], back, floor_after, level);
             }
           }
         }
@@ -1842,8 +1261,8 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         // 2 reads lost within 4 m (a 3.06 m read 1.4 deg off in bearing, and a 2.98 m one
         // 0.025 deg off), 4 moved, by at most 0.11 deg of azimuth.
         if (!forced && !no_limbs && !hl && !hr && (outer_missed(0) || outer_missed(1))) {
-          if (debug_) std::fprintf(stderr, "no luma limb, and outer columns that miss the code\n");
-          return 27;
+          if (debug_) say("no luma limb, and outer columns that miss the code");
+          return code_of(Rejection::LumaLimbsContradict);
         }
         if (hl && hr) {
           // A pair that disagrees with d, but would agree with one side's inner step to a
@@ -1869,7 +1288,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
               }
             }
             if (ka >= 0) {
-              if (debug_) std::fprintf(stderr, "limb %d: the inner step %.5f, not %.5f\n", ka, alt_limb[ka], limb[ka]);
+              if (debug_) say("limb %d: the inner step %.5f, not %.5f", ka, alt_limb[ka], limb[ka]);
               limb[ka] = alt_limb[ka];
             }
           }
@@ -1891,12 +1310,12 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           // (the pair of section 4). On 30,000 cached frames it cost 5 reads.
           if (joint && d_w_luma > 0 && std::min(th_side[0] - limb[0], limb[1] - th_side[1]) * cam.fx > 1.0 &&
               std::abs(d_w_luma / d - 1.0) > 0.10) {
-            if (debug_) std::fprintf(stderr, "luma pair outside both colour limbs, d_w %.3f d %.3f\n", d_w_luma, d);
-            return 30;
+            if (debug_) say("luma pair outside both colour limbs, d_w %.3f d %.3f", d_w_luma, d);
+            return code_of(Rejection::FarLimbsWide);
           }
           if ((!(d_w_luma > 0) || std::abs(d_w_luma / d - 1.0) > cfg.max_width_mismatch) && !colour_sound) {
-            if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f\n", limb[0], limb[1], th_l, th_r, d_w_luma, d);
-            return 27;
+            if (debug_) say("luma limbs %.5f %.5f (colour %.5f %.5f) d_w %.3f d %.3f", limb[0], limb[1], th_l, th_r, d_w_luma, d);
+            return code_of(Rejection::LumaLimbsContradict);
           }
           // Both limbs agree with the distance (pair_agrees): the axis is their middle.
           if (d_w_luma > 0 && pair_agrees(dl)) {
@@ -1911,7 +1330,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
             // In a second pass the trusted side and the width set both limbs: a luma pair
             // that contradicts them leaves no way to tell the occluded side (an occluder's
             // edge makes the colour and the luma limb agree there). Not sound.
-            if (forced) return 28;
+            if (forced) return code_of(Rejection::SecondPassContradicts);
           }
         }
         if (hl != hr && missing_side < 0 && std::abs(d_width / d - 1.0) <= cfg.max_width_mismatch) {
@@ -1923,7 +1342,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
           const int k = hl ? 0 : 1;
           if (on_colour_limb(k, limb[k])) gam = k == 0 ? limb[0] + dd : limb[1] - dd;
         }
-        if (debug_) std::fprintf(stderr, "luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f\n", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
+        if (debug_) say("luma limbs %.5f %.5f (colour %.5f %.5f) gamma %.5f -> %.5f d_w %.3f", limb[0], limb[1], th_l, th_r, gamma, gam, d_w_luma);
         return 0;
       };
       // The result of a scan and pick, to keep while another is tried (its limbs' notches
@@ -1948,7 +1367,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         return pick_limbs();
       };
       int rc = scan_and_pick(gamma);
-      if (rc == 27 && !std::isnan(limb[0]) && !std::isnan(limb[1])) {
+      if (rc == code_of(Rejection::LumaLimbsContradict) && !std::isnan(limb[0]) && !std::isnan(limb[1])) {
         // The luma pair contradicts d and the colour silhouette cannot tell which limb is
         // off. The scan's axis may be: a zone merged with a neighbour's on one side moves
         // it by a few pixels, and the other side's scan then runs on a neighbour's or a
@@ -1959,17 +1378,17 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         const double l0 = limb[0], l1 = limb[1];
         for (int k = 0; k < 2 && rc; ++k) {
           const double g_k = k == 0 ? l0 + dd : l1 - dd;
-          if (debug_) std::fprintf(stderr, "scan about limb %d: %.5f\n", k, g_k);
+          if (debug_) say("scan about limb %d: %.5f", k, g_k);
           rc = scan_and_pick(g_k);
-          if (rc == 0 && !(d_w_luma > 0)) rc = 27;
+          if (rc == 0 && !(d_w_luma > 0)) rc = code_of(Rejection::LumaLimbsContradict);
         }
       }
-      if (rc) return reject(rc);
+      if (rc) return reject(static_cast<Rejection>(rc - 1));
       if (std::abs(gam - gamma) * cam.fx > 1.0) {
         // The limbs moved the axis: scan again about it, and keep the first result unless
         // the second also refines the axis.
         const Picked first = picked();
-        if (debug_) std::fprintf(stderr, "scan again about %.5f\n", gam);
+        if (debug_) say("scan again about %.5f", gam);
         if (scan_and_pick(gam) != 0 || gam == gamma) restore(first);
       }
       if (d_w_luma > 0 && width_px >= kNotchWidthPx && (notch[0] > kNotch) != (notch[1] > kNotch)) {
@@ -1990,7 +1409,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         bool clean = false;
         for (int s = 1; s <= 6 && !clean; ++s) {
           const double g_s = first.gam + towards * 0.5 * s / cam.fx;
-          if (debug_) std::fprintf(stderr, "notched: scan about %.5f\n", g_s);
+          if (debug_) say("notched: scan about %.5f", g_s);
           const int rc_s = scan_and_pick(g_s);
           clean = rc_s == 0 && d_w_luma > 0 && notch[0] <= kNotch && notch[1] <= kNotch;
           if (notch[k] >= last) break;  // not the axis: the background's own structure
@@ -2001,13 +1420,13 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
   }
   // The seed's centre is no axis; a merged seed's zones are no silhouette.
-  if ((no_limbs || merged_seed_) && d_w_luma < 0) return reject(23);
+  if ((no_limbs || merged_seed_) && d_w_luma < 0) return reject(Rejection::NoSilhouette);
   // A pass on the luma limbs (a second one, verified by them: every test of a pass, the ID
   // included, runs again on its columns); into det when it holds.
   auto on_luma_limbs = [&]() {
     const double limbs[2] = {luma_limb[0], luma_limb[1]};
     Detection dk;
-    if (debug_) std::fprintf(stderr, "again on the luma limbs %.5f %.5f\n", limbs[0], limbs[1]);
+    if (debug_) say("again on the luma limbs %.5f %.5f", limbs[0], limbs[1]);
     if (!measure(T, B, dk, limbs, true)) return false;
     det = dk;
     return true;
@@ -2019,8 +1438,9 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // more marks read within 4 m (7 of them from second passes), no wrong ID and no false
     // detection; every bad azimuth among them (3 beyond 3.9 m) is flagged by its
     // azimuth margin.
-    return (d_w_luma > 0 && on_luma_limbs()) || reject(24);
+    return (d_w_luma > 0 && on_luma_limbs()) || reject(Rejection::OuterColumnsMissed);
   }
+  enter(Stage::Range);
   if (gam != gamma) {
     // The distance again with the refined axis.
     const double d2 = axis_distance(gam);
@@ -2037,7 +1457,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     if (on_luma_limbs()) return true;
     std::copy(cols_first_.begin(), cols_first_.begin() + ncol, cols.begin());
   }
-  if (debug_) std::fprintf(stderr, "cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d limbs=%d,%d forced=%d\n", uc, d_width, d, gamma, nd,
+  if (debug_) say("cand uc=%d d_width=%.3f d=%.3f gamma=%.4f nd=%d limbs=%d,%d forced=%d", uc, d_width, d, gamma, nd,
                           zn[0][0] + zn[1][0], zn[0][1] + zn[1][1], forced != nullptr);
   if (!forced && gam == gamma && (mismatch > 0.5 * cfg.max_width_mismatch || missing_side >= 0)) {
     // The silhouette disagrees with the height (or one limb is missing): one colour zone
@@ -2048,7 +1468,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     // half the tolerance and the tolerance, the first measurement stands if neither
     // second pass does.
     const bool unsound = mismatch > cfg.max_width_mismatch || missing_side >= 0;
-    if (!(d > 1.02 * r)) return reject(14);
+    if (!(d > 1.02 * r)) return reject(Rejection::RangeUnsound);
     const double dd = std::asin(r / d);
     Detection best;
     bool ok = false;
@@ -2071,14 +1491,15 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
       det = best;
       return true;
     }
-    if (unsound) return reject(14);
+    if (unsound) return reject(Rejection::RangeUnsound);
     std::copy(cols_first_.begin(), cols_first_.begin() + ncol, cols.begin());  // the first pass's
     // A suspect silhouette whose second passes failed keeps its first measurement only
     // on a clear read: a 3.6 m mark behind an occluder, squeezed by a registration at the
     // edge of the search, passed as another ID at 4.3 m with margin 0.122.
-    if (margin < 1.5 * cfg.min_id_margin) return reject(14);
+    if (margin < 1.5 * cfg.min_id_margin) return reject(Rejection::RangeUnsound);
   }
 
+  enter(Stage::Azimuth);
   // --- Azimuth (section 7): edge fractions in both zones, robust 1-D fit over alpha. ---
   const double Ax2 = d * std::cos(gam), Ay2 = d * std::sin(gam);
   const double c0 = s.coarse_top(), c1 = c0 + s.coarse_zone, f0 = s.fine_top(), f1 = f0 + s.fine_zone;
@@ -2131,7 +1552,7 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
     }
     if (col.f_coarse >= 0 || col.f_fine >= 0) ++nfit;
   }
-  if (nfit < std::max(5, static_cast<int>(cfg.min_azimuth_inliers * ncol))) return reject(15);
+  if (nfit < std::max(5, static_cast<int>(cfg.min_azimuth_inliers * ncol))) return reject(Rejection::FewAzimuthColumns);
   // Residuals in units of a cap: 1 px, or 5 % of the zone on near marks (where the
   // edges are many pixels long and a pixel is a small error); truncated at 1.
   // The grid below steps 2 deg, and the coded pattern's steepest slope (15 deg) moves the
@@ -2142,7 +1563,6 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   // truth after refinement). The grid therefore scores with twice the cap, under which
   // every column within 1 deg of the truth costs at most a quarter.
   const double trunc2 = 1.0;
-  constexpr double kFitCap = 0.05, kGridCap = 0.10;
   auto scaled = [](double frac_err, double zone_h_px, double cap) { return frac_err * zone_h_px / std::max(1.0, cap * zone_h_px); };
   auto cost = [&](double alpha, int* inl, double cap) {
     double acc = 0;
@@ -2203,15 +1623,15 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
   }
   int inliers = 0;
   cost(best_a, &inliers, kFitCap);
-  if (debug_) for (int c = 0; c < ncol; ++c) if (cols[c].valid) std::fprintf(stderr, "col %d psi=%.4f fc=%.4f ff=%.4f zpx=%.2f\n", c, cols[c].psi, cols[c].f_coarse, cols[c].f_fine, cols[c].zone_px);
+  if (debug_) for (int c = 0; c < ncol; ++c) if (cols[c].valid) say("col %d psi=%.4f fc=%.4f ff=%.4f zpx=%.2f", c, cols[c].psi, cols[c].f_coarse, cols[c].f_fine, cols[c].zone_px);
   int nmeas = 0;
   for (int c = 0; c < ncol; ++c)
     if (cols[c].valid) nmeas += (cols[c].f_coarse >= 0) + (cols[c].f_fine >= 0);
   const double inlier_frac = nmeas ? static_cast<double>(inliers) / nmeas : 0.0;
-  if (inlier_frac < cfg.min_azimuth_inliers) return reject(16);
+  if (inlier_frac < cfg.min_azimuth_inliers) return reject(Rejection::AzimuthInliers);
   det.azimuth_margin = second_c < 1e17 && nmeas ? std::max(0.0, second_c - best_c) / nmeas : 0.0;
 
-  if (debug_) std::fprintf(stderr, "final id=%d margin=%.3f rms=%.3f d=%.2f\n", id, margin, rms, d);
+  if (debug_) say("final id=%d margin=%.3f rms=%.3f d=%.2f", id, margin, rms, d);
   det.id = id;
   det.distance = d;
   det.bearing = wrappi(-gam);
@@ -2236,14 +1656,14 @@ bool MarkDetector::Impl::measure(const Blob& T, const Blob& B, Detection& det, c
         u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
       }
     }
-    if (!(u1 > u0 && v1 > v0)) return reject(26);
+    if (!(u1 > u0 && v1 > v0)) return reject(Rejection::EmptyBox);
     const int bx0 = static_cast<int>(std::floor(u0)), by0 = static_cast<int>(std::floor(v0));
     det.box = cv::Rect(bx0, by0, static_cast<int>(std::ceil(u1)) - bx0, static_cast<int>(std::ceil(v1)) - by0) &
               cv::Rect(0, 0, img->cols, img->rows);
   }
   det.quality = std::clamp(margin / 0.6, 0.0, 1.0) * inlier_frac *
                 std::clamp(1.0 - mismatch / cfg.max_width_mismatch, 0.0, 1.0);
-  if (debug_) std::fprintf(stderr, "accept id %d distance %.3f m quality %.2f\n", det.id, det.distance, det.quality);
+  if (debug_) say("accept id %d distance %.3f m quality %.2f", det.id, det.distance, det.quality);
   return true;
 }
 
@@ -2252,343 +1672,42 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   if (bgr.empty() || bgr.rows < 8 || bgr.cols < 8) return;
   img = &bgr;
   failed_extents_.clear();
+  enter(Stage::ColourZones);
   classify(bgr);
+  if (debug_) {
+    sink_->image(Stage::ColourZones, "top", mask_top);
+    sink_->image(Stage::ColourZones, "bottom", mask_bottom);
+  }
+  enter(Stage::Blobs);
   find_blobs(mask_top, tops);
   find_blobs(mask_bottom, bottoms);
   if (debug_) {
-    for (const Blob& b : tops) std::fprintf(stderr, "top blob [%d,%d]x[%d,%d] area %d\n", b.x0, b.x1, b.y0, b.y1, b.area);
-    for (const Blob& b : bottoms) std::fprintf(stderr, "bottom blob [%d,%d]x[%d,%d] area %d\n", b.x0, b.x1, b.y0, b.y1, b.area);
+    for (const Blob& b : tops) say("top blob [%d,%d]x[%d,%d] area %d", b.x0, b.x1, b.y0, b.y1, b.area);
+    for (const Blob& b : bottoms) say("bottom blob [%d,%d]x[%d,%d] area %d", b.x0, b.x1, b.y0, b.y1, b.area);
   }
+  enter(Stage::Seeds);
   cand.clear();
-  const MarkSpec& s = spec;
-  const double centre_gap = 1.0 - 0.5 * s.top_colour - 0.5 * s.bottom_colour;
-  auto covered = [&](double x, double y) {
-    for (const Detection& d : cand)
-      if (x >= d.box.x && x <= d.box.x + d.box.width && y >= d.box.y && y <= d.box.y + d.box.height) return true;
-    return false;
-  };
-  // The first colour run in column u (3 px averaged, at least the plateau chroma),
-  // scanning rows from `from` to `to` (either way): *row is where it starts, or for red
-  // (scanning up) the row below its lowest one, the zone's bottom edge.
-  const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
-  auto partner_run = [&](int u, int from, int to, bool red, int* row) {
-    if (u < 1 || u > img->cols - 2) return false;
-    from = std::clamp(from, 0, img->rows - 1);
-    to = std::clamp(to, 0, img->rows - 1);
-    const int step = to < from ? -1 : 1;
-    for (int v = from; v != to + step; v += step) {
-      const uint8_t* p = img->ptr<uint8_t>(v) + 3 * (u - 1);
-      int c = 0;
-      for (int k = 0; k < 3; ++k, p += 3) c += red ? red_chroma(p) : blue_chroma(p);
-      if (c >= 3 * min_plateau) {
-        *row = red ? v + 1 : v;
-        return true;
-      }
-    }
-    return false;
-  };
-  // Whether column u's luma between rows v0 and v1 alternates like rings: a contrast of 25
-  // grey levels or more (as a column needs) and 4 or more crossings of its middle level
-  // (guard -> start ring ... stop ring -> guard makes at least 4 for every codeword).
-  auto rings_between = [&](int u, int v0, int v1) {
-    float L[512];
-    const int n = std::min(512, v1 - v0 + 1);
-    if (n < 8 || u < 1 || u > img->cols - 2 || v0 < 0 || v0 + n > img->rows) return false;
-    float lo = 1e9f, hi = -1e9f;
-    for (int i = 0; i < n; ++i) {
-      const uint8_t* p = img->ptr<uint8_t>(v0 + i) + 3 * (u - 1);
-      float y = 0;
-      for (int k = 0; k < 3; ++k, p += 3) y += luma_of(p);
-      L[i] = y / 3;
-      lo = std::min(lo, L[i]);
-      hi = std::max(hi, L[i]);
-    }
-    if (hi - lo < 25) return false;
-    const float mid = 0.5f * (lo + hi), hyst = 0.1f * (hi - lo);
-    int crossings = 0, state = 0;
-    for (int i = 0; i < n; ++i) {
-      const int now = L[i] > mid + hyst ? 1 : L[i] < mid - hyst ? -1 : state;
-      if (state != 0 && now != state) ++crossings;
-      state = now;
-    }
-    return crossings >= 4;
-  };
-  const double h_per_w = s.height_m / (2.0 * s.radius_m) * 1.06;  // limbs read a bit narrow
-  // A lone zone Z (the top one, or the bottom one) whose expected partner height h comes
-  // from its width: the other zone where a colour run in Z's central column starts (blue,
-  // below a top zone) or ends (red, above a bottom zone), if that makes the mark
-  // kLoneNarrow-kLoneTaller times as tall as h says, the run spans a quarter width either
-  // side and the rows between alternate like rings. True when that candidate measured.
-  auto partner_from_run = [&](const Blob& Z, bool top_zone, double h) {
-    const int dir = top_zone ? 1 : -1;  // from Z towards its partner, in rows
-    const int u = static_cast<int>(std::lround(Z.cx));
-    const int from = top_zone ? Z.y1 + 1 : Z.y0 - 1;
-    const int to = top_zone ? static_cast<int>(Z.y0 + kLoneTaller * h) + 1 : static_cast<int>(Z.y1 - kLoneTaller * h) - 1;
-    int e = -1;
-    if (!partner_run(u, from, to, !top_zone, &e)) return false;
-    const double h2 = top_zone ? (e - Z.y1) / (1.0 - s.top_colour - s.bottom_colour) : (Z.y1 - e) / (1.0 - s.top_colour);
-    if (!(h2 >= kLoneNarrow * h && h2 <= kLoneTaller * h)) return false;
-    const int q = static_cast<int>(0.25 * h2 / h_per_w);
-    for (const int uq : {u - q, u + q}) {
-      int eq = -1;
-      if (!partner_run(uq, e - 2 * dir, e + 3 * dir, !top_zone, &eq) || std::abs(eq - e) > 2) return false;
-    }
-    if (!(top_zone ? rings_between(u, Z.y1, e) : rings_between(u, e, Z.y0))) return false;
-    Blob P = Z;
-    if (top_zone) {
-      P.y0 = e;
-      P.y1 = static_cast<int>(e + s.bottom_colour * h2) + 1;
-    } else {
-      P.y1 = e;
-      P.y0 = static_cast<int>(e - s.top_colour * h2);
-    }
-    P.cy = 0.5 * (P.y0 + P.y1);
-    if (debug_) std::fprintf(stderr, "lone %s: partner run at %d, %.2f times the width's height\n", top_zone ? "top" : "bottom", e, h2 / h);
-    if (top_zone ? P.y1 > img->rows : P.y0 < 0) return false;
-    Detection det;
-    if (!(top_zone ? measure_candidate(Z, P, det) : measure_candidate(P, Z, det))) return false;
-    cand.push_back(det);
-    return true;
-  };
-  used_bottom.assign(bottoms.size(), 0);
-  pair_measured.assign(tops.size() * bottoms.size(), 0);
-  for (size_t ti = 0; ti < tops.size(); ++ti) {
-    const Blob& T = tops[ti];
-    const int tw = T.x1 - T.x0;
-    bool paired = false;
-    for (size_t j = 0; j < bottoms.size(); ++j) {
-      const Blob& B = bottoms[j];
-      if (B.cy <= T.cy) continue;
-      const int bw = B.x1 - B.x0;
-      const double h_est = (B.cy - T.cy) / centre_gap;  // [px] mark height
-      if (h_est < cfg.min_height_px) continue;
-      if (std::abs(B.cx - T.cx) > 0.35 * std::max(tw, bw)) continue;
-      if (tw > 1.6 * bw + 4 || bw > 1.6 * tw + 4) continue;
-      const double th = T.y1 - T.y0, bh = B.y1 - B.y0;
-      if (th > 2.0 * s.top_colour * h_est + 3 || bh > 2.0 * s.bottom_colour * h_est + 3) continue;
-      // Width vs height: 2r/H times the height, loosely (perspective, limb shading).
-      const double w_exp = h_est * 2.0 * s.radius_m / s.height_m;
-      const double w = 0.5 * (tw + bw);
-      if (w < 0.45 * w_exp - 3 || w > 1.6 * w_exp + 4) continue;
-      // A pairing that fails leaves both zones free for the lone-zone seeds below: a zone
-      // whose partner merged with the background often pairs with clutter first.
-      Detection det;
-      pair_measured[ti * bottoms.size() + j] = 1;
-      if (measure_candidate(T, B, det)) {
-        cand.push_back(det);
-        paired = true;
-        used_bottom[j] = 1;
-      }
-    }
-    // A lone top zone (its bottom zone merged with a background of the same colour, or
-    // too dim for the blobs): a bottom zone where a blue run in the central column puts
-    // it (if that makes the mark taller than its blob's width says), else where the width
-    // says it should be.
-    if (!paired && tw >= 8 && (T.y1 - T.y0) * 3 <= tw && !covered(T.cx, T.cy)) {
-      const double h = tw * h_per_w;
-      if (partner_from_run(T, true, h)) continue;
-      Blob B = T;
-      B.y1 = static_cast<int>(T.y0 + h);
-      B.y0 = static_cast<int>(B.y1 - s.bottom_colour * h);
-      B.cy = 0.5 * (B.y0 + B.y1);
-      Detection det;
-      if (measure_candidate(T, B, det)) cand.push_back(det);
+  for (const SeedPass pass : kSeedPasses) {
+    say("seed pass %s", pass_name(pass));
+    switch (pass) {
+      case SeedPass::Pairs: seed_pairs(); break;
+      case SeedPass::LoneBottoms: seed_lone_bottoms(); break;
+      case SeedPass::MergedZones: seed_merged_zones(); break;
     }
   }
-  for (size_t j = 0; j < bottoms.size(); ++j) {
-    const Blob& B = bottoms[j];
-    const int bw = B.x1 - B.x0;
-    if (used_bottom[j] || bw < 8 || (B.y1 - B.y0) * 3 > bw || covered(B.cx, B.cy)) continue;
-    const double h = bw * h_per_w;
-    if (partner_from_run(B, false, h)) continue;  // as for a lone top zone
-    Blob T = B;
-    T.y0 = static_cast<int>(B.y1 - h);
-    T.y1 = static_cast<int>(T.y0 + s.top_colour * h) + 1;
-    T.cy = 0.5 * (T.y0 + T.y1);
-    if (T.y0 < 0) continue;
-    Detection det;
-    if (measure_candidate(T, B, det)) cand.push_back(det);
-  }
-  // Zones merged on both sides (the red zone with a red box behind, the blue one with a
-  // blue floor; or with the zones of the next robot in the image): the blobs' shapes
-  // pass no test above, but the mark is where a top and a bottom blob overlap in x. Each
-  // stretch of such an overlap that no detection covers yet is a seed, its height the
-  // one its width implies, at each of the lowest red-run ends in its central column.
-  {
-    constexpr int kMergedSeeds = 6;  // measure() calls for merged seeds per frame (12 read no more)
-    constexpr int kRestSeeds = 2;    // and for what a mark found in a stretch leaves free
-    merged_seed_ = true;
-    // Seeds already tried: the same top blob over several bottom blobs (a striped box
-    // is one blue blob per stripe) gives the same overlap and red-run end again.
-    int tried[kMergedSeeds + kRestSeeds][3], ntried = 0, nrest = 0;
-    auto seeds_left = [&]() { return ntried - nrest < kMergedSeeds; };
-    // Red-run ends (red -> not red going down) in column u over T's rows, lowest first,
-    // up to 3. A run counts when it has a sample as saturated as print (kPrintSaturation):
-    // white print under coloured light reaches the plateau chroma, and each white ring
-    // ended a run (a 1.52 m mark on an orange wall had its red zone's edge sixth, past the
-    // three tried).
-    auto red_run_ends = [&](const Blob& T, int u, int* ends) {
-      int ne = 0;
-      const int ya = std::max(1, T.y0), yb = std::min(img->rows - 2, T.y1 + 1);
-      int run_end = -1;
-      bool run_print = false;
-      for (int v = yb; v >= ya - 1 && ne < 3; --v) {
-        const uint8_t* px = img->ptr<uint8_t>(v) + 3 * u;
-        const int c = v >= ya ? red_chroma(px) : 0;
-        if (c >= min_plateau) {
-          if (run_end < 0) run_end = v + 1, run_print = false;
-          run_print = run_print || c >= kPrintSaturation * luma_of(px);
-          continue;
-        }
-        if (run_end >= 0 && run_print) ends[ne++] = run_end;
-        run_end = -1;
-      }
-      return ne;
-    };
-    // One seed: the stretch [x0, x1] of blobs T and B, its red zone ending at row `end`,
-    // height h. kSeedFound: measured and kept; kSeedStop: a detection already covers it,
-    // or no seeds are left; kSeedNext: outside the image, tried before, or failed. A rest
-    // seed (what a mark found in the stretch leaves free) draws on its own budget: a rest
-    // that held no mark once took the last seed of a 2.47 m mark merged with a wall.
-    enum { kSeedNext, kSeedFound, kSeedStop };
-    auto merged_seed = [&](const Blob& T, const Blob& B, int x0, int x1, int end, double h, bool rest) {
-      if (rest ? nrest >= kRestSeeds : !seeds_left()) return kSeedStop;
-      Blob Tm = T, Bm = B;
-      Tm.x0 = Bm.x0 = x0;
-      Tm.x1 = Bm.x1 = x1;
-      Tm.cx = Bm.cx = 0.5 * (x0 + x1);
-      Tm.y1 = end;
-      Tm.y0 = static_cast<int>(end - s.top_colour * h);
-      Bm.y1 = static_cast<int>(Tm.y0 + h);
-      Bm.y0 = static_cast<int>(Bm.y1 - s.bottom_colour * h);
-      if (Tm.y0 < 0 || Bm.y1 > img->rows) return kSeedNext;
-      Tm.cy = 0.5 * (Tm.y0 + Tm.y1);
-      Bm.cy = 0.5 * (Bm.y0 + Bm.y1);
-      if (covered(Tm.cx, 0.5 * (Tm.cy + Bm.cy))) return kSeedStop;
-      for (int q = 0; q < ntried; ++q)
-        if (std::abs(tried[q][0] - x0) <= 2 && std::abs(tried[q][1] - x1) <= 2 && std::abs(tried[q][2] - end) <= 2) return kSeedNext;
-      tried[ntried][0] = x0, tried[ntried][1] = x1, tried[ntried][2] = end;
-      ++ntried;
-      nrest += rest;
-      Detection det;
-      if (!measure(Tm, Bm, det)) return kSeedNext;
-      cand.push_back(det);
-      return kSeedFound;
-    };
-    // Seeds the part of the stretch of blobs T and B that existing detections leave free
-    // (trimmed on either side; [*x0, *x1]) at its central column's red-run ends, with the
-    // height its width implies. kSeedStop too when that part is too narrow or too low.
-    auto seed_stretch = [&](const Blob& T, const Blob& B, bool rest, int* x0, int* x1) -> int {
-      *x0 = std::max(T.x0, B.x0), *x1 = std::min(T.x1, B.x1);
-      for (const Detection& d : cand) {
-        const int d0 = d.box.x, d1 = d.box.x + d.box.width;
-        if (d1 <= *x0 || d0 >= *x1) continue;
-        if (d0 - *x0 >= *x1 - d1) *x1 = std::min(*x1, d0);
-        else *x0 = std::max(*x0, d1);
-      }
-      const int uc = (*x0 + *x1) / 2;
-      const double h = (*x1 - *x0) * h_per_w;
-      if (*x1 - *x0 < 8 || h < cfg.min_height_px || uc < 2 || uc > img->cols - 3) return kSeedStop;
-      int ends[3];
-      const int ne = red_run_ends(T, uc, ends);
-      int got = kSeedNext;
-      for (int e = 0; e < ne && got == kSeedNext; ++e) got = merged_seed(T, B, *x0, *x1, ends[e], h, rest);
-      return got;
-    };
-    for (size_t ti = 0; ti < tops.size(); ++ti) {
-      const Blob& T = tops[ti];
-      for (size_t j = 0; j < bottoms.size(); ++j) {
-        const Blob& B = bottoms[j];
-        if (!seeds_left()) break;
-        if (pair_measured[ti * bottoms.size() + j]) continue;  // a regular pair, measured above
-        if (std::min(T.x1, B.x1) - std::max(T.x0, B.x0) < 8 || B.y1 <= T.y0 + 8) continue;
-        int x0, x1;
-        const int got = seed_stretch(T, B, false, &x0, &x1);
-        if (got == kSeedFound) {
-          // Two robots side by side make one stretch (their zones merged, and with a red
-          // box behind both), whose seed finds one of them (a 2.06 m mark beside a 1.52 m
-          // one, four frames of one scene): what that mark leaves free seeds once more.
-          seed_stretch(T, B, true, &x0, &x1);
-          continue;
-        }
-        if (got == kSeedStop || !seeds_left()) continue;
-        const int w = x1 - x0;
-        // A zone merged sideways with a box of its colour as well (a 1.67 m mark's blue
-        // zone with a blue stripe of the box beside it): the stretch is both, and the
-        // height its width implies is the two together. The blue blob's top row jumps
-        // where the mark ends (8 px there), so each piece of the stretch between jumps
-        // of over 2 px, 8 px wide or more, seeds once more: at the first red-run end of
-        // its central column that lies, from the piece's top row, the height its width
-        // implies to 20 %, with that height.
-        std::vector<int> top_row(w + 1, -1);
-        for (int u = x0; u <= x1; ++u)
-          for (int v = std::max(0, B.y0); v <= std::min(img->rows - 1, B.y1); ++v)
-            if (blue_chroma(img->ptr<uint8_t>(v) + 3 * u) >= min_plateau) {
-              top_row[u - x0] = v;
-              break;
-            }
-        for (int p0 = 0; p0 <= w && seeds_left();) {
-          int p1 = p0;
-          if (top_row[p0] >= 0)
-            while (p1 < w && top_row[p1 + 1] >= 0 && std::abs(top_row[p1 + 1] - top_row[p1]) <= 2) ++p1;
-          const int pw = p1 - p0, q0 = p0;
-          p0 = p1 + 1;
-          if (top_row[q0] < 0 || pw < 8 || pw >= w - 4) continue;  // no blue, too narrow, or the whole stretch
-          const int pu = x0 + (q0 + p1) / 2, t_row = top_row[(q0 + p1) / 2];
-          const double hw = pw * h_per_w;
-          int pends[3];
-          const int pne = red_run_ends(T, pu, pends);
-          for (int e = 0; e < pne; ++e) {
-            const double hv = (t_row - pends[e]) / (1.0 - s.top_colour - s.bottom_colour);
-            if (!(hv >= 0.8 * hw && hv <= 1.25 * hw) || hv < cfg.min_height_px) continue;
-            merged_seed(T, B, x0 + q0, x0 + p1, pends[e], hv, false);
-            break;
-          }
-        }
-      }
-    }
-    merged_seed_ = false;
-  }
-  // One detection per mark: keep the best of overlapping ones.
-  std::sort(cand.begin(), cand.end(), [](const Detection& a, const Detection& b) { return a.quality > b.quality; });
-  for (const Detection& d : cand) {
-    bool dup = false;
-    for (const Detection& o : out) {
-      const double inter = (d.box & o.box).area();
-      if (inter > 0.3 * std::min(d.box.area(), o.box.area())) dup = true;
-    }
-    if (!dup) out.push_back(d);
-  }
+  enter(Stage::Suppression);
+  det::suppress(cand, out);
+  for (const Detection& d : out) say("detection id %d distance %.4f m bearing %.5f azimuth %.4f", d.id, d.distance, d.bearing, d.azimuth);
+  enter(Stage::kCount);
   img = nullptr;
 }
 
-void DetectorConfig::validate() const {
-  auto bad = [](const char* field, const std::string& what) {
-    throw Error(std::string("DetectorConfig: ") + field + ": " + what);
-  };
-  if (min_chroma < 0 || min_chroma > 255) bad("min_chroma", "expected 0-255 grey levels, got " + std::to_string(min_chroma));
-  auto in = [&](const char* field, double v, double lo, double hi, bool lo_open) {
-    if (!std::isfinite(v) || v < lo || (lo_open && v == lo) || v > hi) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "expected %s%g, %g], got %g", lo_open ? "(" : "[", lo, hi, v);
-      bad(field, buf);
-    }
-  };
-  constexpr double kInf = std::numeric_limits<double>::max();
-  in("min_dominance", min_dominance, 0.0, 1.0, false);
-  in("min_height_px", min_height_px, 0.0, kInf, true);
-  in("min_id_margin", min_id_margin, 0.0, kInf, false);
-  in("max_id_rms", max_id_rms, 0.0, kInf, true);
-  in("min_ring_px", min_ring_px, 0.0, kInf, true);
-  in("max_width_mismatch", max_width_mismatch, 0.0, kInf, true);
-  in("min_azimuth_inliers", min_azimuth_inliers, 0.0, 1.0, false);
-}
-
-MarkDetector::MarkDetector(const Camera& camera, const MarkSpec& spec, const DetectorConfig& config) {
+MarkDetector::MarkDetector(const Camera& camera, const MarkSpec& spec, const DetectorParameters& parameters) {
   camera.validate();
   spec.validate();
-  config.validate();
-  impl_ = std::make_unique<Impl>(camera, spec, config);
+  parameters.validate();
+  impl_ = std::make_unique<Impl>(camera, spec, parameters);
+  if (std::getenv("FORMATION_MARK_DEBUG") != nullptr) set_debug(debug_to_stderr());
 }
 MarkDetector::~MarkDetector() = default;
 MarkDetector::MarkDetector(MarkDetector&&) noexcept = default;
@@ -2598,6 +1717,9 @@ void MarkDetector::detect(const cv::Mat& bgr, std::vector<Detection>& out) {
   if (!bgr.empty() && bgr.type() != CV_8UC3)
     throw Error("image: expected 8-bit BGR (CV_8UC3), got type " + std::to_string(bgr.type()));
   const auto t0 = std::chrono::steady_clock::now();
+  impl_->stage_times_.fill(0.0);
+  if (impl_->sink_) impl_->sink_->begin_frame(impl_->frame_);
+  ++impl_->frame_;
   impl_->detect(bgr, out);
   impl_->last_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -2610,8 +1732,13 @@ std::vector<Detection> MarkDetector::detect(const cv::Mat& bgr) {
 
 const Camera& MarkDetector::camera() const noexcept { return impl_->cam; }
 const MarkSpec& MarkDetector::spec() const noexcept { return impl_->spec; }
-const DetectorConfig& MarkDetector::config() const noexcept { return impl_->cfg; }
+const DetectorParameters& MarkDetector::parameters() const noexcept { return impl_->cfg; }
 double MarkDetector::last_time() const noexcept { return impl_->last_time; }
-const std::array<int, 32>& MarkDetector::reject_counts() const noexcept { return impl_->rejects; }
+const std::array<double, kStageCount>& MarkDetector::last_stage_times() const noexcept { return impl_->stage_times_; }
+const RejectionCounts& MarkDetector::reject_counts() const noexcept { return impl_->rejects; }
+void MarkDetector::set_debug(std::shared_ptr<DetectorDebug> sink) {
+  impl_->sink_ = std::move(sink);
+  impl_->debug_ = impl_->sink_ != nullptr;
+}
 
 }  // namespace formation

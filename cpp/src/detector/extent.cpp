@@ -1,0 +1,131 @@
+// Vertical extent (docs/mark.md, "Extent"): along the seed's central pixel column, the
+// inner edges of both colour zones (top colour -> guard, guard -> bottom colour), which
+// do not depend on the ID. A zone merged with a brighter background of its colour is
+// told by its plateau: the run of samples past the first half crossing that is flat and
+// as saturated as print.
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+
+#include "detector/impl.hpp"
+
+namespace formation {
+using namespace det;
+
+std::optional<Rejection> MarkDetector::Impl::zone_edges(const Blob& T, const Blob& B, ZoneEdges& e) const {
+  const MarkSpec& s = spec;
+  const double r = s.radius_m, Hm = s.height_m;
+  const int W = img->cols, Hh = img->rows;
+  const double h_seed = B.y1 - T.y0;
+  const int uc = static_cast<int>(std::lround(0.5 * (T.cx + B.cx)));
+  if (uc < 2 || uc > W - 3) return Rejection::SeedAtBorder;
+  const int v_from = std::max(1, static_cast<int>(T.y0 - 0.25 * h_seed) - 2);
+  const int v_to = std::min(Hh - 2, static_cast<int>(T.y0 + 1.35 * h_seed) + 2);
+  if (v_to - v_from < 8) return Rejection::SeedTooShort;
+  float rs[4096], bs[4096], ls[4096];
+  const int nv = std::min(4096, v_to - v_from + 1);
+  for (int i = 0; i < nv; ++i) {
+    const uint8_t* p = img->ptr<uint8_t>(v_from + i) + 3 * (uc - 1);
+    float ra = 0, ba = 0, la = 0;
+    for (int k = 0; k < 3; ++k, p += 3) {
+      ra += red_chroma(p);
+      ba += blue_chroma(p);
+      la += luma_of(p);
+    }
+    rs[i] = ra / 3;
+    bs[i] = ba / 3;
+    ls[i] = la / 3;
+  }
+  // A colour plateau: at least the dominance share of the minimum chroma.
+  const float min_plateau = static_cast<float>(cfg.min_dominance * cfg.min_chroma);
+  // The maximum of one run of plateau samples in [i0, i1]: the last run (lowest) or the
+  // first. The mark's red zone is the lowest red above its rings, and its blue the
+  // highest below them: a zone that merged with a background of its colour (or of
+  // orange, which is red too) brings other runs into the seed's rows.
+  // A run counts when its peak is at least half the window's: JPEG's chroma leaves weak
+  // blips of colour in the black print.
+  auto plateau_run = [&](const float* x, int i0, int i1, bool last, float* peak) {
+    float top = 0;
+    for (int i = i0; i <= i1; ++i) top = std::max(top, x[i]);
+    const float lim = std::max(min_plateau, 0.5f * top);
+    int best = -1, cur = -1;
+    float pk = 0;
+    for (int i = i0; i <= i1 + 1; ++i) {
+      if (i <= i1 && x[i] >= lim) {
+        if (cur < 0 || x[i] > x[cur]) cur = i;
+        continue;
+      }
+      if (cur < 0) continue;  // end of a run
+      best = cur;
+      pk = x[cur];
+      cur = -1;
+      if (!last) break;
+    }
+    *peak = pk;
+    return best;
+  };
+  float pr = 0;
+  const int red_pad = static_cast<int>(0.06 * h_seed) + 1;
+  const int ir = plateau_run(rs, std::max(0, T.y0 - red_pad - v_from), std::min(nv - 1, T.y1 + red_pad - v_from), true, &pr);
+  if (ir < 0) return Rejection::NoTopZone;
+  // The half crossing from a zone's peak towards the rings (dir +1: down from the red
+  // peak, -1: up from the blue one), in samples; -1: none before `stop`.
+  // A zone merged with a brighter background of its colour (a light blue box right below
+  // the mark, a red one behind it): the run's peak is the background's, its half level
+  // falls where background meets zone, and the zone's own plateau lies past it (a 1.21 m
+  // mark's blue top 7 px low, its code unreadable). The samples right past that
+  // crossing that read a quarter of the peak or more, as saturated as print
+  // (kPrintSaturation: white print under coloured light is not), are the zone when
+  // their median is a zone's chroma (cfg.min_chroma) and 4 of them or more, and half the
+  // zone's thickness, lie within 25 % of it: a plateau, where the black print next to a
+  // zone holds up to 3 px of its chroma (JPEG's half resolution and the blur; on a
+  // 2.16 m mark 16-20 grey levels against the zone's 60, flat). The edge is then the
+  // half crossing of that median. A zone with a background no brighter than itself reads
+  // as before.
+  auto zone_edge = [&](const float* x, int peak_i, float peak, int dir, int stop, auto&& zone_of) {
+    int i = peak_i + dir;
+    auto cross = [&](float level) {  // on from i: the crossing before the first sample under half
+      for (; i != stop; i += dir)
+        if (x[i] < 0.5f * level)
+          return dir > 0 ? i - 1 + (x[i - 1] - 0.5 * level) / (x[i - 1] - x[i]) : i + (0.5 * level - x[i]) / (x[i + 1] - x[i]);
+      return -1.0;
+    };
+    const double e = cross(peak);
+    if (e < 0) return e;
+    float run[256];
+    int k = 0;
+    for (int q = i; q != stop && k < 256 && x[q] >= 0.25f * peak && x[q] >= kPrintSaturation * ls[q]; q += dir) run[k++] = x[q];
+    if (k < 4) return e;
+    std::nth_element(run, run + k / 2, run + k);
+    const float level = run[k / 2];  // the median: the sample next to the crossing is part of the step
+    int flat = 0;  // a plateau, not the chroma JPEG bleeds into the black print next to a zone
+    for (int n = 0; n < k; ++n) flat += std::abs(run[n] - level) <= 0.25f * level;
+    if (flat < 4 || flat < 0.5 * zone_of(e) || level < cfg.min_chroma) return e;
+    const double e2 = cross(level);
+    if (debug_) say("zone merged with a brighter background: edge %.2f -> %.2f", e + v_from, e2 + v_from);
+    return e2 < 0 ? e : e2;
+  };
+  // The red zone's thickness: from the seed's height, or from the blue zone's width when
+  // that is less (a red zone merged with a red box has a tall seed).
+  const double h_from_width = (B.x1 - B.x0) * Hm / (2.0 * r);
+  double v_rb = zone_edge(rs, ir, pr, +1, nv, [&](double) { return s.top_colour * std::min(h_seed, h_from_width); });
+  // The red zone's top edge is not a reference: a red background continues above the
+  // mark often. Only its bottom edge (red -> white guard) is.
+  if (v_rb < 0) return Rejection::NoTopEdge;
+  // Blue: the first strong blue run below the red, where the layout puts it.
+  const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
+  const int ib0 = static_cast<int>(v_rb + 0.45 * h_seed), ib1 = std::min(nv - 1, static_cast<int>(v_rb + 1.2 * h_seed) + 1);
+  float pb = 0;
+  const int ib = plateau_run(bs, std::max(0, ib0), ib1, false, &pb);
+  if (ib < 0) return Rejection::NoBottomZone;
+  // Its thickness from the red edge to the blue one: the blue blob may have merged with
+  // what lies below, the seed's height with it.
+  double v_bt = zone_edge(bs, ib, pb, -1, static_cast<int>(v_rb), [&](double e) { return s.bottom_colour / (Yb - Yr) * (e - v_rb); });
+  if (v_bt < 0) return Rejection::NoBottomEdge;
+  e.uc = uc;
+  e.v_rb = v_rb + v_from;
+  e.v_bt = v_bt + v_from;
+  return std::nullopt;
+}
+
+}  // namespace formation

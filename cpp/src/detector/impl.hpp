@@ -1,0 +1,298 @@
+#pragma once
+// Internal: the mark detector's state (MarkDetector::Impl) shared by its stage files
+// (detector.cpp: the orchestrator and measure(); detector/zones.cpp, detector/seeds.cpp,
+// detector/suppress.cpp, detector/ring_decoder.cpp). docs/mark.md describes the stages.
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdarg>
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "colour_blobs.hpp"
+#include "detector/constants.hpp"
+#include "detector/ring_decoder.hpp"
+#include "formation/detector.hpp"
+
+namespace formation {
+namespace det {
+
+// Red and blue chroma of a BGR pixel: the channel's lead over the larger of the others.
+inline int red_chroma(const uint8_t* p) { return std::max(0, p[2] - std::max(p[0], p[1])); }
+inline int blue_chroma(const uint8_t* p) { return std::max(0, p[0] - std::max(p[1], p[2])); }
+// Luma (0.299 R + 0.587 G + 0.114 B) of a BGR pixel.
+inline float luma_of(const uint8_t* p) { return 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2]; }
+
+inline double wrap2pi(double a) {
+  a = std::fmod(a, kTau);
+  if (a < 0) a += kTau;
+  if (a >= kTau) a -= kTau;
+  return a;
+}
+
+inline double wrappi(double a) {
+  a = wrap2pi(a);
+  return a > kPi ? a - kTau : a;
+}
+
+// The limb picker's result: 0 when the limbs hold, else 1 + the Rejection.
+constexpr int code_of(Rejection r) { return static_cast<int>(r) + 1; }
+
+struct Blob {
+  int x0, y0, x1, y1;  // full-resolution, inclusive-exclusive
+  int area;
+  double cx, cy;
+};
+
+// One vertical line of the cylinder sampled into a profile (section 3).
+struct Column {
+  double x_n = 0;      // normalised undistorted x of the line
+  double theta = 0;    // [rad] its horizontal angle, image-right positive
+  double psi = 0;      // [rad] surface angle from the facing point, viewer's right positive
+  bool valid = false;
+  int n = 0;           // samples
+  double y0 = 0, dy = 0;  // sample i is at normalised y0 + i*dy
+  float lum[kMaxSamples];   // luma: the (dark) colour zones and the black print are below half
+  float red[kMaxSamples];   // R - max(G, B)
+  float blue[kMaxSamples];  // B - max(G, R)
+  // Vertical mapping y_n = a + b * Y (Y: fraction of the mark height from the top).
+  double a = 0, b = 0;
+  double lo = 0, hi = 0, thr = 0;  // luminance levels in the ring region
+  double f_coarse = -1, f_fine = -1;
+  double zone_px = 0;  // [px] mark height at this column
+  double rho = 0;      // [m] horizontal range to the surface point of this line
+  double fit_rms = 1;  // misfit of the decoded codeword's rings, relative to their contrast
+};
+
+}  // namespace det
+using namespace det;
+
+struct MarkDetector::Impl {
+  Camera cam;
+  MarkSpec spec;
+  DetectorParameters cfg;
+  double last_time = 0;
+  cv::Mat mask_top, mask_bottom;
+  detail::BlobLabeller labeller_;
+  std::vector<detail::BlobStats> blob_stats_;
+  cv::Mat planes_[3];  // classify(): the image's B, G and R planes
+  std::vector<Blob> tops, bottoms;
+  std::vector<char> used_bottom;
+  std::vector<char> pair_measured;  // [top * bottoms + bottom]: measured as a regular pair
+  // measure() with the columns' own vertical mappings on a far mark (joint_off_), and a
+  // far read of some pass of the candidate that failed on the joint mapping (far_retry_).
+  bool joint_off_ = false, far_retry_ = false;
+  bool merged_seed_ = false;  // measure() of a seed from overlapping merged zones
+  // Extents that failed in this frame. A mark's red and blue blobs seed up to three
+  // candidates (the pair, and each blob alone with its partner placed), and the extent
+  // along the central column is the same for all whose centres round to one column:
+  // everything measure() does after the extent depends on that column, the two colour
+  // edges and the pass (merged seed, joint mapping), so such a candidate fails again.
+  struct FailedExtent {
+    int uc;
+    double v_rb, v_bt;
+    bool merged, joint_off, far_retry;
+  };
+  std::vector<FailedExtent> failed_extents_;
+  std::vector<Column> cols;
+  // cols of a first pass, kept while measure() tries a second one with forced limbs (which
+  // lays its own columns): the first pass goes on with them if the second fails.
+  std::vector<Column> cols_first_;
+  std::vector<Detection> cand;
+  const cv::Mat* img = nullptr;
+  RejectionCounts rejects;  // per reason, since construction (a tuning aid)
+  // The debug sink (set_debug; FORMATION_MARK_DEBUG=1 sets one on stderr) and its frame count.
+  std::shared_ptr<DetectorDebug> sink_;
+  bool debug_ = false;
+  long frame_ = 0;
+  // Per-stage clock: the stage running now, since when, and each stage's time this frame.
+  Stage stage_ = Stage::kCount;
+  std::chrono::steady_clock::time_point t_stage_;
+  std::array<double, kStageCount> stage_times_{};
+  // Charges the time since the last switch to the current stage and switches to `next`
+  // (Stage::kCount: none).
+  void enter(Stage next) {
+    const auto now = std::chrono::steady_clock::now();
+    if (stage_ != Stage::kCount) stage_times_[static_cast<int>(stage_)] += std::chrono::duration<double>(now - t_stage_).count();
+    stage_ = next;
+    t_stage_ = now;
+  }
+  // Enters a stage for a scope (a measure() call, nested in a second pass or in the
+  // seeds) and returns to the caller's stage at its end.
+  struct StageScope {
+    Impl& impl;
+    Stage saved;
+    StageScope(Impl& i, Stage s) : impl(i), saved(i.stage_) { impl.enter(s); }
+    ~StageScope() { impl.enter(saved); }
+    StageScope(const StageScope&) = delete;
+    StageScope& operator=(const StageScope&) = delete;
+  };
+  static std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2))) {
+    char buf[512];
+    va_list ap;
+    va_start(ap, fmt);
+    std::vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    return buf;
+  }
+  // One line of debug text of the current stage (the callers test debug_ first).
+  void say_line(const std::string& line) const {
+    if (sink_) sink_->text(stage_ == Stage::kCount ? Stage::Suppression : stage_, line);
+  }
+  void say(const char* fmt, ...) const __attribute__((format(printf, 2, 3))) {
+    if (!debug_) return;
+    char buf[512];
+    va_list ap;
+    va_start(ap, fmt);
+    std::vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    say_line(buf);
+  }
+
+  det::RingDecoder dec_;  // the codebook's near (leak) model
+  // The far-mark ring model (docs/mark.md, ring code): a pixel row's response to the
+  // print above an image row y is edge_cdf(row - y), a 1 px box blurred by a Gaussian.
+  // The coded fine zone's fraction, tabulated at its knots (fine_at, inline: the azimuth
+  // fit evaluates it ~10^4 times per mark).
+  bool fine_table_ = false;
+  double fine_knot_[kFineKnots + 1] = {};
+  double fine_at(double a) const {
+    if (!fine_table_) return fine_fraction(spec, a);
+    double x = a * (kFineKnots / kTau);
+    x -= kFineKnots * std::floor(x / kFineKnots);
+    const int i = std::min(static_cast<int>(x), kFineKnots - 1);
+    return fine_knot_[i] + (x - i) * (fine_knot_[i + 1] - fine_knot_[i]);
+  }
+  std::vector<double> edge_cdf_[kSigmas];
+  double edge_cdf(int si, double x) const {
+    if (x <= -kEdgeHalf) return 0.0;
+    if (x >= kEdgeHalf) return 1.0;
+    const double t = (x + kEdgeHalf) * kEdgeSteps;
+    const int i = static_cast<int>(t);
+    const double* e = edge_cdf_[si].data();
+    return e[i] + (t - i) * (e[i + 1] - e[i]);
+  }
+
+  Impl(const Camera& c, const MarkSpec& s, const DetectorParameters& k) : cam(c), spec(s), cfg(k) {
+    // Box (-1/2, 1/2) * N(0, sigma): its CDF at x is sigma (psi((x + 1/2) / sigma) -
+    // psi((x - 1/2) / sigma)), psi(z) = z Phi(z) + phi(z).
+    for (int si = 0; si < kSigmas; ++si) {
+      const double sg = kSigmaPx[si];
+      auto psi = [](double z) { return z * 0.5 * std::erfc(-z / std::sqrt(2.0)) + std::exp(-0.5 * z * z) / std::sqrt(2.0 * kPi); };
+      edge_cdf_[si].resize(2 * static_cast<int>(kEdgeHalf * kEdgeSteps) + 2);
+      for (size_t i = 0; i < edge_cdf_[si].size(); ++i) {
+        const double x = -kEdgeHalf + static_cast<double>(i) / kEdgeSteps;
+        edge_cdf_[si][i] = sg * (psi((x + 0.5) / sg) - psi((x - 0.5) / sg));
+      }
+    }
+    if (s.azimuth_design == AzimuthDesign::Coded) {
+      fine_table_ = true;
+      for (int j = 0; j <= kFineKnots; ++j) fine_knot_[j] = fine_fraction(s, kTau * j / kFineKnots);
+    }
+    cols.resize(kMaxColumns);
+    cols_first_.resize(kMaxColumns);
+    tops.reserve(64);
+    bottoms.reserve(64);
+    cand.reserve(16);
+  }
+
+  // Bilinear sample of pixel (u, v) -> B, G, R; false when outside the image.
+  bool bilinear(double u, double v, float c[3]) const {
+    const int W = img->cols, H = img->rows;
+    if (!(u >= 0 && v >= 0 && u <= W - 1.001 && v <= H - 1.001)) return false;
+    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+    const float fu = static_cast<float>(u - iu), fv = static_cast<float>(v - iv);
+    const uint8_t* p0 = img->ptr<uint8_t>(iv) + 3 * iu;
+    const uint8_t* p1 = img->ptr<uint8_t>(iv + 1) + 3 * iu;
+    for (int k = 0; k < 3; ++k) {
+      const float t = p0[k] + fu * (p0[k + 3] - p0[k]);
+      const float bt = p1[k] + fu * (p1[k + 3] - p1[k]);
+      c[k] = t + fv * (bt - t);
+    }
+    return true;
+  }
+  // Luma: the only full-resolution signal of a JPEG (4:2:0 halves the chroma, and a
+  // per-channel value bleeds red into the white below the coarse edge).
+  static float luma(const float c[3]) { return 0.114f * c[0] + 0.587f * c[1] + 0.299f * c[2]; }
+  // The pixel's luma, red and blue chroma.
+  bool sample(double u, double v, float* lum, float* red, float* blue) const {
+    float c[3];
+    if (!bilinear(u, v, c)) return false;
+    *lum = luma(c);
+    *red = c[2] - std::max(c[0], c[1]);
+    *blue = c[0] - std::max(c[1], c[2]);
+    return true;
+  }
+  // Its luma alone (the limb scans read only luma: a tenth of the frame time).
+  bool sample_luma(double u, double v, float* lum) const {
+    float c[3];
+    if (!bilinear(u, v, c)) return false;
+    *lum = luma(c);
+    return true;
+  }
+
+  // Colour zones and blobs (detector/zones.cpp).
+  void classify(const cv::Mat& bgr);
+  void find_blobs(const cv::Mat& mask, std::vector<Blob>& out);
+  double row_edge(int v, double u_from, double u_to, int sign, bool use_red, bool smooth = false) const;
+
+  // Extent (detector/extent.cpp): the colour zones' inner edges along the seed's central
+  // column [image rows], or why there are none.
+  struct ZoneEdges {
+    int uc = 0;          // the column
+    double v_rb = 0;     // top zone -> guard
+    double v_bt = 0;     // guard -> bottom zone
+  };
+  std::optional<Rejection> zone_edges(const Blob& T, const Blob& B, ZoneEdges& e) const;
+
+  // Seeds (detector/seeds.cpp): the passes over the blobs, in this order.
+  enum class SeedPass { Pairs, LoneBottoms, MergedZones };
+  static constexpr SeedPass kSeedPasses[] = {SeedPass::Pairs, SeedPass::LoneBottoms, SeedPass::MergedZones};
+  static const char* pass_name(SeedPass p) {
+    return p == SeedPass::Pairs ? "pairs" : p == SeedPass::LoneBottoms ? "lone bottoms" : "merged zones";
+  }
+  void seed_pairs();
+  void seed_lone_bottoms();
+  void seed_merged_zones();
+  bool covered(double x, double y) const;  // inside a candidate's box
+  bool partner_run(int u, int from, int to, bool red, int* row) const;
+  bool rings_between(int u, int v0, int v1) const;
+  bool partner_from_run(const Blob& Z, bool top_zone, double h);
+  // A colour plateau's chroma at least: the dominance share of the minimum chroma.
+  float plateau_chroma() const { return static_cast<float>(cfg.min_dominance * cfg.min_chroma); }
+  // A mark's height per width of its zones' blobs (the limbs read a bit narrow).
+  double height_per_width() const { return spec.height_m / (2.0 * spec.radius_m) * 1.06; }
+
+  // `forced`: limb angles (left, right) to use instead of measuring the silhouette: the
+  // second pass of a candidate whose silhouette disagreed with its height (section 6).
+  // forced: limbs to lay the columns on (a second pass); limbs_verified: they are a luma
+  // pair that agreed with the rings' distance, so the outer columns need not vouch for them.
+  bool measure(const Blob& T, const Blob& B, Detection& det, const double* forced = nullptr, bool limbs_verified = false);
+  // The passes of measure_candidate(): the joint vertical mapping of far marks first
+  // (docs/mark.md, "Columns"), then the columns' own colour edges when a far read failed
+  // on the code with it (far_retry_).
+  enum class MeasurePass { JointMapping, OwnEdges };
+  static constexpr MeasurePass kMeasurePasses[] = {MeasurePass::JointMapping, MeasurePass::OwnEdges};
+  bool measure_candidate(const Blob& T, const Blob& B, Detection& det) {
+    far_retry_ = false;
+    for (const MeasurePass pass : kMeasurePasses) {
+      if (pass == MeasurePass::OwnEdges && !far_retry_) return false;
+      joint_off_ = pass == MeasurePass::OwnEdges;
+      const bool ok = measure(T, B, det);
+      joint_off_ = false;
+      if (ok) return true;
+    }
+    return false;
+  }
+  void detect(const cv::Mat& bgr, std::vector<Detection>& out);
+};
+
+}  // namespace formation
