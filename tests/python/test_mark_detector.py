@@ -39,9 +39,9 @@ def test_bad_inputs_raise_clear_errors(det):
     with pytest.raises(ValueError, match="dist"):
         fc.Camera(fx=5, fy=525, cx=1, cy=1, width=640, height=480, dist=[0] * 3)
     for field, value in (("min_chroma", 300), ("min_dominance", 1.5), ("max_id_rms", 0.0), ("min_id_margin", float("nan"))):
-        cfg = fc.DetectorConfig()
+        cfg = fc.DetectorParameters()
         setattr(cfg, field, value)
-        with pytest.raises(ValueError, match=f"DetectorConfig: {field}: expected"):
+        with pytest.raises(ValueError, match=f"DetectorParameters: {field}: expected"):
             fc.MarkDetector(fc.Camera(**CAM), fc.MarkSpec(), cfg)
 
 
@@ -356,7 +356,7 @@ def test_far_clutter_with_coloured_stripes_is_turned_down_before_the_search():
     """A red-and-black striped box over a bluish floor (seed 2030, frame 143 of
     bench/bench_mark_false.py, cropped to the box: x 170-355, y 250-480 of the frame)
     seeds a far candidate 40 px tall. Its bright stripes are red, not the print's
-    neutral white, so it is turned down (the neutral-white test, reject 29) before the
+    neutral white, so it is turned down (the neutral-white test, ColouredWhite) before the
     far registration search (docs/mark.md, section 5), which before this check decoded
     all 210 registrations on it, twice. Nothing is reported."""
     img = cv2.imread(str(ROOT / "tests/python/data/far_candidates/seed2030_frame143.png"))
@@ -365,7 +365,7 @@ def test_far_clutter_with_coloured_stripes_is_turned_down_before_the_search():
     d = fc.MarkDetector(fc.Camera(**cam), fc.MarkSpec())
     assert d.detect(img) == []
     rejects = d.reject_counts
-    assert rejects[29] >= 1, f"the striped far candidate was not turned down as coloured: {rejects}"
+    assert rejects["ColouredWhite"] >= 1, f"the striped far candidate was not turned down as coloured: {rejects}"
 
 
 def test_a_failed_extent_is_not_measured_again():
@@ -373,7 +373,7 @@ def test_a_failed_extent_is_not_measured_again():
     the code. Its red and blue blobs seed three candidates: the pair, and each blob alone
     with its partner placed from its width. The lone blue blob's candidate has the pair's
     extent along the same central column, so it would fail in the same way: it is turned
-    down at once (reject 31), and so is its retry on the columns' own edges, instead of
+    down at once (RepeatedExtent), and so is its retry on the columns' own edges, instead of
     running the far registration search twice more. No mark is reported under another ID."""
     img = cv2.imread(str(ROOT / "tests/python/data/far_candidates/seed2028_frame224.png"))
     assert img is not None and img.shape == (109, 109, 3)
@@ -381,4 +381,4 @@ def test_a_failed_extent_is_not_measured_again():
     d = fc.MarkDetector(fc.Camera(**cam), fc.MarkSpec())
     assert all(x.id == 191 for x in d.detect(img))
     rejects = d.reject_counts
-    assert rejects[31] >= 1, f"the repeated extent was measured again: {rejects}"
+    assert rejects["RepeatedExtent"] >= 1, f"the repeated extent was measured again: {rejects}"

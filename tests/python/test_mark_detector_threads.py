@@ -15,6 +15,7 @@ fc = pytest.importorskip("formation_cpp")
 pytest.importorskip("cv2")
 
 CAM = dict(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480, dist=[0, 0, 0, 0, 0])
+NAMES = set(fc.Rejection.__members__)  # reject_counts: one count per named reason
 
 # Renders a few frames with one mark each, reads them once on one thread (the reference),
 # then 4 threads read them again on the same detector while a fifth reads its getters.
@@ -48,7 +49,7 @@ CHILD = textwrap.dedent(
 
     def read_getters():
         while not done.is_set():
-            assert det.last_time >= 0 and len(det.reject_counts) == 32
+            assert det.last_time >= 0 and set(det.reject_counts) == NAMES
             assert det.camera.width == CAM["width"]
 
     workers = [threading.Thread(target=work, args=(k,)) for k in range(4)]

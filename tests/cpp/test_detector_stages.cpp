@@ -1,0 +1,132 @@
+// The detector's stages one at a time (cpp/src/detector/*.cpp), on synthesised frames
+// and crops of them: colour zones and blobs, the extent along the seed's column, the
+// seed passes, suppression. Each stage is run through MarkDetector::Impl (impl.hpp).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "detector/impl.hpp"
+#include "detector/suppress.hpp"
+#include "detector_scenes.hpp"
+
+namespace formation {
+struct DetectorStages {
+  using Impl = MarkDetector::Impl;
+  static Impl& impl(MarkDetector& d) { return *d.impl_; }
+};
+}  // namespace formation
+
+using namespace formation;
+
+namespace {
+// A mark 1.5 m straight ahead, the frame cropped to `roi` (the camera moved with the crop).
+struct Crop {
+  Camera cam;
+  cv::Mat img;
+};
+Crop crop(int id, double d, cv::Rect roi) {
+  Camera full;
+  const cv::Mat img = test_scenes::straight_on(full, MarkSpec(), id, d);
+  Camera c = full;
+  c.cx -= roi.x;
+  c.cy -= roi.y;
+  c.width = roi.width;
+  c.height = roi.height;
+  return {c, img(roi).clone()};
+}
+}  // namespace
+
+TEST(DetectorStages, ColourZonesGiveOneBlobPerZone) {
+  const Crop k = crop(77, 1.5, cv::Rect(260, 170, 120, 140));
+  MarkDetector det(k.cam, MarkSpec());
+  auto& im = DetectorStages::impl(det);
+  im.img = &k.img;
+  im.classify(k.img);
+  im.find_blobs(im.mask_top, im.tops);
+  im.find_blobs(im.mask_bottom, im.bottoms);
+  ASSERT_EQ(im.tops.size(), 1u);
+  ASSERT_EQ(im.bottoms.size(), 1u);
+  // Both zones over the mark's axis (image column cx), the top one above the bottom one,
+  // each a tenth of the mark's height (0.2 m at 1.4 m: 75 px) tall.
+  EXPECT_NEAR(im.tops[0].cx, k.cam.cx, 2.0);
+  EXPECT_NEAR(im.bottoms[0].cx, k.cam.cx, 2.0);
+  EXPECT_LT(im.tops[0].cy, im.bottoms[0].cy);
+  const double h = k.cam.fy * 0.2 / 1.4;
+  EXPECT_NEAR(im.tops[0].y1 - im.tops[0].y0, 0.1 * h, 2.0);
+  im.img = nullptr;
+}
+
+TEST(DetectorStages, ExtentFindsTheZonesInnerEdges) {
+  const MarkSpec s;
+  for (double d : {1.0, 2.0, 3.0}) {
+    const Crop k = crop(140, d, cv::Rect(250, 150, 140, 180));
+    MarkDetector det(k.cam, s);
+    auto& im = DetectorStages::impl(det);
+    im.img = &k.img;
+    im.classify(k.img);
+    im.find_blobs(im.mask_top, im.tops);
+    im.find_blobs(im.mask_bottom, im.bottoms);
+    ASSERT_FALSE(im.tops.empty() || im.bottoms.empty()) << d;
+    DetectorStages::Impl::ZoneEdges e;
+    ASSERT_FALSE(im.zone_edges(im.tops[0], im.bottoms[0], e).has_value()) << d;
+    // The edges at Y = top_colour and 1 - bottom_colour of the mark's height, which is
+    // fy H / (d - r) at the front line, about the camera's row (mid-height).
+    const double h = k.cam.fy * s.height_m / (d - s.radius_m);
+    EXPECT_NEAR(e.v_rb, k.cam.cy + (s.top_colour - 0.5) * h, 0.6) << d;
+    EXPECT_NEAR(e.v_bt, k.cam.cy + (0.5 - s.bottom_colour) * h, 0.6) << d;
+    EXPECT_NEAR(e.uc, k.cam.cx, 2.0);  // the blobs' centres, every other column
+    // A seed whose column is at the image border is turned down with its reason.
+    det::Blob T = im.tops[0], B = im.bottoms[0];
+    T.cx = B.cx = 1.0;
+    EXPECT_EQ(im.zone_edges(T, B, e), Rejection::SeedAtBorder);
+    im.img = nullptr;
+  }
+}
+
+TEST(DetectorStages, SeedPassesMeasureThePairAndLoneZones) {
+  const Crop k = crop(201, 2.0, cv::Rect(250, 150, 140, 180));
+  MarkDetector det(k.cam, MarkSpec());
+  auto& im = DetectorStages::impl(det);
+  ASSERT_EQ(det.detect(k.img).size(), 1u);  // sizes the buffers, counts the blobs
+  im.img = &k.img;
+  im.cand.clear();
+  im.seed_pairs();
+  ASSERT_EQ(im.cand.size(), 1u);
+  EXPECT_EQ(im.cand[0].id, 201);
+  EXPECT_NEAR(im.cand[0].distance, 2.0, 0.02);
+  // With the bottom zone's blob gone, the top zone alone seeds the mark.
+  im.cand.clear();
+  im.bottoms.clear();
+  im.seed_pairs();
+  ASSERT_EQ(im.cand.size(), 1u);
+  EXPECT_EQ(im.cand[0].id, 201);
+  // Its bottom zone alone, too (pass 2), once no candidate covers it.
+  im.classify(k.img);
+  im.find_blobs(im.mask_bottom, im.bottoms);
+  im.tops.clear();
+  im.cand.clear();
+  im.used_bottom.assign(im.bottoms.size(), 0);
+  im.seed_lone_bottoms();
+  ASSERT_EQ(im.cand.size(), 1u);
+  EXPECT_EQ(im.cand[0].id, 201);
+  im.img = nullptr;
+}
+
+TEST(DetectorStages, SuppressionKeepsTheBestOfOverlappingBoxes) {
+  auto make = [](int id, cv::Rect box, double q) {
+    Detection d;
+    d.id = id;
+    d.box = box;
+    d.quality = q;
+    return d;
+  };
+  std::vector<Detection> cand = {make(1, {0, 0, 20, 40}, 0.5), make(2, {5, 0, 20, 40}, 0.9),
+                                 make(3, {100, 0, 20, 40}, 0.2), make(4, {118, 0, 20, 40}, 0.3)};
+  std::vector<Detection> out;
+  det::suppress(cand, out);
+  // 2 beats 1 (75 % overlap); 4 and 3 overlap by 10 %, under kSameMarkOverlap: both stay.
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_EQ(out[0].id, 2);
+  EXPECT_EQ(out[1].id, 4);
+  EXPECT_EQ(out[2].id, 3);
+}
