@@ -100,34 +100,37 @@ class SilCamera:
         cam = self.model
         if self.background is None:
             raise RuntimeError("SilCamera.render: render_background first")
-        img = self.background.astype(np.float32)
         spec = self.spec
         cx, cy = cam_pose[0], cam_pose[1]
-        # Painter's order, farthest first: robots are discs that never overlap, so a nearer
-        # robot hides a farther one wherever they cover the same pixel.
-        order = sorted(robots, key=lambda r: -math.hypot(r[1] - cx, r[2] - cy))
-        touched = None
         top = spec.base_height_m + spec.height_m
-        for rob in order:
+        jobs, boxes = [], []
+        for rob in robots:
             body = self._box(cam_pose, rob, body_radius, 0.0, spec.base_height_m - 0.03)
-            if body is not None:
-                self._paint_body(img, cam_pose, rob, body_radius, spec.base_height_m - 0.03)
-            box = self._box(cam_pose, rob, spec.radius_m, spec.base_height_m, top)
-            if box is not None:
-                self._cast_mark(img, cam_pose, rob, box)
-            for b in (body, box):
-                if b is not None:
-                    touched = b if touched is None else (min(touched[0], b[0]), min(touched[1], b[1]),
-                                                         max(touched[2], b[2]), max(touched[3], b[3]))
-        if touched is not None:
-            m = 3
-            x0, y0, x1, y1 = touched
-            r = (slice(max(0, y0 - m), min(cam.height, y1 + m)), slice(max(0, x0 - m), min(cam.width, x1 + m)))
-            img[r] = cv2.GaussianBlur(img[r], (0, 0), BLUR_SIGMA)
+            mark = self._box(cam_pose, rob, spec.radius_m, spec.base_height_m, top)
+            if body is None and mark is None:
+                continue
+            jobs.append((math.hypot(rob[1] - cx, rob[2] - cy), rob, body, mark))
+            boxes += [b for b in (body, mark) if b is not None]
+        out = self.background.copy()
+        if boxes:
+            m = 3   # the blur's reach
+            x0 = max(0, min(b[0] for b in boxes) - m)
+            y0 = max(0, min(b[1] for b in boxes) - m)
+            x1 = min(cam.width, max(b[2] for b in boxes) + m)
+            y1 = min(cam.height, max(b[3] for b in boxes) + m)
+            canvas = out[y0:y1, x0:x1].astype(np.float32)
+            # Painter's order, farthest first: robots are discs that never overlap, so a
+            # nearer robot hides a farther one wherever they cover the same pixel.
+            for _, rob, body, mark in sorted(jobs, key=lambda j: -j[0]):
+                if body is not None:
+                    self._paint_body(canvas, (x0, y0), cam_pose, rob, body_radius, spec.base_height_m - 0.03)
+                if mark is not None:
+                    self._cast_mark(canvas, (x0, y0), cam_pose, rob, mark)
+            canvas = cv2.GaussianBlur(canvas, (0, 0), BLUR_SIGMA)
+            out[y0:y1, x0:x1] = np.clip(canvas, 0, 255).astype(np.uint8)
         if self._noise is None:  # drawn once: a fresh full-frame draw costs more than the casts
-            self._noise = self.rng.normal(0.0, NOISE_SIGMA, (NOISE_FRAMES,) + img.shape).astype(np.float32)
-        img += self._noise[int(self.rng.integers(NOISE_FRAMES))]
-        return np.clip(img, 0, 255).astype(np.uint8)
+            self._noise = np.round(self.rng.normal(0.0, NOISE_SIGMA, (NOISE_FRAMES,) + out.shape)).astype(np.int16)
+        return cv2.add(out, self._noise[int(self.rng.integers(NOISE_FRAMES))], dtype=cv2.CV_8U)
 
     # -- internals --------------------------------------------------------------------
     def _rays_for(self, sub: int):
@@ -168,7 +171,7 @@ class SilCamera:
             return None
         return int(x0), int(y0), int(x1), int(y1)
 
-    def _paint_body(self, img, cam_pose, robot, radius, z_hi):
+    def _paint_body(self, img, origin, cam_pose, robot, radius, z_hi):
         """The robot's body, a dark cylinder from the floor to under the mark, as its
         projected outline filled with one shade (it only hides what is behind it)."""
         _, rx, ry, _ = robot
@@ -187,44 +190,71 @@ class SilCamera:
         pts = np.concatenate(pts)
         uv, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), self.model.K(),
                                   np.asarray(self.model.dist, float))
-        hull = cv2.convexHull(np.round(uv.reshape(-1, 2) * 4).astype(np.int32))
+        uv = uv.reshape(-1, 2) - np.asarray(origin, float)
+        hull = cv2.convexHull(np.round(uv * 4).astype(np.int32))
         shade = AMBIENT + 0.5 * DIFFUSE   # a side half lit
         cv2.fillConvexPoly(img, hull, tuple(float(v) * shade for v in BODY_COLOUR), cv2.LINE_AA, shift=2)
 
-    def _cast_mark(self, img, cam_pose, robot, box):
+    def _cast_mark(self, img, origin, cam_pose, robot, box):
         """Casts the sub-samples of `box` against the mark cylinder of `robot` and paints
         what they hit over `img`, area-averaged per pixel."""
         s = SUPERSAMPLE
         spec = self.spec
         radius, z_lo, z_hi = spec.radius_m, spec.base_height_m, spec.base_height_m + spec.height_m
         x0, y0, x1, y1 = box
-        rays = self._rays_for(s)[y0 * s:y1 * s, x0 * s:x1 * s]
         rid, rx, ry, rth = robot
         cx, cy, cyaw = cam_pose
-        c, sn = np.float32(math.cos(cyaw)), np.float32(math.sin(cyaw))
-        xn, yn = rays[..., 0], rays[..., 1]
-        # world direction: forward - x * left - y * up (not normalised; t is in its units)
-        dx = c + sn * xn
-        dy = sn - c * xn
-        dz = -yn
-        t, px, py, pz = _cylinder_hit(cx, cy, self.height, dx, dy, dz, rx, ry, radius, z_lo, z_hi)
-        hit = np.isfinite(t)
-        if not hit.any():
-            return
-        nx, ny = (px[hit] - rx) / radius, (py[hit] - ry) / radius
-        shade = (AMBIENT + DIFFUSE * np.maximum(0.0, nx * LIGHT[0] + ny * LIGHT[1])).astype(np.float32)
+        c, sn = math.cos(cyaw), math.sin(cyaw)
         dist = math.hypot(rx - cx, ry - cy)
         tex = self.textures.get(int(rid), self.textures.level_for(dist / (self.model.fx * s)))
         th, tw = tex.shape[:2]
-        az = np.mod(np.arctan2(ny, nx) - rth, TAU)   # azimuth in the robot's frame
-        u = np.minimum((az / TAU * tw).astype(np.int64), tw - 1)
-        v = np.clip(((z_hi - pz[hit]) / spec.height_m * th).astype(np.int64), 0, th - 1)
-        colour = np.zeros(t.shape + (3,), np.float32)
-        colour[hit] = tex[v, u] * shade[:, None]
+        if not any(self.model.dist):
+            # No distortion: a sub-sample column is one horizontal direction and a row one
+            # slope, so the cylinder is met once per column and its height once per row.
+            m = self.model
+            xs = ((np.arange(x0 * s, x1 * s) + 0.5) / s - 0.5 - m.cx) / m.fx
+            ys = ((np.arange(y0 * s, y1 * s) + 0.5) / s - 0.5 - m.cy) / m.fy
+            t, px, py, _ = _cylinder_hit(cx, cy, 0.0, c + sn * xs, sn - c * xs, 0 * xs, rx, ry, radius,
+                                         -np.inf, np.inf)
+            pz = self.height - np.outer(ys, t)                  # (rows, cols)
+            hit = (pz >= z_lo) & (pz <= z_hi)
+            if not hit.any():
+                return
+            col = np.isfinite(t)
+            nx, ny = (px[col] - rx) / radius, (py[col] - ry) / radius
+            shade_c = np.zeros(len(t), np.float32)
+            shade_c[col] = AMBIENT + DIFFUSE * np.maximum(0.0, nx * LIGHT[0] + ny * LIGHT[1])
+            u_c = np.zeros(len(t), np.int64)
+            u_c[col] = np.minimum((np.mod(np.arctan2(ny, nx) - rth, TAU) / TAU * tw).astype(np.int64), tw - 1)
+            cols = np.flatnonzero(hit.any(axis=0))
+            c0, c1 = int(cols[0]), int(cols[-1]) + 1          # only the columns that meet the mark
+            v = np.clip(((z_hi - pz[:, c0:c1]) / spec.height_m * th).astype(np.int32), 0, th - 1)
+            colour = np.zeros(hit.shape + (3,), np.float32)
+            colour[:, c0:c1] = tex[v, u_c[None, c0:c1]] * (shade_c[None, c0:c1] * hit[:, c0:c1])[..., None]
+        else:
+            rays = self._rays_for(s)[y0 * s:y1 * s, x0 * s:x1 * s]
+            xn, yn = rays[..., 0], rays[..., 1]
+            # world direction: forward - x * left - y * up (not normalised; t is in its units)
+            dx = np.float32(c) + np.float32(sn) * xn
+            dy = np.float32(sn) - np.float32(c) * xn
+            t, px, py, pz = _cylinder_hit(cx, cy, self.height, dx, dy, -yn, rx, ry, radius, z_lo, z_hi)
+            hit = np.isfinite(t)
+            if not hit.any():
+                return
+            nx, ny = (px[hit] - rx) / radius, (py[hit] - ry) / radius
+            shade = (AMBIENT + DIFFUSE * np.maximum(0.0, nx * LIGHT[0] + ny * LIGHT[1])).astype(np.float32)
+            az = np.mod(np.arctan2(ny, nx) - rth, TAU)   # azimuth in the robot's frame
+            u = np.minimum((az / TAU * tw).astype(np.int64), tw - 1)
+            v = np.clip(((z_hi - pz[hit]) / spec.height_m * th).astype(np.int64), 0, th - 1)
+            colour = np.zeros(t.shape + (3,), np.float32)
+            colour[hit] = tex[v, u] * shade[:, None]
         h, w = y1 - y0, x1 - x0
-        cov = hit.reshape(h, s, w, s).mean(axis=(1, 3), dtype=np.float32)
-        avg = colour.reshape(h, s, w, s, 3).sum(axis=(1, 3)) / np.float32(s * s)
-        img[y0:y1, x0:x1] = avg + img[y0:y1, x0:x1] * (1.0 - cov)[..., None]
+        # the mean over each pixel's s x s sub-samples (INTER_AREA at an integer factor)
+        cov = cv2.resize(hit.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA)
+        avg = cv2.resize(colour, (w, h), interpolation=cv2.INTER_AREA)
+        ox, oy = origin
+        reg = img[y0 - oy:y1 - oy, x0 - ox:x1 - ox]
+        reg[...] = avg + reg * (1.0 - cov)[..., None]
 
 
 def _cylinder_hit(ox, oy, oz, dx, dy, dz, cx, cy, radius, z_lo, z_hi):

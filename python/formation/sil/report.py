@@ -176,7 +176,8 @@ def write(sc, opts, files, plans, events, wall: float, seed: int, warnings: list
         "real_time_factor": round(sim_s / done["wall"], 3) if done.get("wall") else None,
         "world_render_s": round(done.get("render_s", 0.0), 3),
         "world_lockstep_wait_s": round(done.get("lockstep_wait_s", 0.0), 3),
-        "late_periods": sum(1 for e in events["world"] if e.get("event") == "late"),
+        "world_lockstep_wait_ms": done.get("lockstep_wait_ms"),
+        "late_periods": [{"k": e["k"], "robots": e["robots"]} for e in events["world"] if e.get("event") == "late"],
         "odrives": done.get("odrives"), "robots": [robots[p.id] for p in plans],
         "config_conversions": conversions, "warnings": warnings,
     }

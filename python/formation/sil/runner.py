@@ -144,6 +144,37 @@ class RunFiles:
         self.robots.mkdir(parents=True, exist_ok=True)
 
 
+#: [bytes] socket receive buffer of every participant: a period's frames (four VGA images
+#: are 3.7 MB) arrive in one burst of UDP fragments, which Linux's default buffer (208 kB)
+#: drops most of, so that most periods missed a frame
+RECEIVE_BUFFER_BYTES = 8 << 20
+
+
+def sil_cyclone_config(cdir: Path) -> tuple[Path, str | None]:
+    """apps/config/cyclone_lo.xml with a socket receive buffer for camera frames, written
+    to `cdir`; the note says when the system caps the buffer below that."""
+    src = REPO_CONFIG_DIR / "cyclone_lo.xml"
+    if not src.is_file():
+        raise UserError(f"{src}: the loopback Cyclone DDS config is missing")
+    want, note = RECEIVE_BUFFER_BYTES, None
+    try:
+        cap = 2 * int(Path("/proc/sys/net/core/rmem_max").read_text())   # Linux doubles the request
+    except (OSError, ValueError):
+        cap = want
+    if cap < want:
+        note = (f"net.core.rmem_max allows a {cap // 2} B socket buffer: camera frames may be lost "
+                f"(sudo sysctl -w net.core.rmem_max={want // 2} gives the {want} B SIL asks for)")
+        want = cap
+    text = src.read_text()
+    marker = "    <Tracing>"
+    if marker not in text:
+        raise UserError(f"{src}: expected a <Tracing> element to insert the receive buffer before")
+    text = text.replace(marker, f'    <Internal><SocketReceiveBufferSize min="{want // 2}B"/></Internal>\n{marker}', 1)
+    out = cdir / "cyclone_sil.xml"
+    out.write_text(text)
+    return out, note
+
+
 def _check_config(binary: Path, plan) -> str:
     r = subprocess.run([str(binary), "--config", str(plan.config), "--check"], capture_output=True, text=True,
                        timeout=60)
@@ -222,9 +253,7 @@ def run(opts: SilOptions) -> dict:
                             f"(robots: {', '.join(map(str, ids))})")
     files = RunFiles(Path(opts.out).resolve())
     domain = opts.domain if opts.domain is not None else 120 + os.getpid() % 100
-    cyclone = REPO_CONFIG_DIR / "cyclone_lo.xml"
-    if not cyclone.is_file():
-        raise UserError(f"{cyclone}: the loopback Cyclone DDS config is missing")
+    cyclone, buffer_note = sil_cyclone_config(files.configs)
     model, _, per_follower = camera_setup(sc, opts.cameras)
     spec = fc.MarkSpec.from_json(str(REPO_CONFIG_DIR / "mark.json"))
     drive = drive_of(sc)
@@ -250,7 +279,7 @@ def run(opts: SilOptions) -> dict:
         cfgs.write_configs(sc, plans, files.out, domain=domain, cyclone_xml=cyclone, spec=spec,
                            camera_model=model, drive=drive)
         checked = {p.id: _check_config(binary, p) for p in plans}
-        warnings = report.capability_warnings(sc, checked)
+        warnings = report.capability_warnings(sc, checked) + ([buffer_note] if buffer_note else [])
         world_spec = {
             "scenario": opts.scenario if not Path(opts.scenario).is_file() else str(Path(opts.scenario).resolve()),
             "seed": seed, "duration": duration, "rate": opts.rate, "cameras": opts.cameras, "substeps": opts.substeps, "domain": domain,

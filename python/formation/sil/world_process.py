@@ -33,6 +33,8 @@ import numpy as np
 
 #: [s] real time a robot's command may take before the world goes on without it
 LOCKSTEP_TIMEOUT_S = 10.0
+#: [s] real time after which a robot still waiting gets the same clock tick again
+CLOCK_RESEND_S = 0.05
 #: [s] real time the robots have to start (DDS discovery, opening the ODrives)
 START_TIMEOUT_S = 60.0
 #: [s] of sim time between heartbeats and encoder estimates of each axis (ODrive default)
@@ -129,6 +131,7 @@ class SilWorld:
         self.drive = spec["drive"]
         self.render_time = 0.0
         self.wait_time = 0.0
+        self.waits: list[float] = []   # [s] real time of each period's lockstep wait
 
     # -- wheels -----------------------------------------------------------------------
     def _apply_motors(self) -> None:
@@ -171,18 +174,24 @@ class SilWorld:
 
     def lockstep(self, k: int, t_ns: int) -> None:
         """Waits until every running robot's command of period k (stamp t_k) came."""
-        end = time.monotonic() + LOCKSTEP_TIMEOUT_S
         t0 = time.monotonic()
+        end = t0 + LOCKSTEP_TIMEOUT_S
+        resend = t0 + CLOCK_RESEND_S
         while True:
             self.dds.take_commands()
             waiting = [rid for rid in self.ids if self.dds.newest[rid][0] < t_ns - 1000 and self.dds.running(rid)]
             if not waiting:
                 break
-            if time.monotonic() > end:
+            now = time.monotonic()
+            if now > end:
                 say(event="late", k=k, t=t_ns * 1e-9, robots=waiting)
                 break
+            if now > resend:   # the robots read rt/clock best effort: a lost tick is sent again
+                self.dds.publish_clock(t_ns)
+                resend = now + CLOCK_RESEND_S
             time.sleep(0.0005)
         self.wait_time += time.monotonic() - t0
+        self.waits.append(time.monotonic() - t0)
 
     def run(self) -> None:
         sc, n = self.sc, len(self.ids)
@@ -244,7 +253,10 @@ class SilWorld:
         stats = [{"robot": rid, "frames_in": e.stats.frames_in, "frames_out": e.stats.frames_out,
                   "watchdog_trips": e.stats.watchdog_trips, "opened": e.stats.opened, "silent": e.silent}
                  for rid, e in zip(self.ids, self.emus)]
-        say(event="done", wall=wall, render_s=self.render_time, lockstep_wait_s=self.wait_time, odrives=stats)
+        w = np.array(self.waits) * 1e3 if self.waits else np.zeros(1)
+        say(event="done", wall=wall, render_s=self.render_time, lockstep_wait_s=self.wait_time,
+            lockstep_wait_ms={"p50": round(float(np.percentile(w, 50)), 2), "p95": round(float(np.percentile(w, 95)), 2)},
+            odrives=stats)
 
 
 def main(argv=None) -> int:
