@@ -14,7 +14,8 @@ Interface (what ``simulate()`` and ``formation sil`` code against)::
     from formation.sim.mujoco import MujocoWorld
     w = MujocoWorld(ids, poses, limits, radius=0.25, twists=None, *, config=MujocoConfig(),
                     spec=MarkSpec(), camera_model=CameraModel(), mounts=[(x, y, yaw)],
-                    camera_height=None, region=(x_lo, x_hi, y_lo, y_hi), seed=0)
+                    camera_height=None, region=(x_lo, x_hi, y_lo, y_hi), seed=0,
+                    camera_names=None)    # default cam0, cam1, ... (one per mount)
     w = MujocoWorld.from_scenario(sc, ids, poses)     # what simulate() does
 
     # as World
@@ -35,7 +36,7 @@ Interface (what ``simulate()`` and ``formation sil`` code against)::
     w.wheel_states(index) -> ((pos_l, pos_r) [rad], (vel_l, vel_r) [rad/s])  # encoders
     w.advance(dt)                    # physics only for dt [s], no command conversion
     w.render(index, camera_name=None, rng=None) -> BGR uint8 (H, W, 3)   # the raw image
-    w.cameras        # [CameraSpec(name 'cam0', 'cam1', ..., x, y, yaw, height, model)]
+    w.cameras        # [CameraSpec(name, x [m], y [m], yaw [rad], height [m], model)] per robot
     w.camera_model   # formation.render.CameraModel: K, D, size (model.to_fc() for the detector)
     w.drive          # DriveParams: wheel_radius [m], wheel_separation [m], torque limit, ...
     w.close()        # frees the renderers

@@ -50,7 +50,8 @@ class MujocoWorld:
 
     def __init__(self, ids, poses, limits: list[ActuatorLimits], radius: float = ROBOT_RADIUS_M,
                  twists=None, *, config: MujocoConfig | None = None, spec=None, camera_model=None,
-                 mounts=((0.0, 0.0, 0.0),), camera_height: float | None = None, region=None, seed: int = 0):
+                 mounts=((0.0, 0.0, 0.0),), camera_height: float | None = None, region=None, seed: int = 0,
+                 camera_names=None):
         import formation_cpp as fc  # noqa: PLC0415
         from formation.render import CameraModel  # noqa: PLC0415
 
@@ -68,8 +69,13 @@ class MujocoWorld:
         self.camera_model = camera_model if camera_model is not None else CameraModel()
         self.lens = Lens(self.camera_model)
         height = camera_height if camera_height is not None else self.spec.base_height_m + 0.5 * self.spec.height_m
-        self.cameras = [CameraSpec(f"cam{k}", float(x), float(y), float(yaw), float(height), self.camera_model,
-                                   self.lens.render_size, self.lens.principal) for k, (x, y, yaw) in enumerate(mounts)]
+        names = list(camera_names) if camera_names is not None else [f"cam{k}" for k in range(len(mounts))]
+        if len(names) != len(mounts) or len(set(names)) != len(names) or not all(
+                isinstance(x, str) and x.replace("_", "").isalnum() for x in names):
+            raise ValueError(f"camera_names: one distinct name (letters, digits, _) per mount, got {names!r}")
+        self.cameras = [CameraSpec(name, float(x), float(y), float(yaw), float(height), self.camera_model,
+                                   self.lens.render_size, self.lens.principal)
+                        for name, (x, y, yaw) in zip(names, mounts)]
         lim = np.array([[l.v_min, l.v_max, l.omega_max, l.a_max, l.alpha_max] for l in limits], float)
         self.v_min, self.v_max, self.omega_max, self.a_max, self.alpha_max = lim.T
         if region is None:
