@@ -232,3 +232,16 @@ def test_exp1_forms_in_the_mujoco_world_with_vision_on_its_frames():
     assert res.extra["world"] == "mujoco"
     assert (res.status[len(res.t) // 2:, 0] == 0).mean() > 0.9   # the leader's mark was read
     assert res.peak_accel.max() <= LIM.a_max * 1.05
+
+
+def test_runs_repeat_exactly_and_the_room_follows_its_seed():
+    def run(seed):
+        w = MujocoWorld([1, 2], [(0.0, 0.0, 0.0), (-1.0, 0.5, 0.2)], [LIM] * 2,
+                        config=MujocoConfig(seed=seed, clutter=5, posters=2))
+        for k in range(20):
+            w.step(np.array([[0.3, 0.2 * (k % 3 - 1)], [0.35, -0.1]]), 0.1, 10)
+        return w.poses, w.model.geom_pos.copy()
+    (p1, g1), (p2, g2), (p3, g3) = run(4), run(4), run(5)
+    assert np.array_equal(p1, p2) and np.array_equal(g1, g2)
+    assert not np.array_equal(g1, g3)        # another room
+    assert np.abs(p1 - p3).max() < 1e-9      # the same physics: clutter stays clear of the robots
