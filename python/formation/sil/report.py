@@ -127,15 +127,22 @@ def fault_report(sc, fault, res, robots: dict) -> dict:
         below.append(r)
         todo += children.get(r, [])
     ids = [int(i) for i in res.ids]
-    k0 = int(np.searchsorted(res.t, fault.t))
     speed = np.abs(res.twists[:, :, 0])
     me = robots[fault.robot]
-    ev = [e["event"] for e in me["driver_events"]]
-    reacted = me["exit_code"] == 3 and "driver_error" in ev and "driver_retry" in ev
-    cmd_after = res.commands[k0 + 10:, ids.index(fault.robot)] if k0 + 10 < len(res.t) else np.zeros((0, 2))
+    after = [e for e in me["driver_events"] if e["t_s"] >= fault.t - 1e-9]
+    # each reconnect that does not bring the axes back is a driver_retry (the open failed)
+    # or a driver_error (it opened, the axes never confirmed): docs/deployment.md, section 2
+    attempts = sum(1 for e in after if e["event"] in ("driver_error", "driver_retry")) - 1
+    failed = any(e["event"] == "driver_failed" for e in after)
+    reacted = me["exit_code"] == 3 and failed and attempts >= 1
+    k_err = int(np.searchsorted(res.t, after[0]["t_s"] + 1e-6)) if after else len(res.t)
+    cmd_after = res.commands[k_err:, ids.index(fault.robot)]   # what it commanded once it knew
     out = {"kind": fault.kind, "robot": fault.robot, "t_s": fault.t,
-           "robot_reaction": {"exit_code": me["exit_code"], "driver_events": me["driver_events"],
-                              "retried": "driver_retry" in ev, "zero_commanded_after_fault": bool(
+           "robot_reaction": {"exit_code": me["exit_code"], "driver_events": after,
+                              "first_error_s": after[0]["t_s"] if after else None,
+                              "reconnect_attempts": max(0, attempts), "retried": attempts >= 1,
+                              "driver_failed_s": next((e["t_s"] for e in after if e["event"] == "driver_failed"), None),
+                              "zero_commanded_after_fault": bool(
                                   len(cmd_after) == 0 or np.abs(cmd_after).max() < 1e-6),
                               "as_documented": bool(reacted)},
            "followers_of_faulted": {}}
@@ -218,8 +225,9 @@ def print_summary(m: dict) -> None:
         print(f"  warning: {w}")
     for f in s.get("faults", []):
         rr = f["robot_reaction"]
-        print(f"  fault {f['kind']} on robot {f['robot']} at {f['t_s']} s: exit {rr['exit_code']}, "
-              f"retried {'yes' if rr['retried'] else 'no'}, zero after the fault "
+        print(f"  fault {f['kind']} on robot {f['robot']} at {f['t_s']} s: driver error at {rr['first_error_s']} s, "
+              f"{rr['reconnect_attempts']} reconnects, driver_failed at {rr['driver_failed_s']} s, "
+              f"exit {rr['exit_code']}, zero after the fault "
               f"{'yes' if rr['zero_commanded_after_fault'] else 'no'}: "
               f"{'as docs/deployment.md says' if rr['as_documented'] else 'NOT as documented'}")
         for rid, o in f["followers_of_faulted"].items():
