@@ -11,6 +11,8 @@ add_library(formation_core STATIC
   src/camera.cpp src/mark.cpp src/detector.cpp src/colour_blobs.cpp
   src/detector/parameters.cpp src/detector/debug.cpp src/detector/ring_decoder.cpp
   src/detector/zones.cpp src/detector/seeds.cpp src/detector/suppress.cpp src/detector/extent.cpp
+  src/detector/silhouette.cpp src/detector/columns.cpp src/detector/ring_code.cpp src/detector/far_model.cpp
+  src/detector/range.cpp src/detector/luma_limbs.cpp src/detector/azimuth.cpp
   src/text_file.cpp src/file_storage.cpp
   src/detector_kernel_generic.cpp
   src/kernels.cpp

@@ -128,4 +128,57 @@ std::optional<Rejection> MarkDetector::Impl::zone_edges(const Blob& T, const Blo
   return std::nullopt;
 }
 
+// The extent stage of a pass: the zones' edges, the mark's top and bottom through the
+// lens and its height; a first pass whose extent failed before in this frame fails again.
+std::optional<Rejection> MarkDetector::Impl::vertical_extent(Pass& p) {
+  const MarkSpec& s = spec;
+  const Blob &T = p.T, &B = p.B;
+  if (debug_)
+    say("measure: top [%d,%d]x[%d,%d] bottom [%d,%d]x[%d,%d]%s", T.x0, T.x1, T.y0, T.y1, B.x0, B.x1, B.y0, B.y1,
+        p.mapping == Mapping::OwnEdges ? " (own edges)" : "");
+  ZoneEdges edges;
+  if (const std::optional<Rejection> why = zone_edges(T, B, edges)) return why;
+  const int uc = edges.uc;
+  const double v_rb = edges.v_rb, v_bt = edges.v_bt;
+  const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
+  double tmp, yn_rb, yn_bt;
+  cam.undistort_pixel(uc, v_rb, &tmp, &yn_rb);
+  cam.undistort_pixel(uc, v_bt, &tmp, &yn_bt);
+  p.uc = uc;
+  p.v_rb = v_rb;
+  p.v_bt = v_bt;
+  p.yn_rb = yn_rb;
+  if (!(yn_bt > yn_rb)) return Rejection::EdgesOutOfOrder;
+  const double yscale = (yn_bt - yn_rb) / (Yb - Yr);
+  const double yn_top = yn_rb - Yr * yscale, yn_bot = yn_rb + (1.0 - Yr) * yscale;
+  const double height_px = (yn_bot - yn_top) * cam.fy;
+  p.yn_top = yn_top;
+  p.yn_bot = yn_bot;
+  p.height_px = height_px;
+  if (debug_) say("extent uc %d red bottom %.2f blue top %.2f height %.2f px", uc, v_rb, v_bt, height_px);
+  if (!p.forced) {
+    // The same extent as a candidate that failed: the same failure (and the same retry
+    // on the columns' own edges, which finds its own failure here). The edges are equal
+    // to rounding: each is its crossing's row plus the window's first row.
+    const bool own = p.mapping == Mapping::OwnEdges;
+    for (const FailedExtent& f : failed_extents_)
+      if (f.uc == uc && std::abs(f.v_rb - v_rb) < 1e-9 && std::abs(f.v_bt - v_bt) < 1e-9 && f.merged == p.merged &&
+          f.joint_off == own) {
+        far_retry_ = f.far_retry;
+        return Rejection::RepeatedExtent;
+      }
+    p.extent_kept = true;
+  }
+  if (height_px < cfg.min_height_px || height_px * s.ring < cfg.min_ring_px) return Rejection::TooSmall;
+  // The mark's top and bottom rows at the seed's column, through the lens: extrapolating
+  // the two edges linearly in distorted pixels put a 0.59 m mark's top 1.7 px above the
+  // image (through the lens: 1.8 px inside it) and the border test rejected it.
+  double xu, yu, uu;
+  cam.undistort_pixel(uc, v_rb, &xu, &yu);
+  cam.project_normalized(xu, yn_top, &uu, &p.v_top_px);
+  cam.undistort_pixel(uc, v_bt, &xu, &yu);
+  cam.project_normalized(xu, yn_bot, &uu, &p.v_bot_px);
+  return std::nullopt;
+}
+
 }  // namespace formation

@@ -1,7 +1,8 @@
 #pragma once
-// Internal: the mark detector's state (MarkDetector::Impl) shared by its stage files
-// (detector.cpp: the orchestrator and measure(); detector/zones.cpp, detector/seeds.cpp,
-// detector/suppress.cpp, detector/ring_decoder.cpp). docs/mark.md describes the stages.
+// Internal: the mark detector's state (MarkDetector::Impl) shared by its stage files:
+// detector.cpp (the orchestrator: detect() and the passes of a candidate) and
+// detector/{zones, seeds, extent, silhouette, columns, ring_code, far_model, range,
+// luma_limbs, azimuth, suppress}.cpp. docs/mark.md describes the stages.
 
 #include <algorithm>
 #include <array>
@@ -19,6 +20,7 @@
 
 #include "colour_blobs.hpp"
 #include "detector/constants.hpp"
+#include "detector/pass.hpp"
 #include "detector/ring_decoder.hpp"
 #include "formation/detector.hpp"
 
@@ -43,8 +45,30 @@ inline double wrappi(double a) {
   return a > kPi ? a - kTau : a;
 }
 
-// The limb picker's result: 0 when the limbs hold, else 1 + the Rejection.
-constexpr int code_of(Rejection r) { return static_cast<int>(r) + 1; }
+// The median of v[0, n) (reorders v).
+inline double median_of(double* v, int n) {
+  std::nth_element(v, v + n / 2, v + n);
+  return v[n / 2];
+}
+
+// A codeword fit at one registration: the best ID (-1: none), its RMS misfit r1 and the
+// second best's r2, at shift sh [rings] and scale sc.
+struct RegFit {
+  int id;
+  double r1, r2, sh, sc;
+};
+// The best of regs (its index, or -1) and its margin to the best *other* codeword at any
+// of them, so a search over registrations cannot buy a weaker margin.
+inline int best_fit(const RegFit* regs, int nr, double* margin) {
+  int bi = -1;
+  for (int i = 0; i < nr; ++i)
+    if (regs[i].id >= 0 && (bi < 0 || regs[i].r1 < regs[bi].r1)) bi = i;
+  if (bi < 0) return -1;
+  double second = 1e9;
+  for (int i = 0; i < nr; ++i) second = std::min(second, regs[i].id != regs[bi].id ? regs[i].r1 : regs[i].r2);
+  *margin = second - regs[bi].r1;
+  return bi;
+}
 
 struct Blob {
   int x0, y0, x1, y1;  // full-resolution, inclusive-exclusive
@@ -87,15 +111,15 @@ struct MarkDetector::Impl {
   std::vector<Blob> tops, bottoms;
   std::vector<char> used_bottom;
   std::vector<char> pair_measured;  // [top * bottoms + bottom]: measured as a regular pair
-  // measure() with the columns' own vertical mappings on a far mark (joint_off_), and a
-  // far read of some pass of the candidate that failed on the joint mapping (far_retry_).
-  bool joint_off_ = false, far_retry_ = false;
-  bool merged_seed_ = false;  // measure() of a seed from overlapping merged zones
+  // A far read of some pass of the candidate failed on the joint mapping: measure it on
+  // the columns' own edges too (measure_candidate).
+  bool far_retry_ = false;
+  bool merged_seed_ = false;  // the seeds being measured are stretches of merged zones (seeds.cpp)
   // Extents that failed in this frame. A mark's red and blue blobs seed up to three
   // candidates (the pair, and each blob alone with its partner placed), and the extent
   // along the central column is the same for all whose centres round to one column:
-  // everything measure() does after the extent depends on that column, the two colour
-  // edges and the pass (merged seed, joint mapping), so such a candidate fails again.
+  // everything a pass does after the extent depends on that column, the two colour
+  // edges and the pass (merged seed, mapping), so such a candidate fails again.
   struct FailedExtent {
     int uc;
     double v_rb, v_bt;
@@ -103,8 +127,8 @@ struct MarkDetector::Impl {
   };
   std::vector<FailedExtent> failed_extents_;
   std::vector<Column> cols;
-  // cols of a first pass, kept while measure() tries a second one with forced limbs (which
-  // lays its own columns): the first pass goes on with them if the second fails.
+  // cols of a first pass, kept while a second pass (which lays its own columns) is tried:
+  // the first pass goes on with them if the second fails.
   std::vector<Column> cols_first_;
   std::vector<Detection> cand;
   const cv::Mat* img = nullptr;
@@ -271,27 +295,73 @@ struct MarkDetector::Impl {
   // A mark's height per width of its zones' blobs (the limbs read a bit narrow).
   double height_per_width() const { return spec.height_m / (2.0 * spec.radius_m) * 1.06; }
 
-  // `forced`: limb angles (left, right) to use instead of measuring the silhouette: the
-  // second pass of a candidate whose silhouette disagreed with its height (section 6).
-  // forced: limbs to lay the columns on (a second pass); limbs_verified: they are a luma
-  // pair that agreed with the rings' distance, so the outer columns need not vouch for them.
-  bool measure(const Blob& T, const Blob& B, Detection& det, const double* forced = nullptr, bool limbs_verified = false);
-  // The passes of measure_candidate(): the joint vertical mapping of far marks first
-  // (docs/mark.md, "Columns"), then the columns' own colour edges when a far read failed
-  // on the code with it (far_retry_).
-  enum class MeasurePass { JointMapping, OwnEdges };
-  static constexpr MeasurePass kMeasurePasses[] = {MeasurePass::JointMapping, MeasurePass::OwnEdges};
+  // The passes of one candidate (detector.cpp; docs/mark.md, "Passes"): the first on the
+  // colour limbs, then those it asks for (FollowUp), each a leaf or one level deep.
+  bool measure(const Blob& T, const Blob& B, Detection& det, Mapping mapping = Mapping::Joint);
+  // Both mappings of far marks in turn: the joint one, then the columns' own colour edges
+  // when a far read failed on the code with the joint one (far_retry_).
   bool measure_candidate(const Blob& T, const Blob& B, Detection& det) {
     far_retry_ = false;
-    for (const MeasurePass pass : kMeasurePasses) {
-      if (pass == MeasurePass::OwnEdges && !far_retry_) return false;
-      joint_off_ = pass == MeasurePass::OwnEdges;
-      const bool ok = measure(T, B, det);
-      joint_off_ = false;
-      if (ok) return true;
+    for (const Mapping m : {Mapping::Joint, Mapping::OwnEdges}) {
+      if (m == Mapping::OwnEdges && !far_retry_) return false;
+      if (measure(T, B, det, m)) return true;
     }
     return false;
   }
+  std::optional<Rejection> geometry(Pass& p);   // the stages of a pass up to its follow-up
+  std::optional<Rejection> follow_up(Pass& p);  // ... and what it needs next (p.next)
+  bool finish(Pass& p, Detection& det);         // the azimuth and the detection
+  bool luma_pair_pass(const Pass& from, Detection& det);
+  bool side_pass(const Pass& from, const double* limbs, Detection& det);
+  bool each_side_passes(const Pass& from, Detection& det);
+  bool reject(const Pass& p, Rejection why);    // counts it; false
+
+  // Extent (detector/extent.cpp).
+  std::optional<Rejection> vertical_extent(Pass& p);
+  // Silhouette (detector/silhouette.cpp).
+  void limb_rows(const Pass& p, double va, double vb, int zone, double zs[2][2][256], int zn[2][2]) const;
+  std::optional<Rejection> silhouette(Pass& p);
+  // Columns (detector/columns.cpp).
+  bool sample_column(const Pass& p, Column& col, double zr, int i_in0, int i_in1, double* er, double* eb) const;
+  std::optional<Rejection> lay_columns(Pass& p);
+  // Ring code (detector/ring_code.cpp, detector/far_model.cpp).
+  static double lum_at(const Column& col, double Y);
+  int read_rings(double shift, double scale, double* v, int c_from, int c_to) const;
+  double white_chroma(const Pass& p, const bool* white) const;
+  void fold_registration(const Pass& p, double shift, double scale);
+  Rejection far_reject(const Pass& p);
+  std::optional<Rejection> ring_levels(Pass& p);
+  std::optional<Rejection> register_rings(Pass& p);
+  std::optional<Rejection> far_registration(Pass& p);
+  std::optional<Rejection> check_far_read(Pass& p);
+  std::optional<Rejection> check_levels(Pass& p);
+  void codeword_registration(Pass& p);
+  void column_levels(Pass& p);
+  std::optional<Rejection> ring_code(Pass& p);
+  int far_coverage(const Pass& p, double sh, double W[kSigmas][MarkSpec::kRings][MarkSpec::kRings + 1]) const;
+  void far_fit(const double* vv, double W[kSigmas][MarkSpec::kRings][MarkSpec::kRings + 1], int nw, double* id_best) const;
+  void decode_far(const Pass& p, int* out_id, double* out_margin, double* out_rms) const;
+  // Range (detector/range.cpp).
+  bool refit_column(Column& col, const double* edgesY, const int* edgesSign, int ne) const;
+  std::optional<Rejection> range(Pass& p);
+  double axis_distance(Pass& p, double g) const;
+  // Luma limbs (detector/luma_limbs.cpp).
+  struct GainProfile;
+  struct LimbScan;
+  void limb_profile(const Pass& p, const LimbScan& ls, int k, double g_axis, GainProfile& gp) const;
+  void scan_limbs(Pass& p, LimbScan& ls, double g_axis) const;
+  bool pair_agrees(const LimbScan& ls, double dl) const;
+  bool on_colour_limb(const Pass& p, const LimbScan& ls, int k, double th) const;
+  std::optional<Rejection> pick_limbs(Pass& p, LimbScan& ls) const;
+  std::optional<Rejection> scan_and_pick(Pass& p, LimbScan& ls, double g) const;
+  void rescan_moved_axis(Pass& p, LimbScan& ls) const;
+  std::optional<Rejection> luma_limbs(Pass& p);
+  // Azimuth (detector/azimuth.cpp).
+  bool edge_fractions(const Pass& p, Column& col) const;
+  double azimuth_cost(const Pass& p, double alpha, int* inl, double cap) const;
+  void refine_azimuth(const Pass& p, double* a_best, double* c_best) const;
+  bool image_box(const Pass& p, cv::Rect& box) const;
+  std::optional<Rejection> azimuth(Pass& p, Detection& det);
   void detect(const cv::Mat& bgr, std::vector<Detection>& out);
 };
 
