@@ -5,7 +5,9 @@ renderer (random rooms of `formation.render`, seeds fixed; rendered once and cac
 PNG in --cache) and writes every frame's detections to a JSON file. `compare` reads two
 such files and reports, frame by frame, every detection whose ID, distance, bearing or
 azimuth differs by more than --tol (1e-9 by default), and the marks found in one only.
-It exits 1 when anything differs. Usage (two builds, one frame set):
+It exits 1 when anything differs. `--scenes DIR` reads the frames of a `formation mark
+scenes` cache instead (the physically based renderer's, say) and renders nothing.
+Usage (two builds, one frame set):
 
     PYTHONPATH=build/A/cpp/bindings:python .venv/bin/python bench/detector_equivalence.py \
         dump --cache /tmp/eq_frames --frames 300 --out /tmp/A.json
@@ -59,12 +61,29 @@ def frames(cache, n, seed, looks):
     return out
 
 
+def scene_frames(directory, n):
+    """[(name, camera dict, BGR image)] of the first n frames of a `formation mark scenes` cache."""
+    import cv2
+
+    from formation.errors import UserError
+    from formation.pbr import cache as C
+
+    try:
+        recs = C.load_frames(directory)[:n]
+    except UserError as e:
+        sys.exit(f"detector_equivalence: --scenes: {e}")
+    if not recs:
+        sys.exit(f"detector_equivalence: --scenes {directory}: no frames (write some with `formation mark scenes`)")
+    return [(os.path.basename(png), rec["camera"], cv2.imread(png)) for rec, png in recs]
+
+
 def dump(args):
     import formation_cpp as fc
 
     spec = fc.MarkSpec()
     result = []
-    for name, cam, img in frames(args.cache, args.frames, args.seed, args.looks):
+    todo = scene_frames(args.scenes, args.frames) if args.scenes else frames(args.cache, args.frames, args.seed, args.looks)
+    for name, cam, img in todo:
         det = fc.MarkDetector(fc.Camera(**cam), spec)
         dets = sorted(det.detect(img), key=lambda d: (d.id, d.box))
         result.append(dict(frame=name, detections=[dict(id=d.id, distance=d.distance, bearing=d.bearing,
@@ -108,7 +127,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     d = sub.add_parser("dump", help="detections of the formation_cpp on PYTHONPATH -> JSON")
-    d.add_argument("--cache", required=True, help="directory of the cached frames (rendered when empty)")
+    src = d.add_mutually_exclusive_group(required=True)
+    src.add_argument("--cache", help="directory of the cached project-renderer frames (rendered when empty)")
+    src.add_argument("--scenes", help="a `formation mark scenes` directory (e.g. --renderer pbr) to read instead")
     d.add_argument("--frames", type=int, default=300)
     d.add_argument("--seed", type=int, default=2024)
     d.add_argument("--looks", type=int, default=3, help="frames per rendered room (lighting and noise vary)")
