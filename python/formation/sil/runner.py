@@ -315,7 +315,8 @@ def _run_processes(group, binary, plans, masters, spec_path, files, env, duratio
     world_err = files.out / "world.log"
     with open(world_err, "w") as err:
         w = subprocess.Popen([sys.executable, "-m", "formation.sil.world_process", str(spec_path)],
-                             stdout=subprocess.PIPE, stderr=err, text=True, env=env, pass_fds=masters)
+                             stdout=subprocess.PIPE, stderr=err, text=True, env=env, pass_fds=masters,
+                             start_new_session=True)   # Ctrl-C reaches this process only: it ends them
     world = group.add(Proc("the world process", w, world_err))
     for fd in masters:
         os.close(fd)
@@ -349,7 +350,7 @@ def _run_processes(group, binary, plans, masters, spec_path, files, env, duratio
         errf = files.robots / f"{p.ns}.stderr.log"
         with open(errf, "w") as err:
             pp = subprocess.Popen([str(binary), "--config", str(p.config), "--duration", repr(duration)],
-                                  stdout=subprocess.DEVNULL, stderr=err, env=env)
+                                  stdout=subprocess.DEVNULL, stderr=err, env=env, start_new_session=True)
         robots[p.id] = group.add(Proc(f"robot {p.id} ({p.ns})", pp, errf, 3 if p.id in faulted else None))
     done = False
     last_t = 0.0
