@@ -11,6 +11,16 @@ last plan it sent predicts for the same periods by more than the same thresholds
 period of the plan: a robot that keeps doing what it announced sends nothing.
 Each message is one broadcast; every subscriber receives it after ``latency`` (plus
 uniform jitter) unless it is lost (independently per subscriber, ``loss_prob``).
+
+``reliable`` (the default) models what ``formation-robot`` does on Cyclone DDS (reliable,
+keep-last 1, docs/deployment.md): a lost sample is repaired by the transport, not dropped.
+The writer announces its samples with a heartbeat every ``repair_s``; a reader that missed
+one answers with a NACK and the writer sends it again, each attempt lost with the same
+chance. A repaired sample thus arrives after the first heartbeat (uniform in
+[0, repair_s]), one more ``repair_s`` for each further attempt, and two more latencies
+(NACK back, resend forth) per attempt. A newer sample that arrives first wins, as with
+keep-last 1. Repairs are transport traffic: they are counted apart (``repaired``), not as
+messages sent. ``reliable: false`` is best effort: a lost message is gone.
 """
 
 from __future__ import annotations
@@ -34,6 +44,9 @@ class CommsConfig:
     loss_prob: float = 0.01       #: [1] chance a subscriber misses a message
     #: send the controller's plan with the velocity (when the controller makes one)
     share_plan: bool = True
+    #: lost samples are repaired by the transport (DDS reliable), see the module docstring
+    reliable: bool = True
+    repair_s: float = 0.1         #: [s] reliable: the writer's heartbeat interval
 
 
 class PlanRow:
@@ -85,7 +98,8 @@ class Network:
 
     ``subscriptions`` is a list of (receiver, sender) index pairs. ``offer`` is called once
     per control period with every robot's new velocity; ``deliver`` hands out what has
-    arrived by a time. Counters: ``sent`` (per sender), ``delivered``, ``lost``.
+    arrived by a time. Counters: ``sent`` (per sender), ``delivered``, ``lost`` (never
+    delivered), ``repaired`` (reliable: transmissions the transport had to repeat).
     """
 
     def __init__(self, n: int, subscriptions, config: CommsConfig, rng: np.random.Generator):
@@ -102,6 +116,7 @@ class Network:
         self.sent = np.zeros(n, dtype=np.int64)
         self.delivered = 0
         self.lost = 0
+        self.repaired = 0
         # per subscription: the newest velocity received and its stamp
         self.inbox = np.zeros((len(subs), 2))
         self.inbox_stamp = np.full(len(subs), -np.inf)
@@ -143,13 +158,29 @@ class Network:
         mask = due[self.sub_tx]
         subs = np.nonzero(mask)[0]
         lost = self.rng.random(len(subs)) < c.loss_prob
+        delay = np.full(len(subs), c.latency)
+        if c.jitter > 0:
+            delay += self.rng.uniform(0, c.jitter, len(subs))
+        if c.reliable and c.loss_prob < 1 and lost.any():
+            delay[lost] += self._repair_delay(int(lost.sum()))
+            lost[:] = False
         self.lost += int(lost.sum())
-        subs = subs[~lost]
+        subs, delay = subs[~lost], delay[~lost]
         if len(subs):
-            delay = c.latency + (self.rng.uniform(0, c.jitter, len(subs)) if c.jitter > 0 else 0.0)
             self._pending.append((subs, tw[self.sub_tx[subs]].copy(), np.full(len(subs), t),
-                                  t + delay + np.zeros(len(subs)), plans[self.sub_tx[subs]].copy()))
+                                  t + delay, plans[self.sub_tx[subs]].copy()))
         return who
+
+    def _repair_delay(self, n: int) -> np.ndarray:
+        """(n,) extra delay [s] of samples whose first transmission was lost, repaired by
+        a reliable transport (the module docstring): k further attempts, k >= 1 geometric
+        in the chance of loss, after the next heartbeat and one heartbeat apart, each
+        with a NACK back and a resend forth."""
+        c = self.config
+        attempts = self.rng.geometric(1.0 - c.loss_prob, n)
+        self.repaired += int(attempts.sum())
+        return (self.rng.uniform(0, c.repair_s, n) + (attempts - 1) * c.repair_s
+                + attempts * 2 * c.latency)
 
     def _plan_changed(self, t: float, plans: np.ndarray, with_plan: np.ndarray) -> np.ndarray:
         """(N,) bool: the new plan departs from what the last plan sent predicts (or there

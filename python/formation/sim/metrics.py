@@ -130,6 +130,7 @@ def run_metrics(res) -> dict:
         "messages_sent": int(res.messages_sent.sum()),
         "messages_delivered": int(res.messages_delivered),
         "messages_lost": int(res.messages_lost),
+        "messages_repaired": int(getattr(res, "messages_repaired", 0)),
         "periodic_equivalent_messages": int(res.periodic_equivalent),
         "collisions": len(res.collisions),
         "min_distance_m": _r(np.nanmin(min_dist), 4) if np.isfinite(min_dist).any() else None,

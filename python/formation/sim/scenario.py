@@ -67,7 +67,7 @@ SCHEMA = {
                "outlier_prob", "camera_height_m", "min_azimuth_margin", "supersample"),
     "sensor.cameras[]": ("yaw_deg", "fov_deg", "x_m", "y_m"),
     "comms": ("mode", "threshold_v_m_s", "threshold_omega_deg_s", "heartbeat_s", "period_s", "latency_s",
-              "jitter_s", "loss_prob", "share_plan"),
+              "jitter_s", "loss_prob", "share_plan", "reliable", "repair_s"),
     "tracker": ("gain_position", "gain_heading", "gate_m", "gate_heading_deg", "reacquire_after",
                 "lost_after_s"),
     "avoidance": ("enabled", "safe_distance_m", "horizon_s", "weight"),
@@ -643,7 +643,9 @@ def parse(data, file: str = "<scenario>") -> Scenario:
         latency=cr.num("latency_s", 0.03, lo=0),
         jitter=cr.num("jitter_s", 0.0, lo=0),
         loss_prob=cr.num("loss_prob", 0.01, lo=0, hi=1),
-        share_plan=cr.boolean("share_plan", True))
+        share_plan=cr.boolean("share_plan", True),
+        reliable=cr.boolean("reliable", True),
+        repair_s=cr.num("repair_s", 0.1, lo=0, lo_open=True))
     cr.done()
 
     tr = top.sub("tracker", {})
