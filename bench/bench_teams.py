@@ -102,7 +102,7 @@ def column(cfg_kw: dict, kind: str, robots: int = 8, share_plan: bool = True,
             err[k, i - 1] = math.hypot(e.e_l, L_SLOT * e.e_phi)
             lt, lp = sent[i - 1][0]
             r = ctrls[i - 1].step(seen, lt, tw[i], slot, leader_plan=lp if share_plan else None,
-                                  leads=i < robots)
+                                  leads=robots - i)   # generations below robot i
             new.append(r.twist)
             plans.append(r.plan)
         for i in range(robots + 1):

@@ -46,7 +46,7 @@ def run(team):
             leader_twist, leader_plan = sent[i - 1]
             r = ctrls[i - 1].step(seen, leader_twist, twists[i], slot,
                                   leader_plan=leader_plan if team else None,
-                                  leads=i < args.robots)
+                                  leads=args.robots - i)   # generations below it
             new.append(r.twist)
             plans.append(r.plan)
         n += k * DT >= 10.0

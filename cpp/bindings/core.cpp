@@ -213,7 +213,7 @@ void bind_core(py::module_& m) {
                        Method method, double weight_l, double weight_phi, bool phi_as_arc,
                        double terminal_weight, double weight_omega, int refine_levels,
                        int refine_samples, double weight_heading, double heading_own_rate, double weight_heading_leaf,
-                       double heading_band) {
+                       double heading_band, double weight_heading_near) {
              ControllerConfig c;
              c.period = period;
              c.horizon = horizon;
@@ -232,6 +232,7 @@ void bind_core(py::module_& m) {
              c.heading_own_rate = heading_own_rate;
              c.weight_heading_leaf = weight_heading_leaf;
              c.heading_band = heading_band;
+             c.weight_heading_near = weight_heading_near;
              c.validate();
              return c;
            }),
@@ -248,7 +249,8 @@ void bind_core(py::module_& m) {
            py::arg("weight_heading") = ControllerConfig{}.weight_heading,
            py::arg("heading_own_rate") = ControllerConfig{}.heading_own_rate,
            py::arg("weight_heading_leaf") = ControllerConfig{}.weight_heading_leaf,
-           py::arg("heading_band") = ControllerConfig{}.heading_band)
+           py::arg("heading_band") = ControllerConfig{}.heading_band,
+           py::arg("weight_heading_near") = ControllerConfig{}.weight_heading_near)
       .def_readwrite("period", &ControllerConfig::period)
       .def_readwrite("horizon", &ControllerConfig::horizon)
       .def_readwrite("samples_v", &ControllerConfig::samples_v)
@@ -266,6 +268,7 @@ void bind_core(py::module_& m) {
       .def_readwrite("heading_own_rate", &ControllerConfig::heading_own_rate)
       .def_readwrite("weight_heading_leaf", &ControllerConfig::weight_heading_leaf)
       .def_readwrite("heading_band", &ControllerConfig::heading_band)
+      .def_readwrite("weight_heading_near", &ControllerConfig::weight_heading_near)
       .def("validate", &ControllerConfig::validate);
 
   py::class_<Plan>(m, "Plan",
@@ -383,7 +386,7 @@ void bind_core(py::module_& m) {
       .def(
           "step",
           [](FormationController& c, const Pose2& leader, const Twist2& leader_twist,
-             const Twist2& own_twist, const Slot& slot, const py::object& leader_plan, bool leads) {
+             const Twist2& own_twist, const Slot& slot, const py::object& leader_plan, int leads) {
             Plan plan;
             const bool has_plan = !leader_plan.is_none();
             if (has_plan) {
@@ -396,15 +399,16 @@ void bind_core(py::module_& m) {
             return c.step(leader, leader_twist, own_twist, slot, has_plan ? &plan : nullptr, leads);
           },
           py::arg("leader"), py::arg("leader_twist"), py::arg("own_twist"), py::arg("slot"),
-          py::kw_only(), py::arg("leader_plan") = py::none(), py::arg("leads") = false,
+          py::kw_only(), py::arg("leader_plan") = py::none(), py::arg("leads") = 0,
           "One control period: L's pose in F's frame, L's velocity, F's velocity, desired slot; "
           "leader_plan: the leader's StepResult.plan as received (None: velocity only); leads: "
-          "this robot has followers of its own (the heading term applies)")
+          "generations of followers below this robot (0 none, 1 followers that lead nobody, "
+          ">= 2 deeper; True counts as 1), which sets the heading term")
       .def(
           "plan_cost",
           [](const FormationController& c, const Pose2& leader, const Twist2& leader_twist,
              const Twist2& own_twist, const Slot& slot, double accel, double alpha,
-             const py::object& leader_plan, bool leads) {
+             const py::object& leader_plan, int leads) {
             Plan plan;
             const bool has_plan = !leader_plan.is_none();
             if (has_plan) {
@@ -417,7 +421,7 @@ void bind_core(py::module_& m) {
           },
           py::arg("leader"), py::arg("leader_twist"), py::arg("own_twist"), py::arg("slot"),
           py::arg("accel"), py::arg("alpha"), py::kw_only(), py::arg("leader_plan") = py::none(),
-          py::arg("leads") = false,
+          py::arg("leads") = 0,
           "Cost V of eq. (8) for one constant-acceleration plan (double precision, libm)")
       .def(
           "velocity_sequence",
@@ -444,12 +448,13 @@ void bind_core(py::module_& m) {
                 throw py::type_error("leader_plans: expected a float64 array or None");
               LP = checked_rows(leader_plans.cast<py::array>(), "leader_plans", n, kPlanColumns);
             }
-            const bool* LD = nullptr;
-            py::array_t<bool> leads_arr;
+            const int* LD = nullptr;
+            py::array_t<int> leads_arr;
             if (!leads.is_none()) {
-              if (!py::isinstance<py::array>(leads) || py::array(leads).dtype().kind() != 'b')
-                throw py::type_error("leads: expected a bool array of shape (N,) or None");
-              leads_arr = leads.cast<py::array_t<bool>>();
+              const char kind = py::isinstance<py::array>(leads) ? py::array(leads).dtype().kind() : 0;
+              if (kind != 'b' && kind != 'i' && kind != 'u')
+                throw py::type_error("leads: expected an integer or bool array of shape (N,) or None");
+              leads_arr = py::array_t<int, py::array::c_style | py::array::forcecast>(leads);
               if (leads_arr.ndim() != 1 || leads_arr.shape(0) != n)
                 throw py::value_error("leads: expected shape (" + std::to_string(n) + ",)");
               LD = leads_arr.data();
@@ -480,7 +485,7 @@ void bind_core(py::module_& m) {
                 const StepResult r =
                     c.step(Pose2{L[3 * i], L[3 * i + 1], L[3 * i + 2]}, Twist2{LT[2 * i], LT[2 * i + 1]},
                            Twist2{OT[2 * i], OT[2 * i + 1]}, Slot{S[2 * i], S[2 * i + 1]},
-                           has_plan ? &plan : nullptr, LD && LD[i]);
+                           has_plan ? &plan : nullptr, LD ? LD[i] : 0);
                 tw[2 * i] = r.twist.v;
                 tw[2 * i + 1] = r.twist.omega;
                 co[i] = r.cost;
@@ -499,5 +504,5 @@ void bind_core(py::module_& m) {
           "int32, 0 = OK). Releases the GIL. leader_plans (N,12): each leader's plan as a row "
           "[v, omega, accel, alpha, v_lo, v_hi, omega_lo, omega_hi, period, steps, lag, hold] "
           "(steps < 1 or NaN: velocity only); plans_out (N,12): filled with each row's own plan (steps 0 when "
-          "the step was not OK); leads (N,) bool: the rows that have followers of their own.");
+          "the step was not OK); leads (N,) int (or bool): each row's generations of followers below it, as step()'s leads.");
 }

@@ -88,6 +88,8 @@ void ControllerConfig::validate() const {
     throw Error(describe("weight_heading", weight_heading, "must be finite and >= 0"));
   if (!(std::isfinite(weight_heading_leaf) && weight_heading_leaf >= 0.0))
     throw Error(describe("weight_heading_leaf", weight_heading_leaf, "must be finite and >= 0"));
+  if (!(std::isfinite(weight_heading_near) && weight_heading_near >= 0.0))
+    throw Error(describe("weight_heading_near", weight_heading_near, "must be finite and >= 0"));
   if (!(std::isfinite(heading_band) && heading_band > 0.0))
     throw Error(describe("heading_band", heading_band, "must be finite and > 0 [m]"));
   if (!(std::isfinite(heading_own_rate) && heading_own_rate >= 0.0 && heading_own_rate <= 1.0))
@@ -108,6 +110,7 @@ FormationController::FormationController(const ControllerConfig& config) : confi
     config_.weight_omega = 0.0;
     config_.weight_heading = 0.0;
     config_.weight_heading_leaf = 0.0;
+    config_.weight_heading_near = 0.0;
     config_.refine_levels = 0;
   }
   const int m = config_.horizon;
@@ -172,19 +175,20 @@ void FormationController::velocity_sequence(const Twist2& own_twist, double acce
 double FormationController::plan_cost(const Pose2& leader, const Twist2& leader_twist,
                                       const Twist2& own_twist, const Slot& slot, double accel,
                                       double alpha, const Plan* leader_plan,
-                                      bool leads) const noexcept {
+                                      int leads) const noexcept {
   const int m = config_.horizon;
   const double dt = config_.period;
   const double s = config_.phi_as_arc ? slot.l : 1.0;
   const bool paper = config_.method == Method::Paper;
-  double w_heading = paper ? 0.0 : (leads ? config_.weight_heading : config_.weight_heading_leaf);
+  double w_heading = 0.0, own_mix = 0.0;
+  heading_terms(leads, &w_heading, &own_mix);
+  if (paper) w_heading = 0.0;
   {
     const SlotError e0 = slot_error(slot, slot_from_relative(leader));
     const double e2 = e0.e_l * e0.e_l + (slot.l * e0.e_phi) * (slot.l * e0.e_phi);
     const double b2 = config_.heading_band * config_.heading_band;
     w_heading *= b2 / (b2 + e2);
   }
-  const double own_mix = leads ? config_.heading_own_rate : 0.0;
   const double phi_d = wrap_2pi(slot.phi);
   const double x_s = slot.l * std::cos(phi_d), y_s = slot.l * std::sin(phi_d);
   double cost = 0.0;
@@ -303,9 +307,22 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
   return step(leader, leader_twist, own_twist, slot, nullptr);
 }
 
+void FormationController::heading_terms(int leads, double* weight,
+                                        double* own_mix) const noexcept {
+  // A robot that leads others turns like a trailer (its own rate in the reference); one
+  // with no followers follows the slot's own direction of motion (the leader's rate).
+  if (leads <= 0) {
+    *weight = config_.weight_heading_leaf;
+    *own_mix = 0.0;
+  } else {
+    *weight = leads == 1 ? config_.weight_heading_near : config_.weight_heading;
+    *own_mix = config_.heading_own_rate;
+  }
+}
+
 StepResult FormationController::step(const Pose2& leader, const Twist2& leader_twist,
                                      const Twist2& own_twist, const Slot& slot,
-                                     const Plan* leader_plan, bool leads) noexcept {
+                                     const Plan* leader_plan, int leads) noexcept {
   const auto t0 = std::chrono::steady_clock::now();
   if (!is_finite(leader) || !is_finite(leader_twist) || !is_finite(own_twist) ||
       !is_finite(slot) || !(slot.l >= 0.0) || (leader_plan && !leader_plan->valid())) {
@@ -320,10 +337,7 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
   l_d_ = slot.l;
   phi_d_ = wrap_2pi(slot.phi);
   wl_ = config_.weight_l;
-  // A robot that leads others turns like a trailer (its own rate in the reference); one
-  // with no followers follows the slot's own direction of motion (the leader's rate).
-  w_heading_ = leads ? config_.weight_heading : config_.weight_heading_leaf;
-  own_mix_ = leads ? config_.heading_own_rate : 0.0;
+  heading_terms(leads, &w_heading_, &own_mix_);
   if (w_heading_ > 0.0) {
     const SlotError e0 = slot_error(slot, slot_from_relative(leader));
     const double e2 = e0.e_l * e0.e_l + (slot.l * e0.e_phi) * (slot.l * e0.e_phi);

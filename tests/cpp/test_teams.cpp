@@ -97,7 +97,7 @@ std::vector<double> column_rms(const ControllerConfig& cfg, int robots, double T
       if (k * dt >= 10.0) sum[i - 1] += e.e_l * e.e_l + (0.8 * e.e_phi) * (0.8 * e.e_phi);
       const StepResult r = ctrls[i - 1].step(rel, sent_tw[i - 1], tw[i], slot,
                                              share && has_plan[i - 1] ? &sent_plan[i - 1] : nullptr,
-                                             i < robots);
+                                             robots - i);  // generations below robot i
       EXPECT_EQ(r.status, Status::Ok);
       next[i] = r.twist;
       plans[i] = r.plan;
@@ -267,6 +267,32 @@ TEST(Teams, LimitsHoldWithPlansAndHeadingTermOverRandomStates) {
   }
 }
 
+// `leads` counts the generations below a robot: 1 takes weight_heading_near, 2 or more
+// weight_heading, with the same reference; 0 the leaf's term.
+TEST(Teams, HeadingWeightFollowsTheGenerationsBelow) {
+  ControllerConfig cfg = default_config();
+  cfg.weight_heading = 0.05;
+  cfg.weight_heading_near = 0.01;
+  FormationController ctrl(cfg);
+  ControllerConfig same = cfg;
+  same.weight_heading_near = same.weight_heading;
+  FormationController ctrl_same(same);
+  const Pose2 leader{0.8, 0.05, 0.2};
+  const Twist2 lt{0.3, 0.2}, own{0.28, 0.0};
+  const Slot slot{0.8, kPi};
+  auto cost = [&](const FormationController& c, int leads) {
+    return c.plan_cost(leader, lt, own, slot, 0.1, 0.5, nullptr, leads);
+  };
+  EXPECT_NE(cost(ctrl, 1), cost(ctrl, 2));
+  EXPECT_DOUBLE_EQ(cost(ctrl, 2), cost(ctrl, 7));
+  EXPECT_DOUBLE_EQ(cost(ctrl_same, 1), cost(ctrl_same, 2));
+  EXPECT_DOUBLE_EQ(cost(ctrl, 0), cost(ctrl, -3));
+  EXPECT_NE(cost(ctrl, 0), cost(ctrl, 1));
+  // The grid search sees the same terms: a different weight, a different command.
+  EXPECT_NE(ctrl.step(leader, lt, own, slot, nullptr, 1).twist.omega,
+            ctrl.step(leader, lt, own, slot, nullptr, 2).twist.omega);
+}
+
 // The heading reference is the heading of a robot in its slot of a rigid turn: a leading
 // follower exactly in its slot in a steady turn, at the matched velocity, stays there.
 TEST(Teams, HeadingTermIsExactInASteadyTurn) {
@@ -283,7 +309,7 @@ TEST(Teams, HeadingTermIsExactInASteadyTurn) {
     const Pose2 rel = relative(F, L);
     const SlotError e = slot_error(Slot{l, kPi}, slot_from_relative(rel));
     worst = std::max(worst, std::hypot(e.e_l, l * e.e_phi));
-    const StepResult r = ctrl.step(rel, Twist2{v, w}, ft, Slot{l, kPi}, nullptr, true);
+    const StepResult r = ctrl.step(rel, Twist2{v, w}, ft, Slot{l, kPi}, nullptr, 2);
     ASSERT_EQ(r.status, Status::Ok);
     ft = r.twist;
     F = predict(F, ft, 0.1);

@@ -52,7 +52,7 @@ def test_step_takes_the_leader_plan_and_returns_its_own():
     r = c.step(fc.Pose2(0.8, 0.0, 0.0), fc.Twist2(0.3, 0.0), fc.Twist2(0.3, 0.0), slot)
     assert r.status == fc.Status.OK and r.plan is not None and r.plan.steps == 10
     r2 = c.step(fc.Pose2(0.8, 0.0, 0.0), fc.Twist2(0.3, 0.0), fc.Twist2(0.3, 0.0), slot,
-                leader_plan=r.plan, leads=True)
+                leader_plan=r.plan, leads=2)
     assert r2.status == fc.Status.OK
     with pytest.raises(TypeError, match="leader_plan"):
         c.step(fc.Pose2(0.8, 0.0, 0.0), fc.Twist2(0.3, 0.0), fc.Twist2(0.3, 0.0), slot, leader_plan=3)
@@ -71,7 +71,7 @@ def test_step_batch_plans_in_and_out_match_single_steps():
     for i in range(0, n, 2):  # every other row carries a plan
         plans[i] = fc.Plan(fc.Twist2(*lt[i]), accel=0.2, alpha=-0.5, v_lo=0.0, v_hi=0.6,
                            omega_lo=-1.5, omega_hi=1.5, period=0.1, steps=10, lag=0.1).to_row()
-    leads = np.arange(n) % 3 == 0
+    leads = np.arange(n) % 3   # generations below each row: 0, 1, 2, ...
     out = np.zeros((n, PlanRow.COLUMNS))
     c = controller()
     tw, _cost, st = c.step_batch(leaders, lt, own, slots, leader_plans=plans, plans_out=out, leads=leads)
@@ -79,12 +79,16 @@ def test_step_batch_plans_in_and_out_match_single_steps():
         p = fc.Plan(fc.Twist2(*plans[i, :2]), *plans[i, 2:9], steps=int(plans[i, 9]), lag=plans[i, 10],
                     hold=int(plans[i, 11])) if has_plan(plans[i:i + 1])[0] else None
         r = controller().step(fc.Pose2(*leaders[i]), fc.Twist2(*lt[i]), fc.Twist2(*own[i]),
-                              fc.Slot(*slots[i]), leader_plan=p, leads=bool(leads[i]))
+                              fc.Slot(*slots[i]), leader_plan=p, leads=int(leads[i]))
         assert tw[i, 0] == pytest.approx(r.twist.v, abs=1e-12)
         assert tw[i, 1] == pytest.approx(r.twist.omega, abs=1e-12)
         assert out[i, PlanRow.STEPS] == 10 and out[i, PlanRow.V] == pytest.approx(r.twist.v)
     with pytest.raises(ValueError, match="leader_plans"):
         c.step_batch(leaders, lt, own, slots, leader_plans=plans[:, :5].copy())
+    # a bool array still means "leads (leaves)": True is 1
+    tw_b, _c, _s = c.step_batch(leaders, lt, own, slots, leads=leads > 0)
+    tw_1, _c, _s = c.step_batch(leaders, lt, own, slots, leads=(leads > 0).astype(np.int64))
+    assert np.array_equal(tw_b, tw_1)
     with pytest.raises(TypeError, match="leads"):
         c.step_batch(leaders, lt, own, slots, leads=np.zeros(n))
 
@@ -150,3 +154,12 @@ def test_column_bench_holds_the_stops_and_does_not_amplify_slow_turns():
     before, _ = bench_teams.column(dict(weight_heading=0.0, weight_heading_leaf=0.0), "turns", robots=8,
                                    share_plan=False, ramp=10.0)
     assert before[-1] > 10 * before[0], before
+
+
+def test_generations_below_counts_the_depth_of_each_subtree():
+    from formation.sim.run import generations_below
+    # 0 <- 1 <- 2 <- 3 (a column) and 0 <- 4, 1 <- 5: robot 0 has three generations below
+    f = np.array([1, 2, 3, 4, 5])
+    lead = np.array([0, 1, 2, 0, 1])
+    assert generations_below(6, f, lead).tolist() == [3, 2, 1, 0, 0, 0]
+    assert generations_below(3, np.array([], dtype=int), np.array([], dtype=int)).tolist() == [0, 0, 0]

@@ -72,6 +72,12 @@ struct ControllerConfig {
   //! formation turned rigidly with it): it keeps a robot that stops a little off its slot
   //! from spinning on the spot to creep back. The paper: 0.
   double weight_heading_leaf = 0.01;
+  //! The heading term's weight for a robot whose followers lead nobody (`leads` 1), with
+  //! the same reference as weight_heading. One generation below amplifies its heading
+  //! swings once, which stays within the limits for the manoeuvres the column analysis
+  //! allows (docs/controller.md, "Teams"), so such a robot may track its own slot tightly;
+  //! only robots with two or more generations below need the strong term. The paper: 0.
+  double weight_heading_near = 0.01;
   //! The turn rate of the heading reference's rigid turn: heading_own_rate * the
   //! candidate's own rate + (1 - heading_own_rate) * the leader's. 1 makes the reference
   //! lag like a trailer's (attenuating), 0.5 an all-pass (docs/controller.md, "Teams").
@@ -117,17 +123,18 @@ class FormationController {
   //! The same, with the leader's shared plan (nullptr: velocity only, as above). With a
   //! valid plan the leader is predicted along it instead of at constant leader_twist; an
   //! invalid one (non-finite, steps < 1) gives Status::InvalidInput like any bad input.
-  //! `leads`: this robot has followers of its own, so the heading term (weight_heading)
-  //! applies: it is their reference frame (docs/controller.md, "Teams").
+  //! `leads`: the generations of followers below this robot, whose reference frame it is
+  //! (docs/controller.md, "Teams"): 0 none (weight_heading_leaf), 1 followers that lead
+  //! nobody (weight_heading_near), 2 or more (weight_heading). Negative counts as 0.
   StepResult step(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
-                  const Slot& slot, const Plan* leader_plan, bool leads = false) noexcept;
+                  const Slot& slot, const Plan* leader_plan, int leads = 0) noexcept;
 
   //! The cost V of eq. (8) of one constant-acceleration plan (accel [m/s^2],
   //! alpha [rad/s^2]), in double precision with libm, with the same terms as step() given
   //! the same leader_plan and leads. For tests and diagnostics.
   double plan_cost(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
                    const Slot& slot, double accel, double alpha,
-                   const Plan* leader_plan = nullptr, bool leads = false) const noexcept;
+                   const Plan* leader_plan = nullptr, int leads = 0) const noexcept;
 
   //! The velocity sequence of eq. (10) for a plan: out[i] = velocity during period k+1+i.
   //! Each component is clipped to its own limit (the paper's eq. (10) clips omega against
@@ -167,6 +174,8 @@ class FormationController {
   double v0_ = 0.0, w0_ = 0.0, l_d_ = 0.0, phi_d_ = 0.0, phi_scale2_ = 0.0, wl_ = 1.0;
   std::vector<float> leader_v_, leader_w_, leader_th_;  // [step] leader speed, rate, heading
   double slot_x_ = 0.0, slot_y_ = 0.0;  // the slot in the leader's frame [m]
+  //! The heading term's weight and own-rate mix for a robot with `leads` generations below.
+  void heading_terms(int leads, double* weight, double* own_mix) const noexcept;
   double w_heading_ = 0.0;  // weight of the heading term in the current solve
   double own_mix_ = 1.0;    // share of the own rate in its reference's turn rate
 };

@@ -125,7 +125,8 @@ class FollowerGroup:
         self.leader_stamp = np.full(n, -np.inf)
         self.leader_plan = no_plans(n)   # the leader's plan as a row (comms.PlanRow); steps 0: none
         self.plans = no_plans(n)         # what each agent shares with its own followers
-        self.leads = np.zeros(n, dtype=bool)  # which agents have followers of their own
+        #: generations of followers below each agent (0: it leads nobody), the controller's ``leads``
+        self.leads = np.zeros(n, dtype=np.int64)
         self.status = np.zeros(n, dtype=np.int32)
         self.controller_time = 0.0   #: [s] wall time of the last controller call
 

@@ -63,7 +63,7 @@ class BatchController(abc.ABC):
         """-> (twists (N, 2) float64, status (N,) int32). ``neighbours`` (N, K, 3), NaN-padded,
         are the poses of robots in view in each follower's frame (only some wrappers use it).
         ``leader_plans`` (N, 12): each leader's shared plan as a row (steps < 1: none);
-        ``leads`` (N,) bool: the followers that lead others themselves. Controllers that do
+        ``leads`` (N,) int: the generations of followers below each row (0: none). Controllers that do
         not use them ignore both."""
 
     def describe(self) -> dict:
@@ -122,7 +122,7 @@ class CoreController(BatchController):
         args = [c(leaders, float), c(leader_twists, float), c(own_twists, float), c(slots, float)]
         n = len(args[0])
         plans_in = None if leader_plans is None else c(leader_plans, float)
-        leads = None if leads is None else c(leads, bool)
+        leads = None if leads is None else c(leads, np.int32)
         plans_out = np.zeros((n, 12))
         chunks = min(self.threads, n // self.MIN_ROWS_PER_THREAD)
         if chunks <= 1:
@@ -389,7 +389,8 @@ CONTROLLERS = {
     "refined": {"m": int, "samples_v": int, "samples_omega": int, "weight_l": float,
                 "weight_phi": float, "terminal_weight": float, "weight_omega": float,
                 "refine_levels": int, "refine_samples": int, "weight_heading": float,
-                "heading_own_rate": float, "weight_heading_leaf": float, "heading_band": float},
+                "heading_own_rate": float, "weight_heading_leaf": float, "heading_band": float,
+                "weight_heading_near": float},
     "desai": {"d": float, "k_l": float, "k_psi": float},
     "dwa": {"horizon_s": float, "samples_v": int, "samples_omega": int, "heading_weight": float,
             "heading_ref": str},

@@ -46,6 +46,7 @@ class Result:
     phase_starts: list         #: [s] start of each formation phase
     wall_time: float = 0.0     #: [s]
     controller_time: float = 0.0   #: [s] spent inside controller calls
+    messages_repaired: int = 0     #: reliable comms: transmissions the transport repeated
     extra: dict = field(default_factory=dict)
 
     @property
@@ -82,6 +83,23 @@ def _edges_arrays(edges, follower_ids, index_of):
     leaders = np.array([by_f[f].leader for f in follower_ids], dtype=np.int64)
     slots = np.array([[by_f[f].l, by_f[f].phi] for f in follower_ids], dtype=float)
     return leaders, slots, np.array([index_of[int(x)] for x in leaders], dtype=np.int64)
+
+
+def generations_below(n: int, follower_idx: np.ndarray, leader_idx: np.ndarray) -> np.ndarray:
+    """(n,) int: for every robot (index 0..n-1), the generations of followers below it in
+    the formation tree whose edges are follower_idx[k] -> leader_idx[k]: 0 for a robot
+    that leads nobody, 1 for one whose followers lead nobody, and so on (the controller's
+    ``leads``, docs/controller.md, "Teams")."""
+    below = np.zeros(n, dtype=np.int64)
+    f = np.asarray(follower_idx, dtype=np.int64)
+    lead = np.asarray(leader_idx, dtype=np.int64)
+    for _ in range(len(f)):   # a tree of N edges settles within N sweeps
+        new = below.copy()
+        np.maximum.at(new, lead, below[f] + 1)
+        if np.array_equal(new, below):
+            break
+        below = new
+    return below
 
 
 def simulate(sc: Scenario, controller: str | None = None, seed: int | None = None,
@@ -147,7 +165,8 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
     def set_senders(leader_idx):
         net.is_sender[:] = False
         net.is_sender[np.unique(leader_idx)] = True
-        group.leads = net.is_sender[fidx].copy()   # a robot knows whether anyone follows it
+        # a robot knows how many generations follow it (formation-robot: controller.leads)
+        group.leads = generations_below(len(ids), fidx, leader_idx)[fidx]
 
     set_senders(leader_idx)
     follower_sub = np.array([sub_key[(int(f), int(l))] for f, l in zip(fidx, leader_idx)])
@@ -257,6 +276,7 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
     res = Result(scenario=sc, controller={**ctrl.describe(), "spec": spec, "avoidance": use_avoid},
                  ids=ids, follower_ids=fids, t=rec_t, collisions=collisions,
                  messages_sent=net.sent.copy(), messages_delivered=net.delivered, messages_lost=net.lost,
+                 messages_repaired=net.repaired,
                  periodic_equivalent=int(round(senders_per_tick * sc.period / comms_cfg.period)),
                  peak_accel=world.peak_accel.copy(), peak_alpha=world.peak_alpha.copy(),
                  phase_starts=[p[0] for p in phases], wall_time=wall, controller_time=t_ctrl,
