@@ -43,6 +43,24 @@ const double* checked_rows(const py::array& a, const char* name, py::ssize_t n, 
   return static_cast<const double*>(a.data());
 }
 
+// Neighbours as rows [x, y, theta, v, omega] (step, plan_cost): None, a (K, 5) float64
+// array or a sequence of 5-sequences.
+std::vector<Neighbour> neighbours_from(const py::object& o) {
+  std::vector<Neighbour> out;
+  if (o.is_none()) return out;
+  py::array_t<double, py::array::c_style | py::array::forcecast> a;
+  try {
+    a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(o);
+  } catch (const py::error_already_set&) {
+  }
+  if (!a || a.ndim() != 2 || a.shape(1) != 5)
+    throw py::value_error("neighbours: expected None or rows of [x, y, theta, v, omega] (shape (K, 5))");
+  const double* d = a.data();
+  for (py::ssize_t i = 0; i < a.shape(0); ++i)
+    out.push_back(Neighbour{Pose2{d[5 * i], d[5 * i + 1], d[5 * i + 2]}, Twist2{d[5 * i + 3], d[5 * i + 4]}});
+  return out;
+}
+
 // A plan as one float64 row (step_batch): v, omega, accel, alpha, v_lo, v_hi, omega_lo,
 // omega_hi, period, steps, lag, hold.
 constexpr py::ssize_t kPlanColumns = 12;
@@ -213,7 +231,8 @@ void bind_core(py::module_& m) {
                        Method method, double weight_l, double weight_phi, bool phi_as_arc,
                        double terminal_weight, double weight_omega, int refine_levels,
                        int refine_samples, double weight_heading, double heading_own_rate, double weight_heading_leaf,
-                       double heading_band, double weight_heading_near) {
+                       double heading_band, double weight_heading_near, double safe_distance,
+                       double weight_separation, double contact_distance) {
              ControllerConfig c;
              c.period = period;
              c.horizon = horizon;
@@ -233,6 +252,9 @@ void bind_core(py::module_& m) {
              c.weight_heading_leaf = weight_heading_leaf;
              c.heading_band = heading_band;
              c.weight_heading_near = weight_heading_near;
+             c.safe_distance = safe_distance;
+             c.weight_separation = weight_separation;
+             c.contact_distance = contact_distance;
              c.validate();
              return c;
            }),
@@ -250,7 +272,10 @@ void bind_core(py::module_& m) {
            py::arg("heading_own_rate") = ControllerConfig{}.heading_own_rate,
            py::arg("weight_heading_leaf") = ControllerConfig{}.weight_heading_leaf,
            py::arg("heading_band") = ControllerConfig{}.heading_band,
-           py::arg("weight_heading_near") = ControllerConfig{}.weight_heading_near)
+           py::arg("weight_heading_near") = ControllerConfig{}.weight_heading_near,
+           py::arg("safe_distance") = ControllerConfig{}.safe_distance,
+           py::arg("weight_separation") = ControllerConfig{}.weight_separation,
+           py::arg("contact_distance") = ControllerConfig{}.contact_distance)
       .def_readwrite("period", &ControllerConfig::period)
       .def_readwrite("horizon", &ControllerConfig::horizon)
       .def_readwrite("samples_v", &ControllerConfig::samples_v)
@@ -269,6 +294,9 @@ void bind_core(py::module_& m) {
       .def_readwrite("weight_heading_leaf", &ControllerConfig::weight_heading_leaf)
       .def_readwrite("heading_band", &ControllerConfig::heading_band)
       .def_readwrite("weight_heading_near", &ControllerConfig::weight_heading_near)
+      .def_readwrite("safe_distance", &ControllerConfig::safe_distance)
+      .def_readwrite("weight_separation", &ControllerConfig::weight_separation)
+      .def_readwrite("contact_distance", &ControllerConfig::contact_distance)
       .def("validate", &ControllerConfig::validate);
 
   py::class_<Plan>(m, "Plan",
@@ -386,7 +414,8 @@ void bind_core(py::module_& m) {
       .def(
           "step",
           [](FormationController& c, const Pose2& leader, const Twist2& leader_twist,
-             const Twist2& own_twist, const Slot& slot, const py::object& leader_plan, int leads) {
+             const Twist2& own_twist, const Slot& slot, const py::object& leader_plan, int leads,
+             const py::object& neighbours) {
             Plan plan;
             const bool has_plan = !leader_plan.is_none();
             if (has_plan) {
@@ -395,20 +424,24 @@ void bind_core(py::module_& m) {
                                      py::str(leader_plan.get_type()).cast<std::string>());
               plan = leader_plan.cast<Plan>();
             }
+            const std::vector<Neighbour> nb = neighbours_from(neighbours);
             py::gil_scoped_release release;
-            return c.step(leader, leader_twist, own_twist, slot, has_plan ? &plan : nullptr, leads);
+            return c.step(leader, leader_twist, own_twist, slot, has_plan ? &plan : nullptr, leads,
+                          nb.data(), static_cast<int>(nb.size()));
           },
           py::arg("leader"), py::arg("leader_twist"), py::arg("own_twist"), py::arg("slot"),
           py::kw_only(), py::arg("leader_plan") = py::none(), py::arg("leads") = 0,
+          py::arg("neighbours") = py::none(),
           "One control period: L's pose in F's frame, L's velocity, F's velocity, desired slot; "
           "leader_plan: the leader's StepResult.plan as received (None: velocity only); leads: "
           "generations of followers below this robot (0 none, 1 followers that lead nobody, "
-          ">= 2 deeper; True counts as 1), which sets the heading term")
+          ">= 2 deeper; True counts as 1), which sets the heading term; neighbours: other robots "
+          "to keep safe_distance from, rows [x, y, theta, v, omega] in F's frame (None: none)")
       .def(
           "plan_cost",
           [](const FormationController& c, const Pose2& leader, const Twist2& leader_twist,
              const Twist2& own_twist, const Slot& slot, double accel, double alpha,
-             const py::object& leader_plan, int leads) {
+             const py::object& leader_plan, int leads, const py::object& neighbours) {
             Plan plan;
             const bool has_plan = !leader_plan.is_none();
             if (has_plan) {
@@ -416,12 +449,14 @@ void bind_core(py::module_& m) {
                 throw py::type_error("leader_plan: expected formation_cpp.Plan or None");
               plan = leader_plan.cast<Plan>();
             }
+            const std::vector<Neighbour> nb = neighbours_from(neighbours);
             return c.plan_cost(leader, leader_twist, own_twist, slot, accel, alpha,
-                               has_plan ? &plan : nullptr, leads);
+                               has_plan ? &plan : nullptr, leads, nb.data(),
+                               static_cast<int>(nb.size()));
           },
           py::arg("leader"), py::arg("leader_twist"), py::arg("own_twist"), py::arg("slot"),
           py::arg("accel"), py::arg("alpha"), py::kw_only(), py::arg("leader_plan") = py::none(),
-          py::arg("leads") = 0,
+          py::arg("leads") = 0, py::arg("neighbours") = py::none(),
           "Cost V of eq. (8) for one constant-acceleration plan (double precision, libm)")
       .def(
           "velocity_sequence",
@@ -436,7 +471,7 @@ void bind_core(py::module_& m) {
           "step_batch",
           [](FormationController& c, const py::array& leaders, const py::array& leader_twists,
              const py::array& own_twists, const py::array& slots, const py::object& leader_plans,
-             const py::object& plans_out, const py::object& leads) {
+             const py::object& plans_out, const py::object& leads, const py::object& neighbours) {
             const double* L = checked_rows(leaders, "leaders", -1, 3);
             const py::ssize_t n = leaders.shape(0);
             const double* LT = checked_rows(leader_twists, "leader_twists", n, 2);
@@ -459,6 +494,22 @@ void bind_core(py::module_& m) {
                 throw py::value_error("leads: expected shape (" + std::to_string(n) + ",)");
               LD = leads_arr.data();
             }
+            const double* NB = nullptr;
+            py::ssize_t n_nb = 0;
+            if (!neighbours.is_none()) {
+              if (!py::isinstance<py::array>(neighbours))
+                throw py::type_error("neighbours: expected a float64 array of shape (N, K, 5) or None");
+              py::array na = neighbours.cast<py::array>();
+              if (na.dtype().kind() != 'f' || na.itemsize() != 8)
+                throw py::type_error("neighbours: expected a float64 array");
+              if (na.ndim() != 3 || na.shape(0) != n || na.shape(2) != 5)
+                throw py::value_error("neighbours: expected shape (" + std::to_string(n) + ", K, 5)");
+              if (!(na.flags() & py::array::c_style))
+                throw py::value_error("neighbours: array must be C-contiguous (use np.ascontiguousarray)");
+              NB = static_cast<const double*>(na.data());
+              n_nb = na.shape(1);
+            }
+            std::vector<Neighbour> nb_row(static_cast<std::size_t>(n_nb));
             double* PO = nullptr;
             if (!plans_out.is_none()) {
               if (!py::isinstance<py::array>(plans_out))
@@ -482,10 +533,15 @@ void bind_core(py::module_& m) {
                 c.reset();
                 Plan plan;
                 const bool has_plan = LP && plan_from_row(LP + kPlanColumns * i, &plan);
+                for (py::ssize_t o = 0; o < n_nb; ++o) {
+                  const double* q = NB + (i * n_nb + o) * 5;
+                  nb_row[o] = Neighbour{Pose2{q[0], q[1], q[2]}, Twist2{q[3], q[4]}};
+                }
                 const StepResult r =
                     c.step(Pose2{L[3 * i], L[3 * i + 1], L[3 * i + 2]}, Twist2{LT[2 * i], LT[2 * i + 1]},
                            Twist2{OT[2 * i], OT[2 * i + 1]}, Slot{S[2 * i], S[2 * i + 1]},
-                           has_plan ? &plan : nullptr, LD ? LD[i] : 0);
+                           has_plan ? &plan : nullptr, LD ? LD[i] : 0, nb_row.data(),
+                           static_cast<int>(n_nb));
                 tw[2 * i] = r.twist.v;
                 tw[2 * i + 1] = r.twist.omega;
                 co[i] = r.cost;
@@ -497,12 +553,12 @@ void bind_core(py::module_& m) {
           },
           py::arg("leaders"), py::arg("leader_twists"), py::arg("own_twists"), py::arg("slots"),
           py::kw_only(), py::arg("leader_plans") = py::none(), py::arg("plans_out") = py::none(),
-          py::arg("leads") = py::none(),
+          py::arg("leads") = py::none(), py::arg("neighbours") = py::none(),
           "Step N followers at once (same config). Arrays float64 C-contiguous: leaders (N,3) "
           "[x, y, theta] of each leader in its follower's frame, leader_twists (N,2) [v, omega], "
           "own_twists (N,2), slots (N,2) [l, phi]. Returns (twists (N,2), costs (N,), status (N,) "
           "int32, 0 = OK). Releases the GIL. leader_plans (N,12): each leader's plan as a row "
           "[v, omega, accel, alpha, v_lo, v_hi, omega_lo, omega_hi, period, steps, lag, hold] "
           "(steps < 1 or NaN: velocity only); plans_out (N,12): filled with each row's own plan (steps 0 when "
-          "the step was not OK); leads (N,) int (or bool): each row's generations of followers below it, as step()'s leads.");
+          "the step was not OK); leads (N,) int (or bool): each row's generations of followers below it, as step()'s leads; neighbours (N, K, 5): per row the robots to keep safe_distance from, [x, y, theta, v, omega] in that follower's frame, NaN rows skipped.");
 }

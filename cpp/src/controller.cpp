@@ -15,6 +15,10 @@ namespace formation {
 
 namespace {
 
+//! How much more an intrusion past contact_distance costs than one into safe_distance:
+//! enough that a plan that touches loses to any that does not, short of metres of slot
+//! error (ControllerConfig::contact_distance).
+constexpr double kContactFactor = 1000.0;
 
 template <typename T>
 std::string describe(const char* field, T value, const char* problem) {
@@ -90,6 +94,14 @@ void ControllerConfig::validate() const {
     throw Error(describe("weight_heading_leaf", weight_heading_leaf, "must be finite and >= 0"));
   if (!(std::isfinite(weight_heading_near) && weight_heading_near >= 0.0))
     throw Error(describe("weight_heading_near", weight_heading_near, "must be finite and >= 0"));
+  if (!(std::isfinite(safe_distance) && safe_distance >= 0.0))
+    throw Error(describe("safe_distance", safe_distance, "must be finite and >= 0 [m]"));
+  if (!(std::isfinite(contact_distance) && contact_distance >= 0.0 &&
+        contact_distance <= safe_distance))
+    throw Error(describe("contact_distance", contact_distance,
+                         "must be finite, >= 0 and <= safe_distance [m]"));
+  if (!(std::isfinite(weight_separation) && weight_separation >= 0.0))
+    throw Error(describe("weight_separation", weight_separation, "must be finite and >= 0"));
   if (!(std::isfinite(heading_band) && heading_band > 0.0))
     throw Error(describe("heading_band", heading_band, "must be finite and > 0 [m]"));
   if (!(std::isfinite(heading_own_rate) && heading_own_rate >= 0.0 && heading_own_rate <= 1.0))
@@ -174,8 +186,9 @@ void FormationController::velocity_sequence(const Twist2& own_twist, double acce
 
 double FormationController::plan_cost(const Pose2& leader, const Twist2& leader_twist,
                                       const Twist2& own_twist, const Slot& slot, double accel,
-                                      double alpha, const Plan* leader_plan,
-                                      int leads) const noexcept {
+                                      double alpha, const Plan* leader_plan, int leads,
+                                      const Neighbour* neighbours,
+                                      int n_neighbours) const noexcept {
   const int m = config_.horizon;
   const double dt = config_.period;
   const double s = config_.phi_as_arc ? slot.l : 1.0;
@@ -193,6 +206,9 @@ double FormationController::plan_cost(const Pose2& leader, const Twist2& leader_
   const double x_s = slot.l * std::cos(phi_d), y_s = slot.l * std::sin(phi_d);
   double cost = 0.0;
   Pose2 f{}, l = leader;
+  std::vector<Pose2> nb;
+  for (int o = 0; o < n_neighbours && neighbours && config_.weight_separation > 0.0; ++o)
+    if (is_finite(neighbours[o].pose) && is_finite(neighbours[o].twist)) nb.push_back(neighbours[o].pose);
   for (int i = 1; i <= m; ++i) {
     const Twist2 u = velocity_at(own_twist, accel, alpha, i);
     const Twist2 ul =
@@ -209,7 +225,18 @@ double FormationController::plan_cost(const Pose2& leader, const Twist2& leader_
     const double term = config_.weight_l * e.e_l * e.e_l +
                         config_.weight_phi * (s * e.e_phi) * (s * e.e_phi) +
                         config_.weight_omega * dw * dw + w_heading * slot.l * slot.l * dth * dth;
-    cost += (i == m ? config_.terminal_weight : 1.0 / (m - 1)) * term;
+    double sep = 0.0;
+    for (int o = 0, q = 0; o < n_neighbours && q < static_cast<int>(nb.size()); ++o) {
+      if (!(is_finite(neighbours[o].pose) && is_finite(neighbours[o].twist))) continue;
+      nb[q] = predict(nb[q], neighbours[o].twist, dt);
+      const double d = std::hypot(f.x - nb[q].x, f.y - nb[q].y);
+      const double in = std::max(config_.safe_distance - d, 0.0);
+      const double touch = std::max(config_.contact_distance - d, 0.0);
+      sep += in * in + kContactFactor * touch * touch;
+      ++q;
+    }
+    cost += (i == m ? config_.terminal_weight : 1.0 / (m - 1)) *
+            (term + config_.weight_separation * sep);
   }
   return cost;
 }
@@ -288,6 +315,13 @@ void FormationController::score_grid(const float* accels, int n_a, const float* 
   g.l_d = static_cast<float>(l_d_);
   g.w_l = static_cast<float>(wl_);
   g.w_phi = static_cast<float>(phi_scale2_);
+  g.n_nb = n_nb_;
+  g.nb_x = nb_x_.data();
+  g.nb_y = nb_y_.data();
+  g.safe = static_cast<float>(config_.safe_distance);
+  g.w_sep = static_cast<float>(config_.weight_separation);
+  g.contact = static_cast<float>(config_.contact_distance);
+  g.w_contact = static_cast<float>(config_.weight_separation * kContactFactor);
   g.x = acc_x_.data(); g.y = acc_y_.data(); g.cost = acc_cost_.data();
   kernel::score_plans(g);
   for (int j = 0; j < n_w; ++j) {
@@ -307,6 +341,30 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
   return step(leader, leader_twist, own_twist, slot, nullptr);
 }
 
+void FormationController::predict_neighbours(const Neighbour* neighbours, int n) noexcept {
+  // Each neighbour keeps its velocity over the horizon (exact arcs, eq. 4); its centre
+  // after period i+1 sits beside the follower's own after the same period in the kernel.
+  n_nb_ = 0;
+  if (!neighbours || n <= 0 || !(config_.weight_separation > 0.0)) return;
+  const int m = config_.horizon;
+  for (int o = 0; o < n; ++o)
+    n_nb_ += is_finite(neighbours[o].pose) && is_finite(neighbours[o].twist);
+  if (static_cast<int>(nb_x_.size()) < m * n_nb_) {
+    nb_x_.resize(static_cast<std::size_t>(m) * n_nb_);
+    nb_y_.resize(static_cast<std::size_t>(m) * n_nb_);
+  }
+  for (int o = 0, q = 0; o < n; ++o) {
+    if (!(is_finite(neighbours[o].pose) && is_finite(neighbours[o].twist))) continue;
+    Pose2 p = neighbours[o].pose;
+    for (int i = 0; i < m; ++i) {
+      p = predict(p, neighbours[o].twist, config_.period);
+      nb_x_[static_cast<std::size_t>(i) * n_nb_ + q] = static_cast<float>(p.x);
+      nb_y_[static_cast<std::size_t>(i) * n_nb_ + q] = static_cast<float>(p.y);
+    }
+    ++q;
+  }
+}
+
 void FormationController::heading_terms(int leads, double* weight,
                                         double* own_mix) const noexcept {
   // A robot that leads others turns like a trailer (its own rate in the reference); one
@@ -322,7 +380,8 @@ void FormationController::heading_terms(int leads, double* weight,
 
 StepResult FormationController::step(const Pose2& leader, const Twist2& leader_twist,
                                      const Twist2& own_twist, const Slot& slot,
-                                     const Plan* leader_plan, int leads) noexcept {
+                                     const Plan* leader_plan, int leads,
+                                     const Neighbour* neighbours, int n_neighbours) noexcept {
   const auto t0 = std::chrono::steady_clock::now();
   if (!is_finite(leader) || !is_finite(leader_twist) || !is_finite(own_twist) ||
       !is_finite(slot) || !(slot.l >= 0.0) || (leader_plan && !leader_plan->valid())) {
@@ -407,6 +466,8 @@ StepResult FormationController::step(const Pose2& leader, const Twist2& leader_t
       leader_th_[i] = static_cast<float>(wrap_pi(th));
     }
   }
+
+  predict_neighbours(neighbours, n_neighbours);
 
   int best_a = 0, best_w = 0;
   float best_cost = std::numeric_limits<float>::infinity();

@@ -61,6 +61,13 @@ struct ScoreArgs {
   const float* fs = nullptr;
   const float* step_w = nullptr;  // [step] weight of the term in eq. (8)
   float l_d = 0, w_l = 1, w_phi = 1;
+  // Separation from n_nb neighbours: nb_x/nb_y [step][n_nb] their predicted centres in F's
+  // frame; each period adds w_sep * max(0, safe - d)^2 per neighbour, d the distance.
+  int n_nb = 0;
+  const float* nb_x = nullptr;
+  const float* nb_y = nullptr;
+  float safe = 0, w_sep = 0;
+  float contact = 0, w_contact = 0;  // past `contact` the intrusion also pays w_contact
   float* x = nullptr;     // scratch [n_w * pa]
   float* y = nullptr;
   float* cost = nullptr;  // out [n_w * pa]

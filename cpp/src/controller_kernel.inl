@@ -123,6 +123,19 @@ void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) no
         const float e_phi = fast::atan2(-qy, qx);
         cr[k] += wi * (w_l * e_l * e_l + w_phi * e_phi * e_phi + ot);
       }
+      // Separation, one neighbour at a time over the row (no neighbours: no work).
+      for (int o = 0; o < g.n_nb; ++o) {
+        const float ox = g.nb_x[i * g.n_nb + o], oy = g.nb_y[i * g.n_nb + o];
+        const float safe = g.safe, contact = g.contact, ws = wi * g.w_sep, wc = wi * g.w_contact;
+#pragma GCC ivdep
+        for (int k = 0; k < pa; ++k) {
+          const float ddx = xr[k] - ox, ddy = yr[k] - oy;
+          const float d = std::sqrt(ddx * ddx + ddy * ddy);
+          const float in = safe - d > 0.0f ? safe - d : 0.0f;
+          const float touch = contact - d > 0.0f ? contact - d : 0.0f;
+          cr[k] += ws * in * in + wc * touch * touch;
+        }
+      }
     }
   }
 }

@@ -91,7 +91,9 @@ def test_formation_switching():
                 assert ph["formed_time_s"] is not None and ph["formed_time_s"] < 15.0, (f["id"], p, ph)
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+# Starts drawn so that two followers cross each other's way to their slots (seeds 1, 5
+# and 8 of this scenario happen not to cross: no contact either way).
+@pytest.mark.parametrize("seed", [2, 3, 4])
 def test_random_starts_collide_without_avoidance_and_not_with_it(seed):
     sc = load_scenario("diamond")
     off = run_metrics(simulate(sc, seed=seed, avoidance=False))

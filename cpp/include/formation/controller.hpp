@@ -78,6 +78,18 @@ struct ControllerConfig {
   //! allows (docs/controller.md, "Teams"), so such a robot may track its own slot tightly;
   //! only robots with two or more generations below need the strong term. The paper: 0.
   double weight_heading_near = 0.01;
+  //! [m] Centre-to-centre distance the robot keeps from the other robots it is given
+  //! (step()'s `neighbours`): a plan that brings it closer at any period of the horizon
+  //! pays weight_separation * (safe_distance - d)^2 in that period's term of eq. (8).
+  //! Robots 0.5 m across touch at 0.5 m.
+  double safe_distance = 0.65;
+  //! Weight of the separation term [cost units per m^2 of intrusion], on the scale of the
+  //! slot error's m^2. 0 ignores the neighbours. The paper has no avoidance.
+  double weight_separation = 50.0;
+  //! [m] Centre-to-centre distance at which two robots touch (0.5 m robots: 0.5). Past it
+  //! the intrusion costs kContactFactor (1000) times more: a plan that touches loses to
+  //! any that does not, short of a slot error of metres.
+  double contact_distance = 0.5;
   //! The turn rate of the heading reference's rigid turn: heading_own_rate * the
   //! candidate's own rate + (1 - heading_own_rate) * the leader's. 1 makes the reference
   //! lag like a trailer's (attenuating), 0.5 an all-pass (docs/controller.md, "Teams").
@@ -89,6 +101,14 @@ struct ControllerConfig {
 
   //! Throws formation::Error naming the first invalid field and its value.
   void validate() const;
+};
+
+//! Another robot near the follower, as the follower predicts it over the horizon: its
+//! pose in F's frame now and the velocity it is taken to keep (docs/controller.md,
+//! "Collision avoidance").
+struct Neighbour {
+  Pose2 pose;
+  Twist2 twist;
 };
 
 //! What a control step returns.
@@ -126,15 +146,19 @@ class FormationController {
   //! `leads`: the generations of followers below this robot, whose reference frame it is
   //! (docs/controller.md, "Teams"): 0 none (weight_heading_leaf), 1 followers that lead
   //! nobody (weight_heading_near), 2 or more (weight_heading). Negative counts as 0.
+  //! `neighbours` (n_neighbours of them, may be nullptr): other robots to keep
+  //! safe_distance from, predicted at constant velocity; non-finite entries are skipped.
   StepResult step(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
-                  const Slot& slot, const Plan* leader_plan, int leads = 0) noexcept;
+                  const Slot& slot, const Plan* leader_plan, int leads = 0,
+                  const Neighbour* neighbours = nullptr, int n_neighbours = 0) noexcept;
 
   //! The cost V of eq. (8) of one constant-acceleration plan (accel [m/s^2],
   //! alpha [rad/s^2]), in double precision with libm, with the same terms as step() given
   //! the same leader_plan and leads. For tests and diagnostics.
   double plan_cost(const Pose2& leader, const Twist2& leader_twist, const Twist2& own_twist,
                    const Slot& slot, double accel, double alpha,
-                   const Plan* leader_plan = nullptr, int leads = 0) const noexcept;
+                   const Plan* leader_plan = nullptr, int leads = 0,
+                   const Neighbour* neighbours = nullptr, int n_neighbours = 0) const noexcept;
 
   //! The velocity sequence of eq. (10) for a plan: out[i] = velocity during period k+1+i.
   //! Each component is clipped to its own limit (the paper's eq. (10) clips omega against
@@ -173,7 +197,13 @@ class FormationController {
   // Per-step context of the current solve.
   double v0_ = 0.0, w0_ = 0.0, l_d_ = 0.0, phi_d_ = 0.0, phi_scale2_ = 0.0, wl_ = 1.0;
   std::vector<float> leader_v_, leader_w_, leader_th_;  // [step] leader speed, rate, heading
+  // [step][neighbour] predicted neighbour positions in F's frame; grown on demand (the
+  // one allocation a step may make, the first time it sees more neighbours than before)
+  std::vector<float> nb_x_, nb_y_;
+  int n_nb_ = 0;
   double slot_x_ = 0.0, slot_y_ = 0.0;  // the slot in the leader's frame [m]
+  //! Fills nb_x_, nb_y_ and n_nb_ from the finite neighbours.
+  void predict_neighbours(const Neighbour* neighbours, int n) noexcept;
   //! The heading term's weight and own-rate mix for a robot with `leads` generations below.
   void heading_terms(int leads, double* weight, double* own_mix) const noexcept;
   double w_heading_ = 0.0;  // weight of the heading term in the current solve

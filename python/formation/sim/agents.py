@@ -24,6 +24,7 @@ import numpy as np
 from formation.sim import geometry as geo
 from formation.sim.comms import Message, PlanRow, has_plan, no_plans, plan_sequences
 from formation.sim.controllers import BatchController
+from formation.sim.neighbours import NeighbourVelocities
 
 
 @dataclass
@@ -120,6 +121,7 @@ class FollowerGroup:
         self.slots = np.asarray(slots, dtype=float).reshape(n, 2).copy()
         self.controller = controller
         self.tracker = LeaderTracker(n, tracker or TrackerConfig(), controller.period)
+        self.neighbour_velocities = NeighbourVelocities(n, controller.period)
         self.prev_own = np.zeros((n, 2))
         self.leader_twist = np.zeros((n, 2))
         self.leader_stamp = np.full(n, -np.inf)
@@ -129,6 +131,7 @@ class FollowerGroup:
         self.leads = np.zeros(n, dtype=np.int64)
         self.status = np.zeros(n, dtype=np.int32)
         self.controller_time = 0.0   #: [s] wall time of the last controller call
+        self._t_fallback = 0.0       # the step's time when step() is not given one
 
     def __len__(self) -> int:
         return len(self.robot_ids)
@@ -156,12 +159,15 @@ class FollowerGroup:
             self.leader_plan[which[newer]] = plans[newer]
 
     def step(self, own_twist: np.ndarray, has_reading: np.ndarray, reading: np.ndarray,
-             neighbours: np.ndarray | None = None, t: float | None = None) -> np.ndarray:
+             neighbours: np.ndarray | None = None, t: float | None = None,
+             neighbour_ids: np.ndarray | None = None) -> np.ndarray:
         """One period for every agent. own_twist (N, 2); has_reading (N,) whether the leader
         was read; reading (N, 3) [distance, bearing, azimuth] of the leader's mark;
         neighbours (N, K, 3) [distance, bearing, azimuth] of all robots in view (NaN pad),
-        for collision avoidance; t [s] the time of this step, which dates the leaders' plans
-        (None: each plan is taken one period old). Returns commands (N, 2)."""
+        for collision avoidance, with neighbour_ids (N, K) their IDs (-1 pad), from which each
+        agent estimates their velocities (neighbours.py; without IDs the controller falls back
+        to the team's common motion); t [s] the time of this step, which dates the leaders'
+        plans (None: each plan is taken one period old). Returns commands (N, 2)."""
         own_twist = np.asarray(own_twist, dtype=float)
         # the estimate moved with the velocity actually driven over the last period
         # Between messages the leader is taken to keep to its plan, not to its last velocity:
@@ -184,7 +190,16 @@ class FollowerGroup:
             # only a velocity, and as the plan-less fallback)
             j_now = np.floor(lag / period + 1e-9).astype(int)
             lead_now = np.where(with_plan[:, None], plan_sequences(plans, 1, j_now)[:, 0], self.leader_twist)
-        self.tracker.predict(0.5 * (self.prev_own + own_twist), lead_last)
+        moved = 0.5 * (self.prev_own + own_twist)
+        self.tracker.predict(moved, lead_last)
+        nb_all = None
+        if neighbours is not None:
+            nb_all = geo.relative_pose_from_mark(neighbours[..., 0], neighbours[..., 1], neighbours[..., 2])
+            if neighbour_ids is not None:
+                stamp = t if t is not None else self._t_fallback
+                nb_all = np.concatenate(
+                    [nb_all, self.neighbour_velocities.update(stamp, moved, neighbour_ids, nb_all)], -1)
+        self._t_fallback += self.controller.period
         z = geo.relative_pose_from_mark(reading[:, 0], reading[:, 1], reading[:, 2])
         z = np.where(has_reading[:, None], z, 0.0)
         self.tracker.update(np.asarray(has_reading, bool), z)
@@ -194,9 +209,7 @@ class FollowerGroup:
         status = np.full(len(self), 2, dtype=np.int32)   # 2: leader not seen
         k = np.nonzero(valid)[0]
         if len(k):
-            nb = None
-            if neighbours is not None:
-                nb = geo.relative_pose_from_mark(neighbours[k, :, 0], neighbours[k, :, 1], neighbours[k, :, 2])
+            nb = None if nb_all is None else nb_all[k]
             t0 = time.perf_counter()
             tw, st = self.controller.step(self.tracker.est[k], lead_now[k], own_twist[k],
                                           self.slots[k], nb,
@@ -255,11 +268,13 @@ class FollowerAgent:
             if int(det[0]) == self.leader_id:
                 reading[0] = det[1:4]
                 has[0] = True
-        nb = None
+        nb = nb_ids = None
         if self.use_neighbours:
             rows = [d[1:4] for d in obs.detections]
             nb = np.array(rows, dtype=float).reshape(1, -1, 3) if rows else np.zeros((1, 0, 3))
-        cmd = g.step(np.array([obs.own_twist], dtype=float), has, reading, nb, t=obs.t)
+            nb_ids = np.array([[int(d[0]) for d in obs.detections]], dtype=np.int64).reshape(1, -1)
+        cmd = g.step(np.array([obs.own_twist], dtype=float), has, reading, nb, t=obs.t,
+                     neighbour_ids=nb_ids)
         return float(cmd[0, 0]), float(cmd[0, 1])
 
     @property

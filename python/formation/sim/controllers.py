@@ -117,17 +117,21 @@ class CoreController(BatchController):
                                       for k, v in self.params.items()}}
 
     def step(self, leaders, leader_twists, own_twists, slots, neighbours=None, leader_plans=None,
-             leads=None):
+             leads=None, neighbour_states=None):
+        """``neighbour_states`` (N, K, 5) [x, y, theta, v, omega] NaN-padded: robots each
+        row keeps the config's safe_distance from, inside the predictive search (the core's
+        separation term, docs/controller.md, "Collision avoidance")."""
         c = np.ascontiguousarray
         args = [c(leaders, float), c(leader_twists, float), c(own_twists, float), c(slots, float)]
         n = len(args[0])
         plans_in = None if leader_plans is None else c(leader_plans, float)
         leads = None if leads is None else c(leads, np.int32)
+        nbs = None if neighbour_states is None else c(neighbour_states, float)
         plans_out = np.zeros((n, 12))
         chunks = min(self.threads, n // self.MIN_ROWS_PER_THREAD)
         if chunks <= 1:
             tw, _cost, status = self.ctrls[0].step_batch(*args, leader_plans=plans_in, plans_out=plans_out,
-                                                         leads=leads)
+                                                         leads=leads, neighbours=nbs)
             self.last_plans = plans_out
             return np.asarray(tw, dtype=float), np.asarray(status, dtype=np.int32)
         if self._pool is None:
@@ -139,7 +143,8 @@ class CoreController(BatchController):
             self.ctrls[k].step_batch, *[a[cuts[k]:cuts[k + 1]] for a in args],
             leader_plans=None if plans_in is None else plans_in[cuts[k]:cuts[k + 1]],
             plans_out=plans_out[cuts[k]:cuts[k + 1]],
-            leads=None if leads is None else leads[cuts[k]:cuts[k + 1]]) for k in range(chunks)]
+            leads=None if leads is None else leads[cuts[k]:cuts[k + 1]],
+            neighbours=None if nbs is None else nbs[cuts[k]:cuts[k + 1]]) for k in range(chunks)]
         parts = [f.result() for f in futs]
         tw = np.concatenate([np.asarray(p[0], dtype=float) for p in parts])
         status = np.concatenate([np.asarray(p[2], dtype=np.int32) for p in parts])
@@ -260,7 +265,7 @@ def _separation_penalty(cands, neighbours, neigh_twists, horizon, safe, steps=5)
     for k in range(1, steps + 1):
         t = horizon * k / steps
         fp = geo.predict(origin, cands, t)[..., :2]               # (N, S, 2)
-        npos = geo.predict(neighbours, neigh_twists, t)[..., :2]  # (N, K, 2)
+        npos = geo.predict(neighbours[..., :3], neigh_twists, t)[..., :2]  # (N, K, 2)
         dist = np.linalg.norm(fp[:, :, None, :] - npos[:, None, :, :], axis=-1)  # (N,S,K)
         dist = np.where(np.isnan(dist), np.inf, dist)
         pen += (np.maximum(0.0, safe - dist) ** 2).sum(-1)
@@ -319,7 +324,13 @@ class DynamicWindowController(BatchController):
 class CollisionAvoidance(BatchController):
     """Inter-robot collision avoidance around any controller (the paper has none).
 
-    The inner controller's command is kept unless, held for ``horizon_s``, it comes closer
+    Around the core's predictive controllers (``paper``, ``refined``) avoidance is part of
+    the search: every candidate plan pays the core's separation term (weight_separation x
+    intrusion^2 into ``safe_distance``, per period of the horizon) for the robots in view,
+    predicted as below, so the robot brakes or turns aside as smoothly as it tracks
+    (docs/controller.md, "Collision avoidance"); formation-robot does the same.
+
+    Around the other controllers, the inner controller's command is kept unless, held for ``horizon_s``, it comes closer
     than ``safe_distance`` (centre to centre) to a robot in view. Then the follower picks,
     from the velocities reachable in one period, the one minimising the dynamic-window
     formation cost plus ``weight`` times the summed squared intrusion into the safe
@@ -336,6 +347,14 @@ class CollisionAvoidance(BatchController):
         self.safe, self.horizon_s, self.weight = float(safe_distance), float(horizon_s), float(weight)
         self.samples = int(samples)
         self.interventions = 0
+        self.in_core = isinstance(inner, CoreController)
+        if self.in_core:
+            fc = import_core()
+            cfg = inner.config
+            cfg.safe_distance = self.safe
+            cfg.weight_separation = self.weight
+            inner.config = cfg
+            inner.ctrls = [fc.FormationController(cfg) for _ in inner.ctrls]
 
     def describe(self):
         return {**self.inner.describe(), "avoidance": {"safe_distance_m": self.safe,
@@ -343,18 +362,15 @@ class CollisionAvoidance(BatchController):
 
     def step(self, leaders, leader_twists, own_twists, slots, neighbours=None, leader_plans=None,
              leads=None):
+        if self.in_core:
+            return self._step_in_core(leaders, leader_twists, own_twists, slots, neighbours,
+                                      leader_plans, leads)
         out, status = self.inner.step(leaders, leader_twists, own_twists, slots,
                                       leader_plans=leader_plans, leads=leads)
         self.last_plans = self.inner.last_plans
         if neighbours is None or neighbours.shape[1] == 0:
             return out, status
-        nt = np.zeros(neighbours.shape[:2] + (2,))
-        nt[..., 0] = leader_twists[:, None, 0]
-        # the leader itself (nearest to its estimated pose) moves with its own twist
-        gap = np.linalg.norm(neighbours[..., :2] - leaders[:, None, :2], axis=-1)
-        gap = np.where(np.isnan(gap), np.inf, gap)
-        is_leader = gap < 0.15
-        nt[is_leader] = np.broadcast_to(leader_twists[:, None, :], nt.shape)[is_leader]
+        nt = self._neighbour_twists(neighbours, leaders, leader_twists)
         near = np.isfinite(neighbours[..., 0]) & (np.linalg.norm(np.nan_to_num(neighbours[..., :2], nan=1e9), axis=-1)
                                                    < self.safe + 2 * self.horizon_s * self.limits.v_max)
         k = np.nonzero(near.any(1) & (status == 0))[0]
@@ -380,6 +396,42 @@ class CollisionAvoidance(BatchController):
             self.last_plans = self.last_plans.copy()
             self.last_plans[k, 0:2] = out[k]   # PlanRow.V, OMEGA
             self.last_plans[k, 2:4] = 0.0      # PlanRow.ACCEL, ALPHA
+        return out, status
+
+    def _neighbour_twists(self, neighbours, leaders, leader_twists):
+        """(N, K, 2) the velocity each robot in view is taken to keep: the leader itself (the
+        robot nearest its estimated pose) its received velocity; any other robot the
+        velocity its follower estimated from successive sightings (neighbours' columns 3-4,
+        formation.sim.neighbours), or, before it has one, the leader's received speed along
+        its own measured heading (the team's common motion)."""
+        nt = np.zeros(neighbours.shape[:2] + (2,))
+        nt[..., 0] = leader_twists[:, None, 0]
+        if neighbours.shape[-1] >= 5:
+            seen = np.isfinite(neighbours[..., 3]) & np.isfinite(neighbours[..., 4])
+            nt[seen] = neighbours[..., 3:5][seen]
+        gap = np.linalg.norm(neighbours[..., :2] - leaders[:, None, :2], axis=-1)
+        gap = np.where(np.isnan(gap), np.inf, gap)
+        is_leader = gap < 0.15
+        nt[is_leader] = np.broadcast_to(leader_twists[:, None, :], nt.shape)[is_leader]
+        return nt
+
+    def _step_in_core(self, leaders, leader_twists, own_twists, slots, neighbours, leader_plans, leads):
+        states = None
+        if neighbours is not None and neighbours.shape[1] > 0:
+            reach = self.safe + 2.0 * self.inner.horizon * self.period * self.limits.v_max
+            dist = np.linalg.norm(np.nan_to_num(neighbours[..., :2], nan=1e9), axis=-1)
+            near = np.isfinite(neighbours[..., 0]) & (dist < reach)
+            if near.any():
+                kmax = int(near.sum(1).max())
+                order = np.argsort(np.where(near, dist, np.inf), axis=1)[:, :kmax]
+                rows = np.arange(len(neighbours))[:, None]
+                nt = self._neighbour_twists(neighbours, leaders, leader_twists)
+                states = np.concatenate([neighbours[..., :3], nt], axis=-1)[rows, order]
+                states[~near[rows, order]] = np.nan
+                self.interventions += int(near.any(1).sum())
+        out, status = self.inner.step(leaders, leader_twists, own_twists, slots,
+                                      leader_plans=leader_plans, leads=leads, neighbour_states=states)
+        self.last_plans = self.inner.last_plans
         return out, status
 
 

@@ -221,15 +221,16 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
             rows = order[pos[hit]]
             has[hit] = True
             reading[hit] = np.stack([det.distance[rows], det.bearing[rows], det.azimuth[rows]], -1)
-        neighbours = None
+        neighbours = neighbour_ids = None
         if want_neighbours:
-            neighbours = _neighbour_table(det, n)[fidx]
+            table, table_ids = _neighbour_table(det, n)
+            neighbours, neighbour_ids = table[fidx], table_ids[fidx]
         # 4. decisions
         own = world.twists.copy()  # odometry: each robot knows its own velocity
         cmd = np.zeros((n, 2))
         cmd[0] = lead.step(t)
         c2 = clock()
-        cmd[1:] = group.step(own[1:], has, reading, neighbours, t=t)
+        cmd[1:] = group.step(own[1:], has, reading, neighbours, t=t, neighbour_ids=neighbour_ids)
         c3 = clock()
         t_ctrl += group.controller_time
         timing["agents"] += c3 - c2
@@ -288,10 +289,11 @@ def simulate(sc: Scenario, controller: str | None = None, seed: int | None = Non
     return res
 
 
-def _neighbour_table(det, n: int) -> np.ndarray:
-    """Detections grouped per observer: (n, K, 3) [distance, bearing, azimuth], NaN pad."""
+def _neighbour_table(det, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Detections grouped per observer: (n, K, 3) [distance, bearing, azimuth], NaN pad,
+    and (n, K) the IDs read, -1 pad."""
     if len(det) == 0:
-        return np.full((n, 0, 3), np.nan)
+        return np.full((n, 0, 3), np.nan), np.full((n, 0), -1, np.int64)
     counts = np.bincount(det.observer, minlength=n)
     k = int(counts.max())
     order = np.argsort(det.observer, kind="stable")
@@ -300,4 +302,6 @@ def _neighbour_table(det, n: int) -> np.ndarray:
     col = np.arange(len(obs)) - starts[obs]
     out = np.full((n, k, 3), np.nan)
     out[obs, col] = np.stack([det.distance[order], det.bearing[order], det.azimuth[order]], -1)
-    return out
+    ids = np.full((n, k), -1, np.int64)
+    ids[obs, col] = det.target_id[order]
+    return out, ids

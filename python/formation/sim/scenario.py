@@ -795,11 +795,25 @@ def initial_poses(sc: Scenario, rng: np.random.Generator) -> dict[int, tuple[flo
 
         for rid in sc.robot_ids:
             place(rid)
+        from formation.sim.world import ROBOT_RADIUS_M  # noqa: PLC0415
+
+        # each offset is drawn again until the robot is clear of those already placed (a
+        # start that touches is a contact at t = 0 that no controller can avoid)
+        clear = 2.0 * ROBOT_RADIUS_M + 0.05
+        placed = {rid: poses[rid] for rid in sc.robot_ids if rid not in sc.follower_ids or rid in sc.initial.poses}
         for rid in sc.follower_ids:
             if rid in sc.initial.poses:
                 continue
             x, y, th = poses[rid]
-            poses[rid] = (x + rng.uniform(-off, off), y + rng.uniform(-off, off), th)
+            for _attempt in range(1000):
+                cand = (x + rng.uniform(-off, off), y + rng.uniform(-off, off), th)
+                if all(math.hypot(cand[0] - p[0], cand[1] - p[1]) >= clear for p in placed.values()):
+                    break
+            else:
+                raise UserError(f"{sc.file}: initial.in_formation: cannot start robot {rid} within "
+                                f"{off} m of its slot and {clear:.2f} m from the others: the slots are "
+                                "too close together")
+            poses[rid] = placed[rid] = cand
     elif sc.initial.random is not None:
         rnd = sc.initial.random
         todo = [r for r in sc.robot_ids if r not in poses]
