@@ -5,7 +5,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)  # imgproc: the tests
 add_library(formation_core STATIC
   src/predictor.cpp
   src/geometry.cpp
-  src/controller.cpp
+  src/controller.cpp src/neighbours.cpp
   src/plan.cpp
   src/controller_kernel_generic.cpp
   src/camera.cpp src/mark.cpp src/detector.cpp src/colour_blobs.cpp

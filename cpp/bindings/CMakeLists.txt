@@ -6,6 +6,7 @@ pybind11_add_module(formation_cpp
   module.cpp
   core.cpp
   vision.cpp
+  neighbours.cpp
 )
 target_link_libraries(formation_cpp PRIVATE formation::core)
 target_compile_options(formation_cpp PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-O2>)

@@ -7,6 +7,7 @@ namespace py = pybind11;
 
 void bind_core(py::module_& m);
 void bind_vision(py::module_& m);
+void bind_neighbours(py::module_& m);
 
 PYBIND11_MODULE(formation_cpp, m) {
   m.doc() = "formation C++ core: exact-arc predictor, l-phi geometry, acceleration-window "
@@ -17,4 +18,5 @@ PYBIND11_MODULE(formation_cpp, m) {
   py::register_exception<formation::Error>(m, "FormationError", PyExc_ValueError);
   bind_core(m);
   bind_vision(m);
+  bind_neighbours(m);
 }

@@ -121,7 +121,7 @@ class FollowerGroup:
         self.slots = np.asarray(slots, dtype=float).reshape(n, 2).copy()
         self.controller = controller
         self.tracker = LeaderTracker(n, tracker or TrackerConfig(), controller.period)
-        self.neighbour_velocities = NeighbourVelocities(n, controller.period)
+        self.neighbour_velocities: NeighbourVelocities | None = None   # made on first use
         self.prev_own = np.zeros((n, 2))
         self.leader_twist = np.zeros((n, 2))
         self.leader_stamp = np.full(n, -np.inf)
@@ -197,6 +197,8 @@ class FollowerGroup:
             nb_all = geo.relative_pose_from_mark(neighbours[..., 0], neighbours[..., 1], neighbours[..., 2])
             if neighbour_ids is not None:
                 stamp = t if t is not None else self._t_fallback
+                if self.neighbour_velocities is None:
+                    self.neighbour_velocities = NeighbourVelocities(len(self), self.controller.period)
                 nb_all = np.concatenate(
                     [nb_all, self.neighbour_velocities.update(stamp, moved, neighbour_ids, nb_all)], -1)
         self._t_fallback += self.controller.period
