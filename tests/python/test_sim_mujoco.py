@@ -203,7 +203,8 @@ def test_the_world_section_is_parsed_and_checked(tmp_path):
         scn.parse(big, "t.yaml")
     info = tmp_path / "cam.yaml"
     info.write_text(yaml.safe_dump({"image_width": 320, "image_height": 240,
-                                    "camera_matrix": {"rows": 3, "cols": 3, "data": [260, 0, 160, 0, 260, 120, 0, 0, 1]},
+                                    "camera_matrix": {"rows": 3, "cols": 3,
+                                                      "data": [260, 0, 160, 0, 260, 120, 0, 0, 1]},
                                     "distortion_model": "plumb_bob",
                                     "distortion_coefficients": {"rows": 1, "cols": 5, "data": [0, 0, 0, 0, 0]}}))
     sc = scn.parse(_exp1(world={"model": "mujoco", "camera_info": "cam.yaml"}), str(tmp_path / "s.yaml"))

@@ -23,6 +23,8 @@ WALL_HEIGHT = 2.6
 WALL_THICKNESS = 0.1
 #: [m] side of a floor tile
 FLOOR_TILE = 0.5
+#: [m] the floor plane's render grid
+FLOOR_GRID = 1.0
 #: wall colours, RGB 0-1 (formation.render's, from BGR)
 WALL_RGB = ((0.80, 0.78, 0.75), (0.78, 0.73, 0.67), (0.71, 0.76, 0.78), (0.75, 0.75, 0.73))
 #: poster palette, RGB 0-255: the mark's red and blue bands, near misses, black, white
@@ -106,7 +108,10 @@ def room_xml(room: Room, keep, rng: np.random.Generator, clutter: int, posters: 
     files: dict[str, bytes] = {}
     # the floor: frictionless and condim 1, so that each contact takes the robot part's own
     # friction (MuJoCo combines them by the maximum): tyres grip, casters glide
-    body = [f'<geom name="floor" type="plane" size="{hx + 1:.4g} {hy + 1:.4g} 0.1" pos="{cx:.6g} {cy:.6g} 0" '
+    # (a plane's third size is its render grid: 0.1 m cells cost a quarter of the frame
+    # time on a software rasteriser, 1 m cells light it as well)
+    body = [f'<geom name="floor" type="plane" size="{hx + 1:.4g} {hy + 1:.4g} {FLOOR_GRID}" '
+            f'pos="{cx:.6g} {cy:.6g} 0" '
             'material="floor" friction="0 0 0" condim="1"/>']
     walls = [((cx, room.y1 + WALL_THICKNESS / 2), (hx + WALL_THICKNESS, WALL_THICKNESS / 2)),
              ((cx, room.y0 - WALL_THICKNESS / 2), (hx + WALL_THICKNESS, WALL_THICKNESS / 2)),
@@ -136,7 +141,8 @@ def room_xml(room: Room, keep, rng: np.random.Generator, clutter: int, posters: 
             x = room.x1 - 0.006 if wall == 2 else room.x0 + 0.006
             axes = "0 1 0 0 0 1" if wall == 3 else "0 -1 0 0 0 1"
         # a box is textured per face; a thin one shows the image on its broad faces
-        body.append(f'<geom name="{name}" type="box" size="{w / 2:.4g} {h / 2:.4g} 0.004" pos="{x:.6g} {y:.6g} {z:.4g}" '
+        body.append(f'<geom name="{name}" type="box" size="{w / 2:.4g} {h / 2:.4g} 0.004" '
+                    f'pos="{x:.6g} {y:.6g} {z:.4g}" '
                     f'xyaxes="{axes}" material="{name}" contype="0" conaffinity="0"/>')
     for k in range(clutter):
         rgb = rng.uniform(0.15, 0.85, 3)

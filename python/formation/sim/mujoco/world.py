@@ -129,7 +129,8 @@ class MujocoWorld:
                f'<option timestep="{self.config.timestep:.6g}" integrator="implicitfast"/>'
                f'<statistic extent="{ext:.6g}" center="{cx:.6g} {cy:.6g} 0.5"/>'
                f'<visual><global offwidth="{max(w, 640)}" offheight="{max(h, 480)}"/>'
-               f'<quality shadowsize="0" offsamples="{int(self.config.msaa_samples)}"/><map znear="{Z_NEAR / ext:.6g}" zfar="3"/>'
+               f'<quality shadowsize="0" offsamples="{int(self.config.msaa_samples)}"/>'
+               f'<map znear="{Z_NEAR / ext:.6g}" zfar="3"/>'
                '<headlight ambient="0.45 0.45 0.45" diffuse="0.15 0.15 0.15" specular="0 0 0"/></visual>'
                f'<asset>{mark_mesh_xml(self.spec)}{"".join(mark_xml)}{room_assets}</asset>'
                f'<worldbody>{room_body}{robots}</worldbody><actuator>{acts}</actuator></mujoco>')
