@@ -206,15 +206,22 @@ def _gif_background(res, title):
 
 def _gif_palette(background, colours):
     """A 'P' image of the background and its palette list, with the robots' colours
-    appended exactly at indices GIF_BACKGROUND_COLOURS.. and black after them."""
+    appended exactly at indices GIF_BACKGROUND_COLOURS.. and black after them. Pixels of
+    the background in a robot's exact colour (its legend line) get that robot's index:
+    median cut gives a colour of a few dozen pixels no entry of its own (R3's green
+    legend line came out grey)."""
     from PIL import Image  # noqa: PLC0415  (matplotlib depends on Pillow)
 
     bg = Image.fromarray(background).quantize(colors=GIF_BACKGROUND_COLOURS, method=Image.Quantize.MEDIANCUT)
     pal = bg.getpalette()[:3 * GIF_BACKGROUND_COLOURS]
     pal += [0] * (3 * GIF_BACKGROUND_COLOURS - len(pal))
-    for c in colours:
-        pal += [int(round(255 * v)) for v in c[:3]]
+    index = np.asarray(bg).copy()
+    for k, c in enumerate(colours):
+        rgb = [int(round(255 * v)) for v in c[:3]]
+        index[np.all(background == rgb, axis=-1)] = GIF_BACKGROUND_COLOURS + k
+        pal += rgb
     pal += [0, 0, 0]
+    bg = Image.fromarray(index, mode="P")
     bg.putpalette(pal)
     return bg
 

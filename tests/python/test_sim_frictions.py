@@ -135,3 +135,15 @@ def test_depth_warning_is_on_stderr_and_in_metrics(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("formation: warning: ") and "(R5)" in lines[0]
     m = json.loads((tmp_path / "o" / "metrics.json").read_text())
     assert m["warnings"] == [lines[0][len("formation: warning: "):]]
+
+
+def test_gif_legend_lines_keep_the_robots_colours(exp3):
+    """The legend's lines are a few dozen pixels each: the background's quantizing alone
+    merged R3's green into a grey."""
+    background = plot._gif_background(exp3, "x")[0]
+    colours = plot._colours(len(exp3.ids))
+    index = np.asarray(plot._gif_palette(background, colours))
+    for k, c in enumerate(colours):
+        legend = np.all(background == [round(255 * v) for v in c[:3]], axis=-1)
+        assert legend.sum() >= 20, f"R{exp3.ids[k]}'s legend line is not drawn in its colour"
+        assert np.all(index[legend] == plot.GIF_BACKGROUND_COLOURS + k)
