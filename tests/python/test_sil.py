@@ -204,8 +204,8 @@ def test_sil_exp1_forms_with_vision_in_the_loop(tmp_path):
     assert [rb["end"] for rb in m["sil"]["robots"]] == ["duration", "duration"]
     periods, _ = robot_log(out, "robot2")
     assert len(periods) == 100
-    # the follower's four cameras came over DDS each period, and its detector read them
-    assert sum(p["frames"] == 4 for p in periods) >= 95
+    # the follower's eight cameras came over DDS each period, and its detector read them
+    assert sum(p["frames"] == 8 for p in periods) >= 95
     assert sum(p["leader"]["seen"] for p in periods) >= 90
     assert m["sil"]["odrives"][1]["frames_in"] >= 200       # two set-points a period
     assert processes_of(out) == []

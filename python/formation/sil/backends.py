@@ -138,7 +138,9 @@ def drive_of(sc):
 
 #: camera layouts of a follower when the scenario has no ``sensor: {model: vision}``
 CAMERA_LAYOUTS = ("all_round", "one")
-#: [px] focal length of those cameras at VGA: 90 deg across, as the noise model's cameras
+#: all_round: cameras 45 deg apart on a 0.1 m circle (diamond_mujoco's), 62 deg each
+ALL_ROUND = 8
+#: [px] focal length of the `one` layout's camera at VGA: 90 deg across
 WIDE_FOCAL_PX = 320.0
 
 
@@ -146,12 +148,12 @@ def camera_setup(sc, layout: str = "all_round"):
     """(camera model, every distinct mount, {follower: [(name, mount)]}).
 
     ``sensor: {model: vision}``'s cameras and camera model, on every follower. Without
-    it, cameras of 90 deg (VGA, f = 320 px) at the robot's centre: ``all_round``, four
-    of them at 0, 90, 180 and 270 deg, the noise model's default (formation.sim.sensors),
-    so a follower sees its leader from any start; ``one``, a single camera per follower
-    aimed where its leader is while it holds its slot, wrap(phi_d + pi) from its heading
-    (30 deg right for phi_d = 150 deg). Mount names follow the MuJoCo world's:
-    cam<index in mounts>."""
+    it: ``all_round``, eight VGA cameras of 62 deg (f = 525 px) 45 deg apart, as the
+    built-in diamond_mujoco has, so that a follower sees its leader from any start and
+    to about 4 m; ``one``, a single 90 deg camera (f = 320 px) at the robot's centre aimed
+    where its leader is while it holds its slot, wrap(phi_d + pi) from its heading (30 deg
+    right for phi_d = 150 deg): a 62 deg camera looking ahead would have that leader at the
+    edge of its view. Mount names follow the MuJoCo world's: cam<index in mounts>."""
     from formation.render import CameraModel  # noqa: PLC0415
 
     if layout not in CAMERA_LAYOUTS:
@@ -167,11 +169,16 @@ def camera_setup(sc, layout: str = "all_round"):
         mounts = [tuple(float(v) for v in m) for m in vision.cameras]
         per = {f: [(f"cam{k}", m) for k, m in enumerate(mounts)] for f in sc.follower_ids}
         return model, mounts, per
-    model = model or CameraModel(fx=WIDE_FOCAL_PX, fy=WIDE_FOCAL_PX)
     if layout == "all_round":
-        mounts = [(0.0, 0.0, round(math.remainder(k * math.pi / 2, 2 * math.pi), 9)) for k in range(4)]
+        model = model or CameraModel()
+        mounts = []
+        for k in range(ALL_ROUND):
+            a = 2 * math.pi * k / ALL_ROUND
+            mounts.append((round(0.1 * math.cos(a), 9), round(0.1 * math.sin(a), 9),
+                           round(math.remainder(a, 2 * math.pi), 9)))
         per = {f: [(f"cam{k}", m) for k, m in enumerate(mounts)] for f in sc.follower_ids}
         return model, mounts, per
+    model = model or CameraModel(fx=WIDE_FOCAL_PX, fy=WIDE_FOCAL_PX)
     mounts, per = [], {}
     slot = {e.follower: e for e in sc.edges}
     for f in sc.follower_ids:

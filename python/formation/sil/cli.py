@@ -28,8 +28,8 @@ def register(subparsers) -> None:
                                           "then $FORMATION_BUILD_DIR/apps/formation-robot)")
     p.add_argument("--domain", type=int, help="DDS domain id (default: one per run, 120-219)")
     p.add_argument("--cameras", choices=["all_round", "one"], default="all_round",
-                   help="followers' cameras without sensor: {model: vision}: all_round, four of 90 deg "
-                        "(the simulator's default sensor), or one aimed at the leader's slot bearing")
+                   help="followers' cameras without sensor: {model: vision}: all_round, eight of 62 deg "
+                        "45 deg apart (default), or one of 90 deg aimed at the leader's slot bearing")
     p.add_argument("--no-gif", action="store_true", help="skip the animation")
     p.add_argument("--no-plots", action="store_true", help="skip overview.png and run.gif")
     g = p.add_mutually_exclusive_group()
