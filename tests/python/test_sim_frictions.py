@@ -50,6 +50,19 @@ def test_summary_prints_the_last_half_rms_of_a_follower_that_never_settles(tmp_p
     rms = m["followers"][0]["last_half_rms_e_l_m"] * 1000
     assert f"last-half RMS e_l {rms:.1f} mm" in line
     assert m["warnings"] == []
+    team = next(x for x in r.stdout.splitlines() if x.strip().startswith("team:"))
+    assert "settled never (1 of 1 followers did not)" in team and "- s" not in team, team
+
+
+def test_team_line_says_when_all_settled_or_how_many_never_did():
+    from formation.sim.cli import _team_times  # noqa: PLC0415
+
+    fs = [{"settle_time_s": 4.0}, {"settle_time_s": 6.34}]
+    m = {"team": {"formed_time_s": 3.0, "all_settled": True, "settle_time_s": 6.34}, "followers": fs}
+    assert _team_times(m) == "formed at 3.0 s, all settled at 6.3 s"
+    fs[1]["settle_time_s"] = None
+    m["team"].update(formed_time_s=None, all_settled=False, settle_time_s=None)
+    assert _team_times(m) == "formed never, settled never (1 of 2 followers did not)"
 
 
 def test_compare_footer_explains_never_and_the_csv_loads_as_numbers(tmp_path):

@@ -173,10 +173,20 @@ def _print_summary(m):
               f"collisions {f['collisions']}, min distance {_fmt(f['min_distance_m'], nd=2)} m")
     if len(m["followers"]) > len(shown):
         print(f"  ... and {len(m['followers']) - len(shown)} more followers (metrics.json)")
-    print(f"  team: formed at {_fmt(t['formed_time_s'])} s, settled {'yes' if t['all_settled'] else 'no'} "
-          f"(last at {_fmt(t['settle_time_s'])} s), "
+    print(f"  team: {_team_times(m)}, "
           f"messages {t['messages_sent']} (periodic sending: {t['periodic_equivalent_messages']}), "
           f"collisions {t['collisions']}, min distance {_fmt(t['min_distance_m'], nd=2)} m")
+
+
+def _team_times(m) -> str:
+    """'formed at 9.2 s, all settled at 63.8 s', or what never happened and for how many
+    followers: never a '-' where a time would be."""
+    t, fs = m["team"], m["followers"]
+    formed = "formed never" if t["formed_time_s"] is None else f"formed at {t['formed_time_s']:.1f} s"
+    unsettled = sum(f["settle_time_s"] is None for f in fs)
+    if t["all_settled"] and t["settle_time_s"] is not None:
+        return f"{formed}, all settled at {t['settle_time_s']:.1f} s"
+    return f"{formed}, settled never ({unsettled} of {len(fs)} followers did not)"
 
 
 #: compare's columns: (table heading, compare.csv heading, record key, scale, digits).
