@@ -99,6 +99,8 @@ add_executable(formation-robot src/main.cpp)
 target_link_libraries(formation-robot PRIVATE formation_robot_objs)
 target_compile_definitions(formation-robot PRIVATE FORMATION_VERSION="${PROJECT_VERSION}")
 install(TARGETS formation-robot RUNTIME DESTINATION bin)
+# The systemd unit's Documentation= (apps/systemd/formation-robot@.service).
+install(FILES ${PROJECT_SOURCE_DIR}/docs/deployment.md DESTINATION share/doc/formation)
 
 if(FORMATION_BUILD_TESTS)
   enable_testing()
