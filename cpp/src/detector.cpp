@@ -33,7 +33,9 @@ std::optional<Rejection> MarkDetector::Impl::geometry(Pass& p) {
   enter(Stage::Silhouette);
   if (auto why = silhouette(p)) return why;
   enter(Stage::Columns);
-  if (auto why = lay_columns(p)) return why;
+  const std::optional<Rejection> columns = lay_columns(p);
+  if (debug_ && p.ncol > 0) debug_columns(p);
+  if (columns) return columns;
   enter(Stage::RingCode);
   if (auto why = ring_code(p)) return why;
   enter(Stage::Range);
@@ -167,6 +169,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
   if (bgr.empty() || bgr.rows < 8 || bgr.cols < 8) return;
   img = &bgr;
   failed_extents_.clear();
+  debug_passes_ = 0;
   enter(Stage::ColourZones);
   classify(bgr);
   if (debug_) {

@@ -88,7 +88,9 @@ TEST(DetectorApi, StagesAreTimedAndReportedToTheSink) {
   det.set_debug(sink);
   det.detect(img);
   EXPECT_EQ(sink->frames, 1);
-  EXPECT_EQ(sink->images, (std::set<std::string>{"colour_zones/top", "colour_zones/bottom"}));
+  // The colour masks, and each pass's columns drawn on its seed (one pass here, as the
+  // pair's seed reads the mark and covers its lone zones).
+  EXPECT_EQ(sink->images, (std::set<std::string>{"colour_zones/top", "colour_zones/bottom", "columns/pass00"}));
   std::set<Stage> said;
   for (const auto& [stage, line] : sink->lines) said.insert(stage);
   for (Stage st : {Stage::Extent, Stage::RingCode, Stage::Azimuth, Stage::Suppression}) EXPECT_EQ(said.count(st), 1u) << to_string(st);

@@ -38,6 +38,7 @@ def test_parameters_round_trip_through_dict_yaml_and_pickle():
     assert list(d) == ["min_chroma", "min_dominance", "min_height_px", "min_id_margin", "max_id_rms",
                        "min_ring_px", "max_width_mismatch", "min_azimuth_inliers"]
     assert fc.DetectorParameters.from_dict(d) == p
+    assert fc.DetectorConfig is fc.DetectorParameters  # the old name still works
     assert fc.DetectorParameters.from_yaml(p.to_yaml()) == p
     assert pickle.loads(pickle.dumps(p)) == p
     assert fc.DetectorParameters.from_dict({}) == fc.DetectorParameters()
@@ -113,8 +114,11 @@ def test_debug_dir_writes_text_and_masks_per_stage(tmp_path):
     det.debug_dir = None
     det.detect(img)  # off again: no third frame
     files = sorted(p.name for p in (tmp_path / "dbg").iterdir())
-    assert files == ["frame_000000.txt", "frame_000000_colour_zones_bottom.pgm", "frame_000000_colour_zones_top.pgm",
-                     "frame_000001.txt", "frame_000001_colour_zones_bottom.pgm", "frame_000001_colour_zones_top.pgm"]
+    for f in ("frame_000000", "frame_000001"):  # per frame: text, both masks, each pass's columns
+        assert {f + ".txt", f + "_colour_zones_bottom.pgm", f + "_colour_zones_top.pgm", f + "_columns_pass00.ppm"} <= set(files)
+    assert {f.split("_")[1] for f in files} == {"000000.txt", "000000", "000001.txt", "000001"}
+    cols = cv2.imread(str(tmp_path / "dbg" / "frame_000000_columns_pass00.ppm"))
+    assert cols is not None and cols.ndim == 3 and (cols[:, :, 1] == 220).any()  # green: columns with both edges
     lines = (tmp_path / "dbg" / "frame_000000.txt").read_text().splitlines()
     stages = {ln.split(":")[0] for ln in lines}
     assert {"blobs", "extent", "ring_code", "azimuth", "suppression"} <= stages <= set(STAGES)

@@ -157,4 +157,30 @@ std::optional<Rejection> MarkDetector::Impl::lay_columns(Pass& p) {
   return std::nullopt;
 }
 
+// The debug image of a pass's columns: the seed's neighbourhood (a seed's height around
+// it), each column's sampled line drawn on it, green where it has both colour edges,
+// red where not, the seed's column blue. Only with a debug sink.
+void MarkDetector::Impl::debug_columns(const Pass& p) {
+  const int h = std::max(8, p.B.y1 - p.T.y0);
+  const cv::Rect roi = cv::Rect(std::min(p.T.x0, p.B.x0) - h, p.T.y0 - h / 2, std::max(p.T.x1, p.B.x1) - std::min(p.T.x0, p.B.x0) + 2 * h, 2 * h) &
+                       cv::Rect(0, 0, img->cols, img->rows);
+  if (roi.empty()) return;
+  cv::Mat out = (*img)(roi).clone();
+  auto dot = [&](double u, double v, const cv::Vec3b& c) {
+    const int x = static_cast<int>(std::lround(u)) - roi.x, y = static_cast<int>(std::lround(v)) - roi.y;
+    if (x >= 0 && y >= 0 && x < out.cols && y < out.rows) out.at<cv::Vec3b>(y, x) = c;
+  };
+  for (int c = 0; c < p.ncol; ++c) {
+    const Column& col = cols[c];
+    const cv::Vec3b colour = col.valid ? cv::Vec3b(0, 220, 0) : cv::Vec3b(0, 0, 230);
+    for (int i = 0; i < col.n; i += 2) {
+      double u, v;
+      cam.project_normalized(col.x_n, col.y0 + i * col.dy, &u, &v);
+      dot(u, v, colour);
+    }
+  }
+  for (int v = roi.y; v < roi.y + roi.height; ++v) dot(p.uc, v, cv::Vec3b(230, 0, 0));
+  sink_->image(Stage::Columns, format("pass%02d", debug_passes_++), out);
+}
+
 }  // namespace formation

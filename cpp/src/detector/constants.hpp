@@ -2,7 +2,7 @@
 // Every fixed constant of the mark detector that is not a DetectorParameters field, with
 // the reason for its value in one line. The maths they belong to is in docs/mark.md
 // (the section named in brackets); the history of their values in
-// docs/decisions/mark_detector.md.
+// docs/mark_decisions.md.
 
 #include <cstddef>
 

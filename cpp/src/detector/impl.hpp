@@ -137,6 +137,7 @@ struct MarkDetector::Impl {
   std::shared_ptr<DetectorDebug> sink_;
   bool debug_ = false;
   long frame_ = 0;
+  int debug_passes_ = 0;  // passes drawn in this frame (debug_columns)
   // Per-stage clock: the stage running now, since when, and each stage's time this frame.
   Stage stage_ = Stage::kCount;
   std::chrono::steady_clock::time_point t_stage_;
@@ -324,6 +325,7 @@ struct MarkDetector::Impl {
   // Columns (detector/columns.cpp).
   bool sample_column(const Pass& p, Column& col, double zr, int i_in0, int i_in1, double* er, double* eb) const;
   std::optional<Rejection> lay_columns(Pass& p);
+  void debug_columns(const Pass& p);  // the columns drawn on the seed's neighbourhood
   // Ring code (detector/ring_code.cpp, detector/far_model.cpp).
   static double lum_at(const Column& col, double Y);
   int read_rings(double shift, double scale, double* v, int c_from, int c_to) const;
