@@ -290,6 +290,7 @@ void bind_vision(py::module_& m) {
       })
       .def(py::pickle([](const DetectorParameters& p) { return p.to_yaml(); },
                       [](const std::string& y) { return DetectorParameters::from_yaml(y); }));
+  m.attr("DetectorConfig") = params;  // its name before DetectorParameters: old scripts keep working
 
   py::enum_<Rejection> rej(m, "Rejection", "Why the detector turned a candidate down (docs/mark.md).");
   for (int i = 0; i < kRejectionCount; ++i) rej.value(to_string(static_cast<Rejection>(i)), static_cast<Rejection>(i));
