@@ -104,3 +104,23 @@ def test_help_shows_defaults_and_errors_are_one_line(tmp_path):
     assert r.returncode == 2 and "nothing" in r.stderr and "Traceback" not in r.stderr
     r = run("mark", "scenes", "--seeds", "5:2", "--out", str(tmp_path / "y"))
     assert r.returncode == 2 and "--seeds" in r.stderr
+
+
+def test_defaults_run_without_pbr_frames_and_bad_dirs_fail_before_any_work(tmp_path):
+    """A fresh checkout has no pbr frames: the default renderers (project,pbr) evaluate
+    project and say why pbr is missing; a named directory without frames is an error
+    before a single frame is rendered."""
+    project = tmp_path / "project"
+    r = run("mark", "evaluate", "--project-frames", "2", "--project-dir", str(project), "--pbr-dir",
+            str(tmp_path / "no_pbr"), "--no-apriltag", "--out", str(tmp_path / "eval"))
+    assert r.returncode == 0, r.stderr
+    assert f"{tmp_path / 'no_pbr'} has no pbr frames, so pbr is left out" in r.stderr
+    assert list(json.loads((tmp_path / "eval.json").read_text())["renderers"]) == ["project"]
+    other = tmp_path / "project2"
+    r = run("mark", "evaluate", "--renderer", f"project,{tmp_path / 'nothing'}", "--project-dir", str(other),
+            "--no-apriltag", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "nothing: no frames" in r.stderr and "Traceback" not in r.stderr
+    assert not other.exists()   # failed before rendering the project frames
+    r = run("mark", "evaluate", "--renderer", "pbr", "--pbr-dir", str(tmp_path / "no_pbr"), "--no-apriltag",
+            "--out", str(tmp_path / "y"))
+    assert r.returncode == 2 and "no_pbr: no frames" in r.stderr

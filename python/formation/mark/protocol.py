@@ -355,6 +355,31 @@ def _frames_for(name, args, spec, current, old):
     return use, prov, is_fresh
 
 
+def _has_frames(where):
+    return os.path.isdir(where) and any(n.startswith("frame_") and n.endswith(".json") for n in os.listdir(where))
+
+
+def _renderers(args):
+    """The renderers to evaluate, their scene directories checked before any frame is
+    rendered: pbr among others is left out, with a note, while --pbr-dir has no frames
+    (a fresh checkout has none), so that the defaults run; alone it is an error."""
+    names = [r for r in args.renderer.split(",") if r]
+    if not names:
+        raise UserError("--renderer: give project, pbr or a scene directory")
+    keep = []
+    for name in names:
+        where = args.pbr_dir if name == "pbr" else name
+        if name == "project" or _has_frames(where):
+            keep.append(name)
+        elif name == "pbr" and len(names) > 1:
+            print(f"formation: note: {where} has no pbr frames, so pbr is left out (render them with "
+                  f"`formation mark scenes --renderer pbr --out {where}`)", file=sys.stderr)
+        else:
+            raise UserError(f"{where}: no frames (render some: formation mark scenes --renderer "
+                            f"{'pbr' if name == 'pbr' else 'project'} --out {where})")
+    return keep
+
+
 def main(args):
     import formation_cpp as fc
 
@@ -375,8 +400,9 @@ def main(args):
     res = {"command": "formation mark evaluate " + " ".join(sys.argv[3:] if sys.argv[1:3] == ["mark", "evaluate"] else sys.argv[1:]),
            "utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "commit": C.git_commit(), "detector_hash": current,
            "cpu": f"{cpu_name()} (timing pinned to CPU {cpu})", "kernels": fc.kernel_variants(), "renderers": {}}
+    names = _renderers(args)
     april = _april(not args.no_apriltag)
-    for name in [r for r in args.renderer.split(",") if r]:
+    for name in names:
         recs, prov, is_fresh = _frames_for(name, args, spec, current, old)
         outcomes, frames = evaluate_frames(recs, spec, _detectors(spec), april, _progress(f"evaluate {name}"))
         s = summarise(outcomes, frames)
@@ -402,8 +428,9 @@ def register_evaluate(sub):
     e = sub.add_parser("evaluate", help="the detector on each renderer's frames against the targets, into a results file",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     e.add_argument("--renderer", default="project,pbr",
-                   help="comma list: project (formation.render, rendered now into --project-dir), pbr (--pbr-dir), "
-                        "or a scene directory written by `formation mark scenes`")
+                   help="comma list: project (formation.render, rendered now into --project-dir), pbr (--pbr-dir; "
+                        "left out with a note while it has no frames), or a scene directory written by "
+                        "`formation mark scenes`")
     e.add_argument("--project-frames", type=int, default=60, help="project frames, seeds drawn from the detector hash")
     e.add_argument("--project-seeds", help="A:B instead of the hash's seeds (not fresh if you tuned on them)")
     e.add_argument("--project-dir", default="out/mark_scenes/project", help="cache of the project renderer's frames")
