@@ -29,7 +29,7 @@ class KinematicBackend:
     """World driven by wheel speeds: v = r (w_l + w_r) / 2, omega = r (w_r - w_l) / b."""
 
     def __init__(self, ids, poses, limits, drive, cameras, spec, camera_model, room, seed: int = 0):
-        from formation.sil.frames import MarkTextures, SilCamera  # noqa: PLC0415
+        from formation.sil.frames import MarkTextures, NoiseBank, SilCamera  # noqa: PLC0415
 
         self.world = World(ids, poses, limits)
         self.ids = self.world.ids
@@ -40,10 +40,12 @@ class KinematicBackend:
         self.radius = ROBOT_RADIUS_M
         height = spec.base_height_m + 0.5 * spec.height_m
         textures = MarkTextures(spec)
+        noise = NoiseBank(seed)
         self.cameras: dict[tuple[int, str], object] = {}
         self._mounts: dict[tuple[int, str], np.ndarray] = {}
         for index, name, mount in cameras:
-            cam = SilCamera(camera_model, mount, height, spec, textures, seed=seed * 1000 + index)
+            cam = SilCamera(camera_model, mount, height, spec, textures, seed=seed * 1000 + len(self.cameras),
+                            noise=noise)
             pose = self._camera_pose(index, np.asarray(mount, float))
             cam.render_background(pose, room)
             self.cameras[(index, name)] = cam

@@ -66,12 +66,32 @@ class MarkTextures:
         return pyr[level]
 
 
+class NoiseBank:
+    """Sensor noise images drawn once per frame size and shared by the cameras of a world:
+    a fresh full-frame draw costs more than the casts. Each is split into its positive and
+    negative parts (uint8), so that adding it is two saturating uint8 operations."""
+
+    def __init__(self, seed: int = 0):
+        self.rng = np.random.default_rng(seed)
+        self._banks: dict[tuple, list] = {}
+
+    def pick(self, shape, rng: np.random.Generator):
+        bank = self._banks.get(tuple(shape))
+        if bank is None:
+            bank = []
+            for _ in range(NOISE_FRAMES):
+                n = np.round(self.rng.normal(0.0, NOISE_SIGMA, shape))
+                bank.append((np.clip(n, 0, 255).astype(np.uint8), np.clip(-n, 0, 255).astype(np.uint8)))
+            self._banks[tuple(shape)] = bank
+        return bank[int(rng.integers(NOISE_FRAMES))]
+
+
 class SilCamera:
     """One follower camera: its model (``formation.render.CameraModel``), mount on the robot
     (x [m], y [m], yaw [rad]) and optical-centre height [m]."""
 
     def __init__(self, model, mount, height: float, spec, textures: MarkTextures | None = None,
-                 seed: int = 0):
+                 seed: int = 0, noise: "NoiseBank | None" = None):
         self.model = model
         self.mount = np.asarray(mount, dtype=float)
         self.height = float(height)
@@ -80,7 +100,7 @@ class SilCamera:
         self.rng = np.random.default_rng(seed)
         self.background: np.ndarray | None = None
         self._ray_grids: dict[int, np.ndarray] = {}  # sub-samples per side -> rays
-        self._noise: np.ndarray | None = None
+        self.noise = noise or NoiseBank(seed)
 
     def render_background(self, cam_pose, room) -> None:
         """The room as `formation.render` sees it from `cam_pose` (x, y, yaw), no robots."""
@@ -128,9 +148,8 @@ class SilCamera:
                     self._cast_mark(canvas, (x0, y0), cam_pose, rob, mark)
             canvas = cv2.GaussianBlur(canvas, (0, 0), BLUR_SIGMA)
             out[y0:y1, x0:x1] = np.clip(canvas, 0, 255).astype(np.uint8)
-        if self._noise is None:  # drawn once: a fresh full-frame draw costs more than the casts
-            self._noise = np.round(self.rng.normal(0.0, NOISE_SIGMA, (NOISE_FRAMES,) + out.shape)).astype(np.int16)
-        return cv2.add(out, self._noise[int(self.rng.integers(NOISE_FRAMES))], dtype=cv2.CV_8U)
+        up, down = self.noise.pick(out.shape, self.rng)
+        return cv2.subtract(cv2.add(out, up), down)   # saturating, as a sensor clips
 
     # -- internals --------------------------------------------------------------------
     def _rays_for(self, sub: int):

@@ -182,6 +182,7 @@ def write(sc, opts, files, plans, events, wall: float, seed: int, warnings: list
         "world_loop_wall_s": round(done.get("wall", 0.0), 3),
         "real_time_factor": round(sim_s / done["wall"], 3) if done.get("wall") else None,
         "world_render_s": round(done.get("render_s", 0.0), 3),
+        "world_publish_s": round(done.get("publish_s", 0.0), 3),
         "world_lockstep_wait_s": round(done.get("lockstep_wait_s", 0.0), 3),
         "world_lockstep_wait_ms": done.get("lockstep_wait_ms"),
         "late_periods": [{"k": e["k"], "robots": e["robots"]} for e in events["world"] if e.get("event") == "late"],

@@ -129,7 +129,8 @@ class SilWorld:
         self.faults = sorted(spec.get("faults", []), key=lambda f: f["t"])
         self.dds = Dds(int(spec["domain"]), self.robots, [c[3] for c in self.cams])
         self.drive = spec["drive"]
-        self.render_time = 0.0
+        self.render_time = 0.0    # [s] rendering the frames
+        self.publish_time = 0.0   # [s] writing them to DDS
         self.wait_time = 0.0
         self.waits: list[float] = []   # [s] real time of each period's lockstep wait
 
@@ -214,10 +215,13 @@ class SilWorld:
                 self.emus[self.ids.index(f["robot"])].silence()
                 say(event="fault", kind=f["kind"], robot=f["robot"], t=t)
                 fault_i += 1
-            c0 = time.perf_counter()
             for index, name, _, topic in self.cams:
-                self.dds.publish_image(topic, t_ns, self.world.render(index, name), f"{self.robots[index]['ns']}/{name}")
-            self.render_time += time.perf_counter() - c0
+                c0 = time.perf_counter()
+                frame = self.world.render(index, name)
+                c1 = time.perf_counter()
+                self.dds.publish_image(topic, t_ns, frame, f"{self.robots[index]['ns']}/{name}")
+                self.render_time += c1 - c0
+                self.publish_time += time.perf_counter() - c1
             self.dds.publish_clock(t_ns)
             self.lockstep(k, t_ns)
             self._poll(t)
@@ -254,7 +258,8 @@ class SilWorld:
                   "watchdog_trips": e.stats.watchdog_trips, "opened": e.stats.opened, "silent": e.silent}
                  for rid, e in zip(self.ids, self.emus)]
         w = np.array(self.waits) * 1e3 if self.waits else np.zeros(1)
-        say(event="done", wall=wall, render_s=self.render_time, lockstep_wait_s=self.wait_time,
+        say(event="done", wall=wall, render_s=self.render_time, publish_s=self.publish_time,
+            lockstep_wait_s=self.wait_time,
             lockstep_wait_ms={"p50": round(float(np.percentile(w, 50)), 2), "p95": round(float(np.percentile(w, 95)), 2)},
             odrives=stats)
 
