@@ -114,6 +114,7 @@ if(FORMATION_BUILD_TESTS)
     tests/test_plan_link.cpp
     tests/test_mcap_writer.cpp
     tests/test_ros_topics.cpp
+    tests/test_sil_sources.cpp
   )
   target_link_libraries(formation_robot_tests PRIVATE formation_robot_objs GTest::gtest_main)
   # The generated message headers only (test_plan_link.cpp fills a Plan_): its C sources
