@@ -284,3 +284,22 @@ def test_bad_fault_and_missing_robot_are_clear_errors(tmp_path):
     assert r.returncode == 2 and "unknown fault 'melt'" in r.stderr
     r = sil(tmp_path, "exp1", "--out", str(tmp_path / "x"), binary=tmp_path / "nope")
     assert r.returncode == 2 and "formation-robot not found" in r.stderr
+
+
+def test_an_installed_package_needs_no_checkout(tmp_path, monkeypatch):
+    """Installed without the repository, SIL uses its copies of apps/config's loopback
+    Cyclone config and mark: they must stay the same as those files."""
+    import formation_cpp as fc
+    from formation.sil import runner
+
+    repo = Path(__file__).resolve().parents[2] / "apps" / "config"
+    assert (repo / "cyclone_lo.xml").read_text() == runner.LOOPBACK_CYCLONE_XML
+    ours, default = fc.MarkSpec.from_json(str(repo / "mark.json")), fc.MarkSpec()
+    for k in ("radius_m", "height_m", "base_height_m", "texture_width_px", "texture_height_px",
+              "azimuth_design", "fine_periods"):
+        assert getattr(ours, k) == getattr(default, k), k
+    monkeypatch.setattr(runner, "REPO_CONFIG_DIR", tmp_path / "no_checkout")
+    path, _ = runner.sil_cyclone_config(tmp_path)
+    text = path.read_text()
+    assert '<NetworkInterface name="lo"' in text and "<SocketReceiveBufferSize" in text
+    assert runner.mark_spec().radius_m == default.radius_m

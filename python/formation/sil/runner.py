@@ -32,7 +32,31 @@ import numpy as np
 
 from formation.errors import UserError
 
+#: apps/config of a source checkout; an installed package has none, and then the copies
+#: below stand in (tests/python/test_sil.py checks that they are the same)
 REPO_CONFIG_DIR = Path(__file__).resolve().parents[3] / "apps" / "config"
+#: apps/config/cyclone_lo.xml
+LOOPBACK_CYCLONE_XML = """\
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Cyclone DDS restricted to the loopback interface: for a bench test of leader and
+     followers on one computer. On robots, name the Wi-Fi interface instead of lo and
+     drop the Peers/multicast lines if multicast works on your network. -->
+<CycloneDDS xmlns="https://cdds.io/config">
+  <Domain Id="any">
+    <General>
+      <Interfaces><NetworkInterface name="lo" multicast="false"/></Interfaces>
+      <AllowMulticast>false</AllowMulticast>
+    </General>
+    <Discovery>
+      <ParticipantIndex>auto</ParticipantIndex>
+      <MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>
+      <Peers><Peer address="127.0.0.1"/></Peers>
+    </Discovery>
+    <!-- Warnings to stderr (the journal under systemd), not a file in the cwd. -->
+    <Tracing><Verbosity>warning</Verbosity><OutputFile>stderr</OutputFile></Tracing>
+  </Domain>
+</CycloneDDS>
+"""
 FAULT_KINDS = ("odrive_silent",)
 #: [s] real time the robots get to stop on their own at the end before SIGTERM
 STOP_GRACE_S = 30.0
@@ -150,12 +174,20 @@ class RunFiles:
 RECEIVE_BUFFER_BYTES = 8 << 20
 
 
+def mark_spec():
+    """apps/config/mark.json, the robots' example mark; the detector's default spec (the
+    same numbers) where the package is installed without the repository."""
+    import formation_cpp as fc  # noqa: PLC0415
+
+    path = REPO_CONFIG_DIR / "mark.json"
+    return fc.MarkSpec.from_json(str(path)) if path.is_file() else fc.MarkSpec()
+
+
 def sil_cyclone_config(cdir: Path) -> tuple[Path, str | None]:
     """apps/config/cyclone_lo.xml with a socket receive buffer for camera frames, written
     to `cdir`; the note says when the system caps the buffer below that."""
     src = REPO_CONFIG_DIR / "cyclone_lo.xml"
-    if not src.is_file():
-        raise UserError(f"{src}: the loopback Cyclone DDS config is missing")
+    text = src.read_text() if src.is_file() else LOOPBACK_CYCLONE_XML
     want, note = RECEIVE_BUFFER_BYTES, None
     try:
         cap = 2 * int(Path("/proc/sys/net/core/rmem_max").read_text())   # Linux doubles the request
@@ -165,7 +197,6 @@ def sil_cyclone_config(cdir: Path) -> tuple[Path, str | None]:
         note = (f"net.core.rmem_max allows a {cap // 2} B socket buffer: camera frames may be lost "
                 f"(sudo sysctl -w net.core.rmem_max={want // 2} gives the {want} B SIL asks for)")
         want = cap
-    text = src.read_text()
     marker = "    <Tracing>"
     if marker not in text:
         raise UserError(f"{src}: expected a <Tracing> element to insert the receive buffer before")
@@ -238,7 +269,6 @@ def run(opts: SilOptions) -> dict:
     from formation.sil import report  # noqa: PLC0415
     from formation.sil.backends import camera_setup, drive_of  # noqa: PLC0415
     from formation.sim import scenario as scn  # noqa: PLC0415
-    import formation_cpp as fc  # noqa: PLC0415
 
     sc = scn.load(opts.scenario)
     binary = find_robot_binary(opts.robot_binary)
@@ -255,7 +285,7 @@ def run(opts: SilOptions) -> dict:
     domain = opts.domain if opts.domain is not None else 120 + os.getpid() % 100
     cyclone, buffer_note = sil_cyclone_config(files.configs)
     model, _, per_follower = camera_setup(sc, opts.cameras)
-    spec = fc.MarkSpec.from_json(str(REPO_CONFIG_DIR / "mark.json"))
+    spec = mark_spec()
     drive = drive_of(sc)
     poses = start_poses(sc, seed)
 
