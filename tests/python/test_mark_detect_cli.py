@@ -75,3 +75,18 @@ def test_a_bad_image_is_only_our_one_line_error(frames, tmp_path, content, needl
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1, r.stderr
     assert lines[0].startswith(f"formation: error: {f}: ") and needle in lines[0]
+
+
+def test_a_reader_that_goes_away_is_no_traceback(frames):
+    """`formation mark detect ... --jsonl | head -1`: the pipe closes while images remain."""
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env["PYTHONPATH"] = os.pathsep.join([p for p in (env.get("PYTHONPATH"), str(ROOT / "python")) if p])
+    images = [str(frames / "f0.png")] * 200
+    p = subprocess.Popen([sys.executable, "-m", "formation", "mark", "detect", *images, "--camera",
+                          str(frames / "cam.yaml"), "--jsonl"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         env=env)
+    assert json.loads(p.stdout.readline())["detections"][0]["id"] == 5
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) != 0
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
