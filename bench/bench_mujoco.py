@@ -16,7 +16,9 @@
    ray caster (the built-in ``vision`` scenario, what the simulator did before).
 
 The machine may be shared: its load average is printed with the results, each timing is
-the best of --repeat runs, and the CPU is named.
+the best of --repeat runs, and the CPU is named. Next to each wall time is the process's
+CPU time (time.process_time: every thread, Mesa's llvmpipe rasteriser threads too), which
+other processes on the machine change much less than the wall time.
 """
 
 from __future__ import annotations
@@ -45,18 +47,18 @@ from formation.sim.world import ActuatorLimits  # noqa: E402
 def physics(n: int, sim_s: float, repeat: int) -> dict:
     ids = list(range(1, n + 1))
     poses = [(-1.2 * k, 0.6 * (k % 2), 0.0) for k in range(n)]
-    best = math.inf
+    best, best_cpu = math.inf, math.inf
     for _ in range(repeat):
         w = MujocoWorld(ids, poses, [ActuatorLimits()] * n, config=MujocoConfig(clutter=0, posters=0),
                         region=(-1.2 * n, sim_s * 0.3 + 1, -1, 1.6))
         for k in range(n):
             w.set_wheel_targets(k, 3.0, 3.0)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         w.advance(sim_s)
-        best = min(best, time.perf_counter() - t0)
+        best, best_cpu = min(best, time.perf_counter() - t0), min(best_cpu, time.process_time() - c0)
         w.close()
     steps = sim_s / w.config.timestep
-    return {"robots": n, "steps_per_s": steps / best, "rtf": sim_s / best}
+    return {"robots": n, "steps_per_s": steps / best, "rtf": sim_s / best, "rtf_cpu": sim_s / best_cpu}
 
 
 def render(label: str, frames: int, repeat: int, **cfg) -> dict:
@@ -69,19 +71,21 @@ def render(label: str, frames: int, repeat: int, **cfg) -> dict:
                     config=MujocoConfig(**cfg), camera_model=cam, region=(-3, 3, -2, 2))
     det = fc.MarkDetector(cam.to_fc(), w.spec)
     w.render(1)   # the first frame uploads textures and builds the context
-    best_r, best_d, found = math.inf, math.inf, 0
+    best_r, best_c, best_d, found = math.inf, math.inf, math.inf, 0
     for _ in range(repeat):
-        rt, dt = [], []
+        rt, ct, dt = [], [], []
         for _ in range(frames):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             img = w.render(1)
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             found += len(det.detect(img))
             rt.append(t1 - t0)
+            ct.append(c1 - c0)
             dt.append(det.last_time)
         best_r, best_d = min(best_r, float(np.median(rt))), min(best_d, float(np.median(dt)))
+        best_c = min(best_c, float(np.median(ct)))
     w.close()
-    return {"label": label, "render_ms": 1e3 * best_r, "detect_ms": 1e3 * best_d,
+    return {"label": label, "render_ms": 1e3 * best_r, "render_cpu_ms": 1e3 * best_c, "detect_ms": 1e3 * best_d,
             "size": w.lens.render_size, "read": found / (frames * repeat)}
 
 
@@ -90,12 +94,12 @@ def closed_loop(name: str, duration: float, world: bool = True) -> dict:
     data = dict(sc.source)
     data["duration_s"] = duration
     sc = scn.parse(data, f"{name} ({duration:g} s)")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = simulate(sc, progress=False)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     m = metrics.run_metrics(res)
     return {"scenario": name, "world": res.extra["world"], "sim_s": duration, "wall_s": wall,
-            "rtf": duration / wall, "followers": len(m["followers"]),
+            "rtf": duration / wall, "cpu_s": cpu, "followers": len(m["followers"]),
             "formed": sum(f["formed_time_s"] is not None for f in m["followers"]),
             "worst_last_half_e_l_mm": 1e3 * max(f["last_half_rms_e_l_m"] for f in m["followers"]),
             "collisions": m["team"]["collisions"], "sense_share": res.extra["timing_s"]["sense"] / wall,
@@ -136,11 +140,13 @@ def main(argv=None) -> int:
              "## Physics (MujocoWorld.advance, 2 ms steps, no cameras)", ""]
     lines += table(phys, [("robots", lambda r: str(r["robots"])),
                           ("physics steps/s", lambda r: f"{r['steps_per_s']:.0f}"),
-                          ("real-time factor", lambda r: f"{r['rtf']:.1f}x")])
+                          ("real-time factor", lambda r: f"{r['rtf']:.1f}x"),
+                          ("per CPU second", lambda r: f"{r['rtf_cpu']:.1f}x")])
     lines += ["", "## Rendering one camera (MujocoWorld.render) and reading it (MarkDetector)", ""]
     lines += table(rend, [("frame", lambda r: r["label"]),
                           ("pinhole render [px]", lambda r: f"{r['size'][0]} x {r['size'][1]}"),
                           ("render [ms]", lambda r: f"{r['render_ms']:.1f}"),
+                          ("render, CPU [ms]", lambda r: f"{r['render_cpu_ms']:.1f}"),
                           ("detect [ms]", lambda r: f"{r['detect_ms']:.1f}"),
                           ("marks read per frame", lambda r: f"{r['read']:.2f}")])
     lines += ["", f"## Closed loop with vision, {dur:g} s simulated per run", "",
@@ -149,11 +155,15 @@ def main(argv=None) -> int:
     lines += table(loops, [("scenario", lambda r: r["scenario"]), ("world", lambda r: r["world"]),
                            ("wall [s]", lambda r: f"{r['wall_s']:.1f}"),
                            ("real-time factor", lambda r: f"{r['rtf']:.2f}x"),
+                           ("CPU [s]", lambda r: f"{r['cpu_s']:.1f}"),
+                           ("sim s per CPU s", lambda r: f"{r['sim_s'] / r['cpu_s']:.2f}"),
                            ("sensing share", lambda r: f"{100 * r['sense_share']:.0f} %"),
                            ("physics share", lambda r: f"{100 * r['physics_share']:.0f} %"),
                            ("formed", lambda r: f"{r['formed']}/{r['followers']}"),
                            ("worst last-half RMS e_l [mm]", lambda r: f"{r['worst_last_half_e_l_mm']:.1f}"),
                            ("contacts", lambda r: str(r["collisions"]))])
+    lines += ["", f"formed and RMS e_l are those of the {dur:g} s run: diamond_mujoco's random starts need "
+              "longer to form (its whole 72 s: `formation simulate diamond_mujoco`)."]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:
