@@ -59,7 +59,11 @@ std::string regular_file_problem(const std::string& p) {
   if (::stat(p.c_str(), &st) != 0) return errno == ENOENT ? "file not found" : std::strerror(errno);
   if (S_ISDIR(st.st_mode)) return "is a directory, not a file";
   if (!S_ISREG(st.st_mode)) return "is a device, FIFO or socket, not a regular file";
-  if (::access(p.c_str(), R_OK) != 0) return std::string("cannot read: ") + std::strerror(errno);
+  // Opened, not access(): as the later read will (effective ids), and qemu-user's -L
+  // redirects open() and stat() to the sysroot but not access() (tools/arm64.sh).
+  const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0) return std::string("cannot read: ") + std::strerror(errno);
+  ::close(fd);
   return "";
 }
 
