@@ -13,3 +13,8 @@ foreach(src ${formation_test_sources})
     FORMATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endforeach()
+# The scalar reference loops must round as the kernels do (cpp/CMakeLists.txt builds them
+# with -ffp-contract=off): gcc contracts a * b + c into one FMA by default in C++, and
+# aarch64, unlike the x86-64 baseline, has FMA in every build.
+set_source_files_properties(test_detector_kernel.cpp PROPERTIES COMPILE_OPTIONS
+  "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>")
