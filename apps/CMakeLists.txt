@@ -38,6 +38,7 @@ file(GLOB FORMATION_ROBOT_DRIVERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 add_library(formation_robot_objs OBJECT
   src/config.cpp
   src/config_section.cpp
+  src/config_controller.cpp
   src/config_ros.cpp
   src/config_sources.cpp
   src/driver.cpp

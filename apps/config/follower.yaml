@@ -27,7 +27,12 @@ controller:
   samples_v: 21
   samples_omega: 21
   method: refined          # refined | paper
-  leads: auto              # auto (someone reads this robot's topics) | true | false: the heading term
+  leads: auto              # generations of followers below: auto (1 if someone reads this
+                           # robot's topics, else 0) | true (1) | false (0) | a number
+
+avoidance:
+  enabled: false           # true: keep safe_distance_m from every robot in view (docs/deployment.md)
+  safe_distance_m: 0.65    # [m]
 
 cameras:
   - name: front

@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include <formation/controller.hpp>
+#include <formation/neighbours.hpp>
 #include <formation/geometry.hpp>
 #include <formation/kernels.hpp>
 #include <formation/predictor.hpp>
@@ -226,6 +227,19 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   std::vector<MarkObservation> obs;  // buffers sized once: the loop allocates nothing
   obs.reserve(16);
   std::vector<char> got(cams.size(), 0);
+  // Collision avoidance: the robots in view (their poses in this robot's frame and the
+  // velocities they are taken to keep) for the controller's separation term.
+  formation::NeighbourVelocities neighbour_velocities;
+  std::vector<int> nb_ids;
+  std::vector<Pose2> nb_poses;
+  std::vector<Twist2> nb_twists;
+  std::vector<double> nb_quality;
+  std::vector<formation::Neighbour> neighbours;
+  nb_ids.reserve(16);
+  nb_poses.reserve(16);
+  nb_twists.reserve(16);
+  nb_quality.reserve(16);
+  neighbours.reserve(16);
   Twist2 last_cmd, leader_twist;
   LeaderPlan leader_plan(cfg.comm.threshold_v, cfg.comm.threshold_omega);  // H5, issue 23
   Pose2 leader_rel;
@@ -331,8 +345,43 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
     if (plan_in)
       lead_last = plan_in->at(static_cast<int>(
           std::floor(std::max(plan_in->lag - period, 0.0) / plan_in->period + 1e-9)));
-    const bool leads = cfg.leads == RobotConfig::Leads::Yes ||
-                       (cfg.leads == RobotConfig::Leads::Auto && dds && dds->has_readers());
+    const int leads = cfg.leads != RobotConfig::kLeadsAuto ? cfg.leads
+                      : (dds && dds->has_readers())     ? 1
+                                                        : 0;
+    neighbours.clear();
+    if (follower && cfg.avoidance.enabled) {
+      // One reading per robot (the best across cameras), velocities from successive
+      // sightings (formation/neighbours.hpp), the leader with its received velocity.
+      nb_ids.clear();
+      nb_poses.clear();
+      nb_quality.clear();
+      for (const auto& o : obs) {
+        if (o.id == cfg.id || o.id < 0) continue;
+        const Pose2 p = leader_in_robot(o, cfg.cameras[o.camera].mount);
+        std::size_t q = 0;
+        while (q < nb_ids.size() && nb_ids[q] != o.id) ++q;
+        if (q == nb_ids.size()) {
+          nb_ids.push_back(o.id);
+          nb_poses.push_back(p);
+          nb_quality.push_back(o.quality);
+        } else if (o.quality > nb_quality[q]) {  // seen by two cameras: the better reading
+          nb_poses[q] = p;
+          nb_quality[q] = o.quality;
+        }
+      }
+      nb_twists.resize(nb_ids.size());
+      neighbour_velocities.update(t, last_cmd, nb_ids.data(), nb_poses.data(),
+                                  static_cast<int>(nb_ids.size()), nb_twists.data());
+      const double common_v = have_leader_twist ? leader_twist.v : 0.0;
+      for (std::size_t q = 0; q < nb_ids.size(); ++q) {
+        Twist2 tw = nb_twists[q];
+        if (nb_ids[q] == cfg.leader_id && have_leader_twist)
+          tw = leader_twist;
+        else if (!std::isfinite(tw.v) || !std::isfinite(tw.omega))
+          tw = Twist2{common_v, 0.0};  // first sighting: the team's common motion
+        neighbours.push_back(formation::Neighbour{nb_poses[q], tw});
+      }
+    }
     if (follower) {
       if (seen) {
         const Pose2 m = leader_in_robot(*best, cfg.cameras[best->camera].mount);
@@ -354,7 +403,9 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       }
       if (!is_stopping(mode) && have_rel) {
         const Twist2 lt = have_leader_twist ? leader_twist : Twist2{};
-        r = ctrl.step(leader_rel, lt, last_cmd, cfg.slot, plan_in, leads);
+        r = ctrl.step(leader_rel, lt, last_cmd, cfg.slot, plan_in, leads,
+                      neighbours.empty() ? nullptr : neighbours.data(),
+                      static_cast<int>(neighbours.size()));
         stepped = true;
         if (r.status != formation::Status::Ok) ++ctrl_invalid;
         desired = r.twist;
@@ -474,7 +525,9 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
         }
         j.close_object();
       }
-      j.boolean("leads", leads);
+      j.boolean("leads", leads > 0);
+      j.integer("generations_below", leads);
+      if (cfg.avoidance.enabled) j.integer("neighbours", static_cast<long long>(neighbours.size()));
       if (stepped) {
         j.open_object("control");
         j.str("status", formation::to_string(r.status));

@@ -22,6 +22,7 @@
 #include <yaml-cpp/depthguard.h>
 
 #include "config_ros.hpp"
+#include "config_controller.hpp"
 #include "config_section.hpp"
 #include "config_sources.hpp"  // issue 25: robot.clock, dds: cameras
 
@@ -321,38 +322,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     l.done();
   }
 
-  {
-    Section k = top.sub("controller");
-    auto& cc = c.controller;
-    cc.period = c.period;
-    cc.horizon = k.integer("horizon", cc.horizon, 1, 200);
-    cc.samples_v = k.integer("samples_v", cc.samples_v, 2, 201);
-    cc.samples_omega = k.integer("samples_omega", cc.samples_omega, 2, 201);
-    cc.method = k.choice("method", "refined", {"refined", "paper"}) == "paper"
-                    ? formation::Method::Paper
-                    : formation::Method::Refined;
-    cc.weight_l = k.number("weight_l", cc.weight_l, 0.0, kInf);
-    cc.weight_phi = k.number("weight_phi", cc.weight_phi, 0.0, kInf);
-    cc.phi_as_arc = k.boolean("phi_as_arc", cc.phi_as_arc);
-    cc.terminal_weight = k.number("terminal_weight", cc.terminal_weight, 0.0, kInf);
-    cc.refine_levels = k.integer("refine_levels", cc.refine_levels, 0, 20);
-    cc.refine_samples = k.integer("refine_samples", cc.refine_samples, 3, 51);
-    // --- H5 (plans): issue 23 ---
-    const std::string leads = k.choice("leads", "auto", {"auto", "true", "false"});
-    c.leads = leads == "true"    ? RobotConfig::Leads::Yes
-              : leads == "false" ? RobotConfig::Leads::No
-                                 : RobotConfig::Leads::Auto;
-    // --- end H5 ---
-    if (cc.refine_samples % 2 == 0)
-      throw ConfigError("controller.refine_samples", std::to_string(cc.refine_samples),
-                        "must be odd");
-    k.done();
-    try {
-      cc.validate();
-    } catch (const std::exception& e) {
-      throw ConfigError("controller", "", e.what());
-    }
-  }
+  config_yaml::read_controller(top, c);  // controller: and avoidance: (config_controller.cpp)
 
   {
     Section f = top.sub("follower");
@@ -687,18 +657,7 @@ std::string to_yaml(const RobotConfig& c) {
   e << Key << "limits" << Value << BeginMap << Key << "v_min" << Value << l.v_min << Key << "v_max"
     << Value << l.v_max << Key << "omega_max" << Value << l.omega_max << Key << "a_max" << Value
     << l.a_max << Key << "alpha_max" << Value << l.alpha_max << EndMap;
-  const auto& k = c.controller;
-  e << Key << "controller" << Value << BeginMap << Key << "horizon" << Value << k.horizon << Key
-    << "samples_v" << Value << k.samples_v << Key << "samples_omega" << Value << k.samples_omega
-    << Key << "method" << Value << (k.method == formation::Method::Paper ? "paper" : "refined")
-    << Key << "weight_l" << Value << k.weight_l << Key << "weight_phi" << Value << k.weight_phi
-    << Key << "phi_as_arc" << Value << k.phi_as_arc << Key << "terminal_weight" << Value
-    << k.terminal_weight << Key << "refine_levels" << Value << k.refine_levels << Key
-    << "refine_samples" << Value << k.refine_samples << Key << "leads" << Value
-    << (c.leads == RobotConfig::Leads::Yes  ? "true"
-        : c.leads == RobotConfig::Leads::No ? "false"
-                                            : "auto")
-    << EndMap;
+  config_yaml::write_controller(e, c);
   if (c.role == Role::Follower) {
     e << Key << "follower" << Value << BeginMap << Key << "leader_id" << Value << c.leader_id
       << Key << "leader_namespace" << Value << c.leader_ns << Key << "slot" << Value << BeginMap

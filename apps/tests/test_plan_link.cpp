@@ -228,12 +228,14 @@ std::string config_error_key(const std::string& yaml) {
 }  // namespace
 
 TEST(PlanConfig, LeadsAndSharePlanKeys) {
-  using Leads = robot::RobotConfig::Leads;
+  constexpr int kAuto = robot::RobotConfig::kLeadsAuto;
   const auto c = robot::parse_config(kScriptLeader);
-  EXPECT_EQ(c.leads, Leads::Auto);
+  EXPECT_EQ(c.leads, kAuto);
   EXPECT_TRUE(c.comm.share_plan);
-  EXPECT_EQ(robot::parse_config(kScriptLeader + "controller: {leads: true}\n").leads, Leads::Yes);
-  EXPECT_EQ(robot::parse_config(kScriptLeader + "controller: {leads: false}\n").leads, Leads::No);
+  EXPECT_EQ(robot::parse_config(kScriptLeader + "controller: {leads: true}\n").leads, 1);
+  EXPECT_EQ(robot::parse_config(kScriptLeader + "controller: {leads: false}\n").leads, 0);
+  EXPECT_EQ(robot::parse_config(kScriptLeader + "controller: {leads: 3}\n").leads, 3);
+  EXPECT_EQ(config_error_key(kScriptLeader + "controller: {leads: -1}\n"), "controller.leads");
   EXPECT_FALSE(
       robot::parse_config(kScriptLeader + "communication: {share_plan: false}\n").comm.share_plan);
   EXPECT_EQ(config_error_key(kScriptLeader + "controller: {leads: sometimes}\n"),
@@ -244,6 +246,44 @@ TEST(PlanConfig, LeadsAndSharePlanKeys) {
   const auto back = robot::parse_config(robot::to_yaml(
       robot::parse_config(kScriptLeader + "controller: {leads: false}\n"
                           "communication: {share_plan: false}\n")));
-  EXPECT_EQ(back.leads, Leads::No);
+  EXPECT_EQ(back.leads, 0);
   EXPECT_FALSE(back.comm.share_plan);
+}
+
+TEST(ControllerConfig, EveryControllerOptionAndAvoidanceWithTheSimulatorsNames) {
+  const auto c = robot::parse_config(
+      kScriptLeader +
+      "controller: {m: 12, weight_omega: 0.02, weight_heading: 0.05, weight_heading_near: 0.02,\n"
+      "  weight_heading_leaf: 0.0, heading_own_rate: 0.5, heading_band: 0.2, leads: 2}\n"
+      "avoidance: {enabled: true, safe_distance_m: 0.7, weight: 40, horizon_s: 1.0}\n");
+  EXPECT_EQ(c.controller.horizon, 12);
+  EXPECT_DOUBLE_EQ(c.controller.weight_omega, 0.02);
+  EXPECT_DOUBLE_EQ(c.controller.weight_heading, 0.05);
+  EXPECT_DOUBLE_EQ(c.controller.weight_heading_near, 0.02);
+  EXPECT_DOUBLE_EQ(c.controller.weight_heading_leaf, 0.0);
+  EXPECT_DOUBLE_EQ(c.controller.heading_own_rate, 0.5);
+  EXPECT_DOUBLE_EQ(c.controller.heading_band, 0.2);
+  EXPECT_EQ(c.leads, 2);
+  EXPECT_TRUE(c.avoidance.enabled);
+  EXPECT_DOUBLE_EQ(c.controller.safe_distance, 0.7);
+  EXPECT_DOUBLE_EQ(c.controller.weight_separation, 40.0);
+  // --check's YAML reads back to the same
+  const auto back = robot::parse_config(robot::to_yaml(c));
+  EXPECT_EQ(back.controller.horizon, 12);
+  EXPECT_DOUBLE_EQ(back.controller.weight_omega, 0.02);
+  EXPECT_EQ(back.leads, 2);
+  EXPECT_TRUE(back.avoidance.enabled);
+  EXPECT_DOUBLE_EQ(back.controller.safe_distance, 0.7);
+  // named errors
+  EXPECT_EQ(config_error_key(kScriptLeader + "controller: {m: 5, horizon: 5}\n"), "controller.m");
+  EXPECT_EQ(config_error_key(kScriptLeader + "controller: {weight_omega: -1}\n"),
+            "controller.weight_omega");
+  EXPECT_EQ(config_error_key(kScriptLeader +
+                             "avoidance: {safe_distance_m: 0.4, contact_distance_m: 0.45}\n"),
+            "avoidance.contact_distance_m");
+  // unsaid, the contact distance follows a safe distance set below its default
+  EXPECT_DOUBLE_EQ(
+      robot::parse_config(kScriptLeader + "avoidance: {safe_distance_m: 0.4}\n").controller.contact_distance,
+      0.4);
+  EXPECT_EQ(config_error_key(kScriptLeader + "avoidance: {enable: true}\n"), "avoidance.enable");
 }

@@ -196,12 +196,19 @@ struct RobotConfig {
   bool script_loop = true;
 
   formation::ControllerConfig controller;  //!< controller.limits are the robot's limits
-  // --- H5 (plans): issue 23 ---
-  //! controller.leads: whether this robot has followers of its own (the heading term of
-  //! FormationController::step). Auto: while a reader is matched on its velocity or plan
-  //! writer over DDS.
-  enum class Leads { Auto, Yes, No } leads = Leads::Auto;
-  // --- end H5 ---
+  //! controller.leads: generations of followers below this robot (the heading term of
+  //! FormationController::step: 0 leads nobody, 1 leaders of leaves, >= 2 deeper). The
+  //! default, kLeadsAuto: 1 while a reader is matched on its velocity or plan writer over
+  //! DDS, else 0 (a robot cannot see deeper: set the number for a tree deeper than two;
+  //! formation sil writes it from the scenario).
+  static constexpr int kLeadsAuto = -1;
+  int leads = kLeadsAuto;
+  //! avoidance: the controller's separation term (docs/controller.md, "Collision
+  //! avoidance") over the robots in view; its distances and weight are in `controller`.
+  struct Avoidance {
+    bool enabled = false;
+    double horizon_s = 1.0;  //!< the simulator's key, read for one vocabulary; unused here
+  } avoidance;
   DriveConfig drive;
   SafetyConfig safety;
   CommConfig comm;

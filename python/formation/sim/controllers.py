@@ -352,6 +352,7 @@ class CollisionAvoidance(BatchController):
             fc = import_core()
             cfg = inner.config
             cfg.safe_distance = self.safe
+            cfg.contact_distance = min(cfg.contact_distance, self.safe)  # a margin set below 0.5 m
             cfg.weight_separation = self.weight
             inner.config = cfg
             inner.ctrls = [fc.FormationController(cfg) for _ in inner.ctrls]
