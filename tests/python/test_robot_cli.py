@@ -341,11 +341,18 @@ def test_camera_source_fifo_is_refused_not_waited_on(tmp_path):
 def test_log_path_is_checked(tmp_path):
     fifo = tmp_path / "log.fifo"
     os.mkfifo(fifo)
-    for path, why in [(tmp_path, "is a directory"), (tmp_path / "no" / "r.jsonl", "does not exist"),
+    (tmp_path / "plain").write_text("")
+    for path, why in [(tmp_path, "is a directory"), (tmp_path / "plain" / "r.jsonl", "Not a directory"),
                       (fifo, "FIFO"), ("/proc/self/status/x", "Not a directory"),
                       ("/proc/self/robot.jsonl", "cannot be created")]:
         cfg = write_config(tmp_path / "l.yaml", leader_config(tmp_path, log={"path": str(path)}))
         assert why in _refused(cfg, "log.path", timeout=10), path
+    # a missing directory is made, as mkdir -p
+    cfg = write_config(tmp_path / "l.yaml", leader_config(tmp_path, log={"path": str(tmp_path / "a" / "b" / "r.jsonl")}))
+    r = subprocess.run([str(robot_binary()), "--config", str(cfg), "--check"], capture_output=True, text=True,
+                       timeout=10)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "a" / "b").is_dir()
     # --log overrides the file's log.path, and is checked the same way.
     cfg = write_config(tmp_path / "l.yaml", leader_config(tmp_path))
     assert "is a directory" in _refused(cfg, "log.path", "--log", str(tmp_path))
