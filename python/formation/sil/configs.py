@@ -17,8 +17,12 @@ converted here, and :func:`conversions` lists it:
 - the drive is `odrive_can` over SLCAN on the robot's pseudo-terminal, with the wheel
   radius and track of the world's drive and the emulated firmware's watchdog endpoints.
 
-Whatever the robot cannot be told (collision avoidance, for one, until the binary has
-it) is not written: the runner says so in its summary and in metrics.json.
+- `avoidance:` is copied with its keys (the robot's are the same);
+- each robot's `controller.leads` is the number of generations of followers below it in
+  the first phase's formation tree, which a robot cannot see for itself beyond one.
+
+Whatever the robot cannot be told is not written: the runner says so in its summary and
+in metrics.json.
 """
 
 from __future__ import annotations
@@ -31,10 +35,6 @@ from pathlib import Path
 from formation.errors import UserError
 from formation.sil import odrive_emulator as emu
 
-#: The robot's controller keys (apps/src/config.cpp, section `controller`) that the
-#: simulator's controller specs share by name.
-ROBOT_CONTROLLER_KEYS = ("samples_v", "samples_omega", "weight_l", "weight_phi", "terminal_weight",
-                         "refine_levels", "refine_samples")
 #: [turns/s] hard clamp of the motors: well above what v_max and omega_max need
 MAX_WHEEL_TURNS_S = 4.0
 #: [s] the emulated ODrive's watchdog, written and read back by the robot at every open
@@ -83,6 +83,27 @@ def controller_section(sc) -> dict:
     return out
 
 
+def generations_below(sc) -> dict[int, int]:
+    """Robot ID -> generations of followers below it in the first phase's tree (0: none)."""
+    below = {rid: 0 for rid in sc.robot_ids}
+    for _ in range(len(sc.edges)):   # a tree of N edges settles within N sweeps
+        changed = False
+        for e in sc.edges:
+            if below.get(e.leader, 0) < below[e.follower] + 1:
+                below[e.leader] = below[e.follower] + 1
+                changed = True
+        if not changed:
+            break
+    return below
+
+
+def avoidance_section(sc) -> dict:
+    """`avoidance:` of the robot: the scenario's, key for key (docs/deployment.md)."""
+    a = sc.avoidance
+    return {"enabled": bool(a.enabled), "safe_distance_m": a.safe_distance, "weight": a.weight,
+            "horizon_s": a.horizon}
+
+
 def camera_info_yaml(model) -> str:
     """A ROS camera_info YAML (as camera_calibration writes it) of a render CameraModel."""
     k = [model.fx, 0.0, model.cx, 0.0, model.fy, model.cy, 0.0, 0.0, 1.0]
@@ -107,7 +128,8 @@ def robot_config(sc, rid: int, plan: RobotPlan, *, period: float, domain: int, c
         "robot": {"id": rid, "namespace": plan.ns, "role": plan.role, "period_s": period, "clock": "ros"},
         "limits": {"v_min": lim.v_min, "v_max": lim.v_max, "omega_max": lim.omega_max,
                    "a_max": lim.a_max, "alpha_max": lim.alpha_max},
-        "controller": controller_section(sc),
+        "controller": {**controller_section(sc), "leads": generations_below(sc).get(rid, 0)},
+        "avoidance": avoidance_section(sc),
         "drive": {
             "driver": "odrive_can", "wheel_radius_m": drive.wheel_radius,
             "wheel_separation_m": drive.wheel_separation, "max_wheel_turns_s": MAX_WHEEL_TURNS_S,

@@ -102,7 +102,7 @@ def build_result(sc, truth, logs: dict, wall: float, seed: int):
     received = int(sum(robot_last(logs[int(f)][0], "n_received") for f in fids))
     solve = sum(p.get("control", {}).get("solve_ms", 0.0) for f in fids for p in logs[int(f)][0]) * 1e-3
     coll = [(float(t), int(a), int(b)) for t, a, b in truth["collisions"]]
-    return Result(scenario=sc, controller={"spec": sc.controller, "avoidance": False, "runner": "formation-robot (SIL)"},
+    return Result(scenario=sc, controller={"spec": sc.controller, "avoidance": bool(sc.avoidance.enabled), "runner": "formation-robot (SIL)"},
                   ids=ids, follower_ids=fids, t=truth["t"], poses=poses, twists=truth["twists"],
                   commands=truth["commands"], leader_of=np.broadcast_to(lidx, (steps, len(fids))).copy(),
                   desired=desired, measured=meas, errors=errors, status=status, nearest=truth["nearest"],

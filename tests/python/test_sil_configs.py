@@ -1,0 +1,69 @@
+"""`formation sil`'s config writer: the scenario's avoidance and tree depth reach the robots.
+
+Each config is written from a scenario and then read back by the real binary's `--check`
+(FORMATION_BUILD_DIR), whose resolved config says what the robot will run with.
+"""
+from __future__ import annotations
+
+import subprocess
+
+import formation_cpp as fc
+import yaml
+
+from formation.sil import backends, configs, runner
+from formation.sim import scenario as scn
+from robot_helpers import REPO, robot_binary
+
+TREE = """name: tree
+description: a column of three with a side follower on the second robot
+duration_s: 10
+leader:
+  id: 1
+  path:
+    - {type: line, speed_m_s: 0.3, duration_s: 10}
+formation:
+  - {follower: 2, leader: 1, l_m: 0.9, phi_deg: 180}
+  - {follower: 3, leader: 2, l_m: 0.9, phi_deg: 180}
+  - {follower: 4, leader: 2, l_m: 0.9, phi_deg: 135}
+controller: refined:m=8:weight_l=2
+avoidance: {enabled: true, safe_distance_m: 0.7, weight: 40}
+initial:
+  in_formation: {offset_m: 0.1}
+"""
+
+
+def written(tmp_path, text):
+    (tmp_path / "tree.yaml").write_text(text)
+    sc = scn.load(str(tmp_path / "tree.yaml"))
+    model, _, per_follower = backends.camera_setup(sc, "one")
+    spec = fc.MarkSpec.from_json(str(REPO / "apps" / "config" / "mark.json"))
+    plans = []
+    for rid in sc.robot_ids:
+        ns = f"robot{rid}"
+        cams = [(name, m, f"/{ns}/{name}/image_raw") for name, m in per_follower.get(rid, [])]
+        plans.append(configs.RobotPlan(rid, "leader" if rid == sc.leader_id else "follower", ns, "/dev/null",
+                                       tmp_path / f"{ns}.yaml", tmp_path / f"{ns}.jsonl", cams))
+    cyclone, _ = runner.sil_cyclone_config(tmp_path)
+    configs.write_configs(sc, plans, tmp_path, domain=0, cyclone_xml=cyclone, spec=spec,
+                          camera_model=model, drive=backends.drive_of(sc))
+    return sc, plans
+
+
+def test_generations_below_follow_the_tree(tmp_path):
+    sc, _ = written(tmp_path, TREE)
+    assert configs.generations_below(sc) == {1: 2, 2: 1, 3: 0, 4: 0}
+
+
+def test_the_binary_reads_avoidance_and_leads_as_the_scenario_says(tmp_path):
+    _, plans = written(tmp_path, TREE)
+    binary = robot_binary()
+    for p in plans:
+        r = subprocess.run([str(binary), "--config", str(p.config), "--check"], capture_output=True,
+                           text=True, timeout=60)
+        assert r.returncode == 0, r.stderr
+        resolved = yaml.safe_load(r.stdout)
+        assert resolved["avoidance"] == {"enabled": True, "safe_distance_m": 0.7, "contact_distance_m": 0.5,
+                                         "weight": 40.0, "horizon_s": 1.0}
+        assert resolved["controller"]["leads"] == {1: 2, 2: 1, 3: 0, 4: 0}[p.id]
+        assert resolved["controller"]["horizon"] == 8
+        assert resolved["controller"]["weight_l"] == 2.0
