@@ -39,6 +39,7 @@ add_library(formation_robot_objs OBJECT
   src/config.cpp
   src/config_section.cpp
   src/config_controller.cpp
+  src/config_path.cpp
   src/config_ros.cpp
   src/config_sources.cpp
   src/driver.cpp
@@ -113,6 +114,7 @@ if(FORMATION_BUILD_TESTS)
     tests/test_drivers.cpp
     tests/test_safety.cpp
     tests/test_plan_link.cpp
+    tests/test_config_path.cpp
     tests/test_mcap_writer.cpp
     tests/test_ros_topics.cpp
     tests/test_sil_sources.cpp

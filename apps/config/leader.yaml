@@ -13,6 +13,10 @@ leader:
     - {v: 0.3, omega: 0.3, duration_s: 5}
     - {v: 0.3, omega: 0.0, duration_s: 10}
     - {v: 0.3, omega: -0.3, duration_s: 5}
+  # or, instead of script, a scenario's path segments (docs/deployment.md):
+  # path:
+  #   - {type: line, speed_m_s: 0.3, duration_s: 10}
+  #   - {type: arc, speed_m_s: 0.3, radius_m: 1.0, angle_deg: 86}
 
 limits: {v_min: 0.0, v_max: 0.5, omega_max: 1.0, a_max: 0.4, alpha_max: 2.0}
 

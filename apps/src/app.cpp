@@ -241,6 +241,9 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
   nb_quality.reserve(16);
   neighbours.reserve(16);
   Twist2 last_cmd, leader_twist;
+  formation::Limits leader_ramps = cfg.controller.limits;  // a scripted leader's
+  leader_ramps.a_max = cfg.leader_accel;
+  leader_ramps.alpha_max = cfg.leader_alpha;
   LeaderPlan leader_plan(cfg.comm.threshold_v, cfg.comm.threshold_omega);  // H5, issue 23
   Pose2 leader_rel;
   bool have_rel = false, have_leader_twist = false;
@@ -411,7 +414,9 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
         desired = r.twist;
       }
     } else if (cfg.leader_source == LeaderSource::Script) {
-      desired = script_twist(cfg.script, cfg.script_loop, t);
+      // towards the script's velocity at the leader's own ramps (leader.accel_m_s2, ...)
+      desired = SafetyMonitor::clamp(script_twist(cfg.script, cfg.script_loop, t), last_cmd,
+                                     leader_ramps, period);
     } else {
       desired = leader_twist;
     }
@@ -447,8 +452,7 @@ int run(const RobotConfig& cfg, const std::atomic<bool>& stop) {
       } else if (drv.running()) {
         have_plan_out = true;
         plan_out = cfg.leader_source == LeaderSource::Script
-                       ? script_plan(cfg.script, cfg.script_loop, t, cmd, cfg.controller.limits,
-                                     period)
+                       ? script_plan(cfg.script, cfg.script_loop, t, cmd, leader_ramps, period)
                        : held_plan(cmd, period);
       }
       if (have_plan_out) plan_sent = dds->publish_plan(plan_out, t);

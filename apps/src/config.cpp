@@ -23,6 +23,7 @@
 
 #include "config_ros.hpp"
 #include "config_controller.hpp"
+#include "config_path.hpp"
 #include "config_section.hpp"
 #include "config_sources.hpp"  // issue 25: robot.clock, dds: cameras
 
@@ -308,20 +309,7 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
     r.done();
   }
 
-  {
-    Section l = top.sub("limits");
-    formation::Limits& lim = c.controller.limits;
-    lim.v_min = l.number("v_min", lim.v_min, -10.0, 10.0);
-    lim.v_max = l.number("v_max", lim.v_max, -10.0, 10.0);
-    if (lim.v_max <= lim.v_min)
-      throw ConfigError("limits.v_max", Section::fmt(lim.v_max),
-                        "must be greater than limits.v_min (" + Section::fmt(lim.v_min) + ")");
-    lim.omega_max = l.number("omega_max", lim.omega_max, 0.0, 50.0, true);
-    lim.a_max = l.number("a_max", lim.a_max, 0.0, 50.0, true);
-    lim.alpha_max = l.number("alpha_max", lim.alpha_max, 0.0, 200.0, true);
-    l.done();
-  }
-
+  config_yaml::read_limits(top, c);  // either vocabulary (config_path.cpp)
   config_yaml::read_controller(top, c);  // controller: and avoidance: (config_controller.cpp)
 
   {
@@ -359,16 +347,31 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
                             ? LeaderSource::CmdVel
                             : LeaderSource::Script;
       c.script_loop = l.boolean("loop", true);
-      const bool has_script = l.has("script");
-      YAML::Node segs = l.raw("script");
-      if (c.leader_source == LeaderSource::Script) {
+      const auto& lim = c.controller.limits;
+      const bool has_script = l.has("script"), has_path = l.has("path");
+      if (has_script && has_path)
+        throw ConfigError("leader.path", show(l.raw("path")),
+                          "and leader.script both give the leader's motion: give one");
+      // The scenario's ramps with a path (docs/simulator.md); the limits with a script.
+      // (a bound one part in 10^6 wide: --check's 9 digits may round the limit itself up)
+      c.leader_accel = std::min(lim.a_max, l.number("accel_m_s2",
+                                                    has_path ? std::min(0.25, lim.a_max) : lim.a_max,
+                                                    0.0, lim.a_max * (1 + 1e-6), true));
+      c.leader_alpha = std::min(
+          lim.alpha_max,
+          kDeg * l.number("alpha_deg_s2",
+                          (has_path ? std::min(60 * kDeg, lim.alpha_max) : lim.alpha_max) / kDeg,
+                          0.0, lim.alpha_max / kDeg * (1 + 1e-6), true));
+      if (c.leader_source == LeaderSource::Script && has_path) {
+        c.script = config_yaml::read_path(l.raw("path"), "leader.path", lim, c.period);
+      } else if (c.leader_source == LeaderSource::Script) {
+        YAML::Node segs = l.raw("script");
         if (!has_script || !segs.IsSequence() || segs.size() == 0)
           throw ConfigError("leader.script", show(segs),
-                            "must be a non-empty list of {v, omega, duration_s} "
-                            "when leader.source is script");
+                            "must be a non-empty list of {v, omega, duration_s} (or give "
+                            "leader.path, the scenario's segments) when leader.source is script");
         for (std::size_t i = 0; i < segs.size(); ++i) {
           Section s(segs[i], "leader.script[" + std::to_string(i) + "]");
-          const auto& lim = c.controller.limits;
           ScriptSegment seg;
           seg.v = s.number("v", 0.0, lim.v_min, lim.v_max);
           seg.omega = s.number("omega", 0.0, -lim.omega_max, lim.omega_max);
@@ -376,6 +379,9 @@ RobotConfig parse_config(const std::string& text, const std::string& base_dir) {
           s.done();
           c.script.push_back(seg);
         }
+      } else {
+        l.seen("script");
+        l.seen("path");
       }
       l.done();
     }
@@ -678,7 +684,8 @@ std::string to_yaml(const RobotConfig& c) {
   } else {
     e << Key << "leader" << Value << BeginMap << Key << "source" << Value
       << (c.leader_source == LeaderSource::CmdVel ? "cmd_vel" : "script") << Key << "loop"
-      << Value << c.script_loop << Key << "script" << Value << BeginSeq;
+      << Value << c.script_loop << Key << "accel_m_s2" << Value << c.leader_accel << Key
+      << "alpha_deg_s2" << Value << c.leader_alpha / kDeg << Key << "script" << Value << BeginSeq;
     for (const auto& s : c.script)
       e << Flow << BeginMap << Key << "v" << Value << s.v << Key << "omega" << Value << s.omega
         << Key << "duration_s" << Value << s.duration << EndMap;

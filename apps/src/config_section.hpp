@@ -26,6 +26,7 @@ class Section {
   Section(YAML::Node node, std::string path);
   bool has(const std::string& k) const;
   std::string key(const std::string& k) const { return join(path_, k); }
+  const std::string& path() const { return path_; }
   //! The node under `k` (check has(k) first: absent keys give a null node).
   YAML::Node raw(const std::string& k);
   void seen(const std::string& k) { seen_.insert(k); }

@@ -194,6 +194,11 @@ struct RobotConfig {
   LeaderSource leader_source = LeaderSource::Script;
   std::vector<ScriptSegment> script;
   bool script_loop = true;
+  //! [m/s^2], [rad/s^2] the scripted leader's command moves towards its script's velocity
+  //! at most this fast (leader.accel_m_s2, alpha_deg_s2: the scenario's ramps), and its
+  //! plan says so; defaults: the limits with a script, the scenario's defaults with a path.
+  double leader_accel = 0.5;
+  double leader_alpha = 3.0;
 
   formation::ControllerConfig controller;  //!< controller.limits are the robot's limits
   //! controller.leads: generations of followers below this robot (the heading term of
