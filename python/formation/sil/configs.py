@@ -5,10 +5,10 @@ limits with the same names and units as the scenario's, the slot in `l_m` / `phi
 the controller's options under `controller:`. What the scenario says in other terms is
 converted here, and :func:`conversions` lists it:
 
-- the leader's path segments (line, arc, circle, twist, stop: each a constant velocity)
-  become the robot's `leader.script` of (v, omega, duration_s) entries; a `sine`
-  segment becomes one entry per control period at the segment's velocity in the middle
-  of that period;
+- limits and the leader's path are written in the scenario's own vocabulary, which the
+  robot reads as well (docs/deployment.md, "The scenario's vocabulary"): each segment as
+  its constant velocity (`twist`, or `sine`), with the scenario's ramps
+  (`accel_m_s2`, `alpha_deg_s2`);
 - the controller spec (`refined:m=10`) becomes `controller.method` and
   `controller.horizon` (`m`), its other options keep their names;
 - each camera of `sensor: {model: vision}` (default one at the robot's centre) becomes a
@@ -54,19 +54,21 @@ class RobotPlan:
     cameras: list              #: [(name, mount (x, y, yaw), topic)]
 
 
-def leader_script(sc) -> list[dict]:
-    """The scenario's leader path as the robot's script of constant velocities."""
-    script = []
+def leader_path(sc) -> list[dict]:
+    """The scenario's leader path as the robot's `leader.path`, in the scenario's keys: each
+    segment by its velocity and duration (an arc's radius and sweep are that already)."""
+    path = []
     for seg in sc.leader_path.segments:
         if seg.kind == "sine":
-            n = max(1, int(round(seg.duration / sc.period)))
-            for k in range(n):
-                tau = (k + 0.5) * seg.duration / n
-                w = seg.omega + seg.omega_amp * math.sin(2 * math.pi * tau / seg.sine_period)
-                script.append({"v": seg.v, "omega": w, "duration_s": seg.duration / n})
+            path.append({"type": "sine", "speed_m_s": seg.v, "omega_deg_s": math.degrees(seg.omega),
+                         "omega_amp_deg_s": math.degrees(seg.omega_amp), "period_s": seg.sine_period,
+                         "duration_s": seg.duration})
+        elif seg.kind == "stop":
+            path.append({"type": "stop", "duration_s": seg.duration})
         else:
-            script.append({"v": seg.v, "omega": seg.omega, "duration_s": seg.duration})
-    return script
+            path.append({"type": "twist", "speed_m_s": seg.v, "omega_deg_s": math.degrees(seg.omega),
+                         "duration_s": seg.duration})
+    return path
 
 
 def controller_section(sc) -> dict:
@@ -126,8 +128,8 @@ def robot_config(sc, rid: int, plan: RobotPlan, *, period: float, domain: int, c
     lim = sc.limits
     cfg = {
         "robot": {"id": rid, "namespace": plan.ns, "role": plan.role, "period_s": period, "clock": "ros"},
-        "limits": {"v_min": lim.v_min, "v_max": lim.v_max, "omega_max": lim.omega_max,
-                   "a_max": lim.a_max, "alpha_max": lim.alpha_max},
+        "limits": {"v_min_m_s": lim.v_min, "v_max_m_s": lim.v_max, "omega_max_rad_s": lim.omega_max,
+                   "a_max_m_s2": lim.a_max, "alpha_max_rad_s2": lim.alpha_max},
         "controller": {**controller_section(sc), "leads": generations_below(sc).get(rid, 0)},
         "avoidance": avoidance_section(sc),
         "drive": {
@@ -144,7 +146,8 @@ def robot_config(sc, rid: int, plan: RobotPlan, *, period: float, domain: int, c
         "log": {"path": str(plan.log), "flush_interval_s": 0.5},
     }
     if plan.role == "leader":
-        cfg["leader"] = {"source": "script", "loop": False, "script": leader_script(sc)}
+        cfg["leader"] = {"source": "script", "loop": False, "accel_m_s2": sc.leader_accel,
+                         "alpha_deg_s2": math.degrees(sc.leader_alpha), "path": leader_path(sc)}
     else:
         cfg["follower"] = {"leader_id": slot.leader, "slot": {"l_m": slot.l, "phi_deg": math.degrees(slot.phi)},
                            "mark_spec": str(mark_json)}
@@ -174,9 +177,7 @@ def write_configs(sc, plans: list[RobotPlan], out: Path, *, domain: int, cyclone
 
 def conversions(sc) -> list[str]:
     """What the config writer turned into the robot's terms, and what it could not."""
-    notes = ["leader path segments -> leader.script (v, omega, duration_s)"]
-    if any(s.kind == "sine" for s in sc.leader_path.segments):
-        notes.append("sine segments -> one script entry per control period")
+    notes = ["leader path segments -> leader.path as twist / stop / sine segments (their velocities)"]
     if len(sc.switches):
         notes.append("formation switches: formation-robot has one slot per run; the first phase is used")
     return notes
