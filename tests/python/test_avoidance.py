@@ -53,6 +53,10 @@ def test_the_simulator_puts_avoidance_into_the_core_search():
     ctrl = CollisionAvoidance(CoreController(ActuatorLimits(), 0.1), safe_distance=0.7, weight=40.0)
     assert ctrl.in_core
     assert ctrl.inner.config.safe_distance == 0.7 and ctrl.inner.config.weight_separation == 40.0
+    assert ctrl.inner.config.contact_distance == 0.5
+    # a margin set below the contact distance takes it along (formation-robot does the same)
+    small = CollisionAvoidance(CoreController(ActuatorLimits(), 0.1), safe_distance=0.4)
+    assert small.inner.config.contact_distance == 0.4
     # the turns scenario's right turn puts R3's and R4's exact slots 0.52 m apart: the
     # robots give way smoothly, without contact, and every follower forms
     from formation.sim.metrics import run_metrics  # noqa: PLC0415
