@@ -82,8 +82,18 @@ find_path(FORMATION_DDS_SECURITY_DIR libdds_security_auth.so
 if(NOT FORMATION_DDS_SECURITY_DIR)
   set(FORMATION_DDS_SECURITY_DIR "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/libddsc0debian")
 endif()
+# Cross builds (cmake/toolchain-aarch64.cmake) find it in the sysroot: the robot has it
+# at the same path without the sysroot's prefix.
+set(_formation_dds_security_dir "${FORMATION_DDS_SECURITY_DIR}")
+if(CMAKE_SYSROOT)
+  string(FIND "${_formation_dds_security_dir}" "${CMAKE_SYSROOT}/" _at)
+  if(_at EQUAL 0)
+    string(LENGTH "${CMAKE_SYSROOT}" _len)
+    string(SUBSTRING "${_formation_dds_security_dir}" ${_len} -1 _formation_dds_security_dir)
+  endif()
+endif()
 target_compile_definitions(formation_robot_objs PRIVATE
-  FORMATION_DDS_SECURITY_DIR="${FORMATION_DDS_SECURITY_DIR}")
+  FORMATION_DDS_SECURITY_DIR="${_formation_dds_security_dir}")
 target_compile_options(formation_robot_objs PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 
