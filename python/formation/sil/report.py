@@ -186,6 +186,7 @@ def write(sc, opts, files, plans, events, wall: float, seed: int, warnings: list
         "world_lockstep_wait_s": round(done.get("lockstep_wait_s", 0.0), 3),
         "world_lockstep_wait_ms": done.get("lockstep_wait_ms"),
         "late_periods": [{"k": e["k"], "robots": e["robots"]} for e in events["world"] if e.get("event") == "late"],
+        "first_commands_lost": done.get("first_commands_lost", []),
         "odrives": done.get("odrives"), "robots": [robots[p.id] for p in plans],
         "config_conversions": conversions, "warnings": warnings,
     }

@@ -37,6 +37,12 @@ LOCKSTEP_TIMEOUT_S = 10.0
 CLOCK_RESEND_S = 0.05
 #: [s] real time the robots have to start (DDS discovery, opening the ODrives)
 START_TIMEOUT_S = 60.0
+#: [s] real time after the world's reader matched a robot's command writer with no
+#: command yet: the robot made that writer on clock 0 and published its period-0
+#: command before the match (a volatile topic keeps nothing for a late reader), so none
+#: will come; it is taken as (0, 0), which a robot waiting for its ODrives' first
+#: heartbeats commands anyway, and the run starts (seen once in 4-robot runs under load)
+FIRST_COMMAND_LOST_S = 2.0
 #: [s] of sim time between heartbeats and encoder estimates of each axis (ODrive default)
 HEARTBEAT_PERIOD_S = 0.1
 
@@ -94,6 +100,10 @@ class Dds:
             self.seen[rid] = True
         return n > 0 or not self.seen[rid]
 
+    def matched(self, rid: int) -> bool:
+        """The world's reader has matched the robot's command writer."""
+        return self.commands[rid].get_subscription_matched_status().current_count > 0
+
     def readers_matched(self) -> bool:
         return all(w.get_publication_matched_status().current_count > 0 for w in self.images.values())
 
@@ -133,6 +143,7 @@ class SilWorld:
         self.publish_time = 0.0   # [s] writing them to DDS
         self.wait_time = 0.0
         self.waits: list[float] = []   # [s] real time of each period's lockstep wait
+        self.first_commands_lost: list[int] = []   # robots whose period-0 command never came
 
     # -- wheels -----------------------------------------------------------------------
     def _apply_motors(self) -> None:
@@ -159,11 +170,22 @@ class SilWorld:
     def wait_for_robots(self) -> None:
         """Clock 0 until every robot runs (its first command came) and reads its frames."""
         end = time.monotonic() + START_TIMEOUT_S
+        matched_at: dict[int, float] = {}
         self._advance_emulators(0.0)
         while True:
             self.dds.publish_clock(0)
             self._poll(0.0)
             self.dds.take_commands()
+            now = time.monotonic()
+            for rid in self.ids:
+                if rid not in matched_at and self.dds.matched(rid):
+                    matched_at[rid] = now
+                if (self.dds.newest[rid][0] < 0 and rid in matched_at
+                        and now - matched_at[rid] > FIRST_COMMAND_LOST_S):
+                    self.dds.newest[rid] = (0, 0.0, 0.0)
+                    self.first_commands_lost.append(rid)
+                    say(event="note", detail=f"robot {rid}: its period-0 command came before the world "
+                                             "matched its writer; taken as (0, 0)")
             missing = [rid for rid in self.ids if self.dds.newest[rid][0] < 0]
             if not missing and self.dds.readers_matched():
                 return
@@ -261,7 +283,7 @@ class SilWorld:
         say(event="done", wall=wall, render_s=self.render_time, publish_s=self.publish_time,
             lockstep_wait_s=self.wait_time,
             lockstep_wait_ms={"p50": round(float(np.percentile(w, 50)), 2), "p95": round(float(np.percentile(w, 95)), 2)},
-            odrives=stats)
+            odrives=stats, first_commands_lost=self.first_commands_lost)
 
 
 def main(argv=None) -> int:
