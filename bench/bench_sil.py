@@ -6,11 +6,11 @@
 Runs (the real formation-robot binaries, loopback DDS, kinematic world unless named):
 
 1. exp1 (40 s), the follower with one 90 deg camera aimed at its slot's leader bearing
-   (--cameras one), twice: the formation (last-half RMS e_l, settle time), the two runs
+   (--cameras one; f = 320 px), twice: the formation (last-half RMS e_l, settle time), the two runs
    against each other (the same sim clock: the difference of their RMS e_l and the RMS
    of the difference of their e_l series), and the real-time factor;
-2. exp1 with four 90 deg cameras (the default, as the simulator's noise model);
-3. diamond (72 s, three followers, four cameras each): every follower, contacts, the
+2. exp1 with the default cameras: eight of 62 deg (f = 525 px) 45 deg apart, all round;
+3. diamond (72 s, three followers, eight cameras each): every follower, contacts, the
    real-time factor, per-stage loop times from the robots' logs;
 4. exp1_mujoco (MuJoCo physics and cameras, three cameras), when the extra is installed.
 
@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import platform
 import subprocess
 import sys
 import tempfile
@@ -92,6 +93,7 @@ def main() -> int:
     dia = run_sil("diamond", tmp / "diamond", *dur_d)
     ea, eb = errors(tmp / "a"), errors(tmp / "b")
     diff_rms = float(np.sqrt(np.nanmean((ea - eb) ** 2)))
+    diff_max = float(np.nanmax(np.abs(ea - eb)))
     d_last = abs(a["followers"][0]["last_half_rms_e_l_m"] - b["followers"][0]["last_half_rms_e_l_m"])
     mj = None
     try:
@@ -108,9 +110,10 @@ def main() -> int:
     lines = [
         "# SIL: the real formation-robot binaries in closed loop",
         "",
-        f"`python bench/bench_sil.py{' --quick' if args.quick else ''}` on {cpu_name()} "
+        f"`python bench/bench_sil.py{' --quick' if args.quick else ''}` on {cpu_name()}, Linux {platform.release()} "
         f"({os.cpu_count()} cores, shared; load average {load0[0]:.1f} before, {load1[0]:.1f} after). "
-        "Kinematic world unless named; VGA cameras of 90 deg (f = 320 px) rendered by formation.sil.frames, "
+        "Kinematic world unless named; VGA cameras rendered by formation.sil.frames (one of 90 deg, f = 320 px, "
+        "aimed at the leader, or eight of 62 deg, f = 525 px, all round), "
         "published as sensor_msgs/Image, read by each robot's MarkDetector; ODrives emulated over SLCAN; "
         "the robots on the world's clock (robot.clock: ros), in lockstep.",
         "",
@@ -118,15 +121,15 @@ def main() -> int:
         "|---|---|---|---|---|---|",
         *follower_rows("exp1, one camera (run A)", a),
         *follower_rows("exp1, one camera (run B)", b),
-        *follower_rows("exp1, four cameras", four),
-        *follower_rows("diamond, four cameras", dia),
+        *follower_rows("exp1, eight cameras", four),
+        *follower_rows("diamond, eight cameras", dia),
         *(follower_rows("exp1_mujoco (MuJoCo, three cameras)", mj) if mj else []),
         "",
         "| run | simulated [s] | world loop [s] | real-time factor | frames rendered [s] | lockstep wait p50 / p95 [ms] |",
         "|---|---|---|---|---|---|",
     ]
-    for name, m in (("exp1, one camera (A)", a), ("exp1, one camera (B)", b), ("exp1, four cameras", four),
-                    ("diamond, four cameras", dia), ("exp1_mujoco", mj)):
+    for name, m in (("exp1, one camera (A)", a), ("exp1, one camera (B)", b), ("exp1, eight cameras", four),
+                    ("diamond, eight cameras", dia), ("exp1_mujoco", mj)):
         if m is None:
             continue
         s = m["sil"]
@@ -136,7 +139,10 @@ def main() -> int:
     lines += [
         "",
         f"Repeatability (sim clock, exp1 one camera, A vs B): last-half RMS e_l differs by {1e3 * d_last:.3f} mm; "
-        f"the RMS of the difference of the two e_l series is {1e3 * diff_rms:.3f} mm.",
+        f"the RMS of the difference of the two e_l series is {1e3 * diff_rms:.3f} mm, its largest value "
+        f"{1e3 * diff_max:.3f} mm. (A follower reads its leader's velocity of the same period or of the one "
+        "before, as DDS delivers it: the robots run concurrently, as on hardware, so runs agree closely but "
+        "need not be the same.)",
         "",
         "Per-stage loop times of the diamond's robots, mean milliseconds of real time per period "
         "(stage_ms of their JSON logs):",
