@@ -17,6 +17,9 @@ from formation.pbr import cache as C  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 
 
+# The CLI runs from this checkout's python/ (run() below), so its detector hash is this
+# checkout's committed sources; the test process may import an installed copy, whose own
+# REPO is not a checkout: compare against the checkout's hash, not that copy's.
 def run(*args):
     env = dict(os.environ, MPLBACKEND="Agg")
     env["PYTHONPATH"] = os.pathsep.join([p for p in (env.get("PYTHONPATH"), str(ROOT / "python")) if p])
@@ -39,7 +42,7 @@ def test_scene_records_hold_truth_and_the_detector_hash(frames):
     recs = C.load_frames(str(frames))
     assert [r["seed"] for r, _ in recs] == [7, 8, 9]
     rec = recs[0][0]
-    assert rec["detector_hash"] == C.detector_hash() and rec["renderer"] == "project"
+    assert rec["detector_hash"] == C.detector_hash(str(ROOT)) and rec["renderer"] == "project"
     assert set(rec["camera"]) >= {"fx", "fy", "cx", "cy", "width", "height", "dist", "pitch"}
     for t in rec["truth"]:
         assert set(t) >= {"id", "distance", "bearing", "azimuth", "visible", "visible_total", "in_image", "box"}
@@ -57,7 +60,7 @@ def test_evaluate_reports_every_field(frames, tmp_path):
     assert set(s["partial"]) >= {"n", "right", "absent", "bad"}
     assert set(s["accuracy"]) >= {"dist_p95", "az_p90_deg", "az_max_deg", "bear_p95_deg"}
     assert set(s["timing"]) >= {"ms_median", "ms_p90"} and "wrong_id" in s and "false" in s
-    assert res["detector_hash"] == C.detector_hash() and res["cpu"]
+    assert res["detector_hash"] == C.detector_hash(str(ROOT)) and res["cpu"]
     md = Path(f"{out}.md").read_text()
     assert "## Summary" in md and "[>= 99 %]" in md and res["commit"] in md
     # Against itself: nothing gained, nothing lost.
