@@ -12,7 +12,7 @@ find_package(Threads REQUIRED)
 # robot's endpoints announce none and match peers by type name alone, as ROS 2 does.
 # Without it, a peer announcing the same type name with another definition made
 # Debian's libddsc 0.10.2 ask for that peer's type and crash on the reply
-# (ddsi_tl_handle_reply -> ddsi_xt_type_init_impl); docs/deployment.md, "DDS and
+# (ddsi_tl_handle_reply -> ddsi_xt_type_init_impl); docs/security.md, "DDS and
 # hostile peers", says which paths remain and what closes them.
 idlc_generate(TARGET formation_robot_msgs FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/RosMsgs.idl
               WARNINGS no-implicit-extensibility NO_TYPE_INFO)
@@ -111,8 +111,10 @@ add_executable(formation-robot src/main.cpp)
 target_link_libraries(formation-robot PRIVATE formation_robot_objs)
 target_compile_definitions(formation-robot PRIVATE FORMATION_VERSION="${PROJECT_VERSION}")
 install(TARGETS formation-robot RUNTIME DESTINATION bin)
-# The systemd unit's Documentation= (apps/systemd/formation-robot@.service).
-install(FILES ${PROJECT_SOURCE_DIR}/docs/deployment.md DESTINATION share/doc/formation)
+# The systemd unit's Documentation= (apps/systemd/formation-robot@.service) and the page
+# it links to for DDS Security.
+install(FILES ${PROJECT_SOURCE_DIR}/docs/deployment.md ${PROJECT_SOURCE_DIR}/docs/security.md
+        DESTINATION share/doc/formation)
 
 if(FORMATION_BUILD_TESTS)
   enable_testing()

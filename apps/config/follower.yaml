@@ -79,7 +79,7 @@ communication:
   liveliness_lease_s: 1.0
   max_stamp_skew_s: 0.5    # [s] the leader's header.stamp vs this clock (keep clocks in sync)
   share_plan: true         # send own plan on /robot2/formation/plan, use the leader's (false: velocity only)
-  # DDS Security (docs/deployment.md, section 8): files from `formation security init`.
+  # DDS Security (docs/security.md): files from `formation security init`.
   # security:
   #   enabled: true
   #   identity_ca: security/identity_ca.pem

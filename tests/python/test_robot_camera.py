@@ -353,8 +353,8 @@ def test_stale_leader_velocity_stops_the_follower(tmp_path, monkeypatch):
                         qos=Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
                                 Policy.Durability.TransientLocal, Policy.History.KeepLast(1),
                                 Policy.Liveliness.Automatic(duration(seconds=1)),
-                                # What the leader's own writer carries (docs/deployment.md,
-                                # section 8): the follower reads no other writer.
+                                # What the leader's own writer carries (docs/security.md):
+                                # the follower reads no other writer.
                                 Policy.Userdata(data=b"formation:ns=robot1")))
     cfg = follower_config(tmp_path, frames, xml)
     cfg["safety"]["velocity_stale_s"] = 1.0

@@ -49,6 +49,12 @@ def test_the_units_documentation_page_is_installed():
     assert f"sudo install -D -m 644 docs/deployment.md {path}" in steps
     # and by `cmake --install` with the default prefix /usr/local
     cmake = (ROOT / "apps" / "CMakeLists.txt").read_text()
-    assert re.search(r"install\(FILES \$\{PROJECT_SOURCE_DIR\}/docs/deployment\.md DESTINATION share/doc/formation\)",
-                     cmake)
+    files = re.search(r"install\(FILES ([^)]*?)\s+DESTINATION share/doc/formation\)", cmake)
+    assert files, "apps/CMakeLists.txt installs no docs to share/doc/formation"
+    installed = files.group(1).split()
+    assert "${PROJECT_SOURCE_DIR}/docs/deployment.md" in installed
     assert path == "/usr/local/share/doc/formation/deployment.md"
+    # the pages it links to beside it go along, by both routes
+    for page in sorted(set(re.findall(r"\]\(([a-z0-9_]+\.md)\)", steps))):
+        assert f"${{PROJECT_SOURCE_DIR}}/docs/{page}" in installed, page
+        assert f"sudo install -D -m 644 docs/{page} /usr/local/share/doc/formation/{page}" in steps, page
