@@ -149,10 +149,11 @@ def robot_config(sc, rid: int, plan: RobotPlan, *, period: float, domain: int, c
         cfg["leader"] = {"source": "script", "loop": False, "accel_m_s2": sc.leader_accel,
                          "alpha_deg_s2": math.degrees(sc.leader_alpha), "path": leader_path(sc)}
     else:
-        cfg["follower"] = {"leader_id": slot.leader, "slot": {"l_m": slot.l, "phi_deg": math.degrees(slot.phi)},
+        # angles to a micro-degree (7e-8 m at 4 m): 45, not 44.99999997722789, in the file
+        cfg["follower"] = {"leader_id": slot.leader, "slot": {"l_m": slot.l, "phi_deg": round(math.degrees(slot.phi), 6)},
                            "mark_spec": str(mark_json)}
         cfg["cameras"] = [{"name": name, "source": "dds:" + topic, "camera_info": str(camera_info),
-                           "mount": {"x_m": m[0], "y_m": m[1], "yaw_deg": math.degrees(m[2])}}
+                           "mount": {"x_m": m[0], "y_m": m[1], "yaw_deg": round(math.degrees(m[2]), 6)}}
                           for name, m, topic in plan.cameras]
     return cfg
 
