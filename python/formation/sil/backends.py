@@ -28,7 +28,8 @@ from formation.sim.world import ROBOT_RADIUS_M, World
 class KinematicBackend:
     """World driven by wheel speeds: v = r (w_l + w_r) / 2, omega = r (w_r - w_l) / b."""
 
-    def __init__(self, ids, poses, limits, drive, cameras, spec, camera_model, room, seed: int = 0):
+    def __init__(self, ids, poses, limits, drive, cameras, spec, camera_model, room, seed: int = 0,
+                 camera_models=None):
         from formation.sil.frames import MarkTextures, NoiseBank, SilCamera  # noqa: PLC0415
 
         self.world = World(ids, poses, limits)
@@ -44,7 +45,8 @@ class KinematicBackend:
         self.cameras: dict[tuple[int, str], object] = {}
         self._mounts: dict[tuple[int, str], np.ndarray] = {}
         for index, name, mount in cameras:
-            cam = SilCamera(camera_model, mount, height, spec, textures, seed=seed * 1000 + len(self.cameras),
+            model = (camera_models or {}).get(name, camera_model)   # a camera_info of its own
+            cam = SilCamera(model, mount, height, spec, textures, seed=seed * 1000 + len(self.cameras),
                             noise=noise)
             pose = self._camera_pose(index, np.asarray(mount, float))
             cam.render_background(pose, room)
@@ -108,6 +110,15 @@ class KinematicBackend:
         pass
 
 
+def models_by_name(sc, camera_model) -> dict:
+    """Camera name (cam<k>) -> its camera model: the scenario's own camera_info for that
+    camera (``sensor.cameras[k].camera_info``, model: vision), else ``camera_model``. The
+    names of camera_setup's mounts that have no model of their own are absent."""
+    vision = sc.vision
+    own = list(getattr(vision, "camera_models", None) or []) if vision is not None else []
+    return {f"cam{k}": m for k, m in enumerate(own) if m is not None}
+
+
 def make_backend(sc, ids, poses, cameras, spec, camera_model, mounts):
     """The scenario's world (``world:`` kinematic or mujoco) for robots `ids` at `poses`,
     with `cameras` [(index, name, mount)]; `mounts` is every distinct mount (MuJoCo gives
@@ -118,8 +129,10 @@ def make_backend(sc, ids, poses, cameras, spec, camera_model, mounts):
         from formation.sim.mujoco import MujocoWorld  # noqa: PLC0415
 
         vision = sc.vision
+        own = models_by_name(sc, camera_model)
         return MujocoWorld(ids, poses, [sc.limits] * len(ids), config=sc.world, spec=spec,
                            camera_model=camera_model, mounts=mounts,
+                           camera_models=[own.get(f"cam{k}", camera_model) for k in range(len(mounts))],
                            camera_height=getattr(vision, "camera_height", None),
                            region=driving_region(sc, poses), seed=sc.seed)
     from formation.sim.mujoco.config import DriveParams  # noqa: PLC0415
@@ -128,7 +141,7 @@ def make_backend(sc, ids, poses, cameras, spec, camera_model, mounts):
     margin = 3.0
     room = (x0 - margin, x1 + margin, y0 - margin, y1 + margin, 2.6)
     return KinematicBackend(ids, poses, [sc.limits] * len(ids), DriveParams(), cameras, spec,
-                            camera_model, room, seed=sc.seed)
+                            camera_model, room, seed=sc.seed, camera_models=models_by_name(sc, camera_model))
 
 
 def drive_of(sc):

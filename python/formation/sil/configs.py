@@ -123,8 +123,9 @@ def camera_info_yaml(model) -> str:
 
 
 def robot_config(sc, rid: int, plan: RobotPlan, *, period: float, domain: int, cyclone_xml: Path,
-                 mark_json: Path, camera_info: Path, drive, slot=None) -> dict:
-    """The config of robot `rid` as a dict (written as YAML, of which JSON is a subset)."""
+                 mark_json: Path, camera_info: Path, drive, slot=None, camera_infos=None) -> dict:
+    """The config of robot `rid` as a dict (written as YAML, of which JSON is a subset);
+    ``camera_infos``: camera name -> its own camera_info file (else ``camera_info``)."""
     lim = sc.limits
     cfg = {
         "robot": {"id": rid, "namespace": plan.ns, "role": plan.role, "period_s": period, "clock": "ros"},
@@ -152,7 +153,8 @@ def robot_config(sc, rid: int, plan: RobotPlan, *, period: float, domain: int, c
         # angles to a micro-degree (7e-8 m at 4 m): 45, not 44.99999997722789, in the file
         cfg["follower"] = {"leader_id": slot.leader, "slot": {"l_m": slot.l, "phi_deg": round(math.degrees(slot.phi), 6)},
                            "mark_spec": str(mark_json)}
-        cfg["cameras"] = [{"name": name, "source": "dds:" + topic, "camera_info": str(camera_info),
+        cfg["cameras"] = [{"name": name, "source": "dds:" + topic,
+                           "camera_info": str((camera_infos or {}).get(name, camera_info)),
                            "mount": {"x_m": m[0], "y_m": m[1], "yaw_deg": round(math.degrees(m[2]), 6)}}
                           for name, m, topic in plan.cameras]
     return cfg
@@ -160,7 +162,8 @@ def robot_config(sc, rid: int, plan: RobotPlan, *, period: float, domain: int, c
 
 def write_configs(sc, plans: list[RobotPlan], out: Path, *, domain: int, cyclone_xml: Path, spec,
                   camera_model, drive) -> None:
-    """Writes out/configs/{mark.json, camera_info.yaml, robot<ID>.yaml}."""
+    """Writes out/configs/{mark.json, camera_info.yaml, camera_info_<camera>.yaml for the
+    cameras with a calibration of their own, robot<ID>.yaml}."""
     from formation.mark.generate import sidecar  # noqa: PLC0415
 
     cdir = out / "configs"
@@ -169,10 +172,17 @@ def write_configs(sc, plans: list[RobotPlan], out: Path, *, domain: int, cyclone
     mark_json.write_text(json.dumps(sidecar(spec, 0), indent=2) + "\n")
     camera_info = cdir / "camera_info.yaml"
     camera_info.write_text(camera_info_yaml(camera_model))
+    from formation.sil.backends import models_by_name  # noqa: PLC0415
+
+    camera_infos = {}
+    for name, model in models_by_name(sc, camera_model).items():   # cameras of their own calibration
+        camera_infos[name] = cdir / f"camera_info_{name}.yaml"
+        camera_infos[name].write_text(camera_info_yaml(model))
     slots = {e.follower: e for e in sc.edges}
     for p in plans:
         cfg = robot_config(sc, p.id, p, period=sc.period, domain=domain, cyclone_xml=cyclone_xml,
-                           mark_json=mark_json, camera_info=camera_info, drive=drive, slot=slots.get(p.id))
+                           mark_json=mark_json, camera_info=camera_info, drive=drive, slot=slots.get(p.id),
+                           camera_infos=camera_infos)
         p.config.write_text(json.dumps(cfg, indent=2) + "\n")
 
 

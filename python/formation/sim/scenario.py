@@ -65,7 +65,7 @@ SCHEMA = {
     "sensor": ("model", "sigma_distance_rel", "sigma_bearing_deg", "sigma_azimuth_deg", "max_range_m",
                "min_range_m", "fov_deg", "cameras", "occlusion", "occluders_nearest", "dropout_prob",
                "outlier_prob", "camera_height_m", "min_azimuth_margin", "supersample"),
-    "sensor.cameras[]": ("yaw_deg", "fov_deg", "x_m", "y_m"),
+    "sensor.cameras[]": ("yaw_deg", "fov_deg", "x_m", "y_m", "camera_info"),
     "comms": ("mode", "threshold_v_m_s", "threshold_omega_deg_s", "heartbeat_s", "period_s", "latency_s",
               "jitter_s", "loss_prob", "share_plan", "reliable", "repair_s"),
     "tracker": ("gain_position", "gain_heading", "gate_m", "gate_heading_deg", "reacquire_after",
@@ -482,6 +482,22 @@ _NOISE_KEYS = ("sigma_distance_rel", "sigma_bearing_deg", "sigma_azimuth_deg", "
                "occlusion", "occluders_nearest", "dropout_prob", "outlier_prob")
 
 
+def _camera_info(cr):
+    """A camera's own ``camera_info`` (a ROS camera_info or OpenCV YAML, relative to the
+    scenario file) as a formation.render.CameraModel; errors name the file and key."""
+    from formation.sim.mujoco.config import camera_from_info  # noqa: PLC0415
+
+    path = Path(cr.text("camera_info"))
+    if not path.is_absolute() and not cr.file.endswith("(built-in)"):
+        path = Path(cr.file).parent / path
+    if not path.is_file():
+        cr.fail(f"no such file: {path}", "camera_info")
+    try:
+        return camera_from_info(str(path))
+    except UserError as exc:
+        cr.fail(str(exc), "camera_info")
+
+
 def _vision_config(sr):
     """``sensor: {model: vision, ...}`` -> formation.sim.vision.VisionSensorConfig."""
     from formation.sim.vision import VisionSensorConfig  # noqa: PLC0415
@@ -492,17 +508,19 @@ def _vision_config(sr):
                     "field of view and occlusion apply", k)
     c = VisionSensorConfig()
     if sr.has("cameras"):
-        mounts = []
+        mounts, models = [], []
         for k, it in enumerate(sr.items("cameras")):
             cr = Reader(it, sr.file, f"{sr.path}.cameras[{k}]" if sr.path else f"cameras[{k}]")
             if cr.has("fov_deg"):
                 cr.fail("the field of view comes from the camera model (f = 525 px: 62 deg) with model: vision",
                         "fov_deg")
             mounts.append((cr.num("x_m", 0.0), cr.num("y_m", 0.0), math.radians(cr.num("yaw_deg", 0.0))))
+            models.append(_camera_info(cr) if cr.has("camera_info") else None)
             cr.done()
         if not mounts:
             sr.fail("needs at least one camera", "cameras")
         c.cameras = mounts
+        c.camera_models = models if any(m is not None for m in models) else []
     if sr.has("camera_height_m"):
         c.camera_height = sr.num("camera_height_m", lo=0, lo_open=True)
     c.max_range = sr.num("max_range_m", c.max_range, lo=0, lo_open=True)

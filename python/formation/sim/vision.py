@@ -38,6 +38,9 @@ class VisionSensorConfig:
     camera_height: float | None = None
     #: the camera model (formation.render.CameraModel); None: VGA, f = 525 px, no distortion
     camera: object = None
+    #: per mount, its own camera model (a camera_info of its own), or None for ``camera``;
+    #: empty: every mount has ``camera``
+    camera_models: list = field(default_factory=list)
     #: marks farther than this (centre to centre) are not rendered: they would not be read
     max_range: float = 6.0
     #: drop reads whose ``Detection.azimuth_margin`` is below this
@@ -46,6 +49,15 @@ class VisionSensorConfig:
     supersample: int = 1
     #: the room's walls stand this far [m] beyond the farthest robot from the camera
     room_margin: float = 4.0
+
+
+def camera_models(config: VisionSensorConfig, default) -> list:
+    """The camera model of each mount of ``config``: its own, else ``default``."""
+    own = list(config.camera_models)
+    if own and len(own) != len(config.cameras):
+        raise ValueError(f"VisionSensorConfig.camera_models: one per mount ({len(config.cameras)}) or none, "
+                         f"got {len(own)}")
+    return [m if m is not None else default for m in own] if own else [default] * len(config.cameras)
 
 
 class VisionSensor(PerObserverSensor):
@@ -66,10 +78,15 @@ class VisionSensor(PerObserverSensor):
         self._render = render
         self.spec = spec if spec is not None else fc.MarkSpec()
         self.camera = c.camera if c.camera is not None else render.CameraModel()
-        self.detector = fc.MarkDetector(self.camera.to_fc(), self.spec)
+        self.models = camera_models(c, self.camera)
+        # one detector per distinct model: each camera is read with its own calibration
+        detectors = {}
+        self.detectors = [detectors.setdefault(id(m), fc.MarkDetector(m.to_fc(), self.spec)) for m in self.models]
+        self.detector = self.detectors[0]
         self.height = (c.camera_height if c.camera_height is not None
                        else self.spec.base_height_m + 0.5 * self.spec.height_m)
-        self.half_fov = math.atan2(0.5 * self.camera.width, self.camera.fx)
+        self.half_fovs = [math.atan2(0.5 * m.width, m.fx) for m in self.models]
+        self.half_fov = max(self.half_fovs)
         self.frames = 0            #: images rendered and read so far
         self.ambiguous = 0         #: reads dropped for their azimuth margin
         self.detect_time = 0.0     #: [s] in the detector, all frames
@@ -83,16 +100,16 @@ class VisionSensor(PerObserverSensor):
         if not others:
             return []
         best: dict[int, tuple[float, tuple]] = {}   # id -> (quality, reading): one per mark
-        for mount in c.cameras:
+        for mount, model, detector, half_fov in zip(c.cameras, self.models, self.detectors, self.half_fovs):
             cam_pose = geo.compose(me, np.asarray(mount, dtype=float))
             # A camera with no robot in its field of view is not rendered (it could only
             # give false detections, which the evaluation measures: none in 10,000 frames).
             rel = geo.relative(cam_pose, truth.poses[others])
             dist = np.hypot(rel[:, 0], rel[:, 1])
             margin = np.arcsin(np.minimum(1.0, truth.radius / np.maximum(dist, 1e-9)))
-            if not (np.abs(np.arctan2(rel[:, 1], rel[:, 0])) <= self.half_fov + margin).any():
+            if not (np.abs(np.arctan2(rel[:, 1], rel[:, 0])) <= half_fov + margin).any():
                 continue
-            sc = R.Scene(camera=self.camera)
+            sc = R.Scene(camera=model)
             sc.cam_x, sc.cam_y, sc.cam_yaw = float(cam_pose[0]), float(cam_pose[1]), float(cam_pose[2])
             sc.cam_z = self.height
             sc.seed = int(rng.integers(0, 2**31 - 1))   # the image noise of this frame
@@ -102,9 +119,9 @@ class VisionSensor(PerObserverSensor):
                                  theta=float(truth.poses[k, 2]), body_radius=float(truth.radius))
                          for k in others]
             image, _ = R.render(sc, self.spec, supersample=c.supersample)
-            dets = self.detector.detect(image)
+            dets = detector.detect(image)
             self.frames += 1
-            self.detect_time += self.detector.last_time
+            self.detect_time += detector.last_time
             for d in dets:
                 if d.azimuth_margin < c.min_azimuth_margin:
                     self.ambiguous += 1

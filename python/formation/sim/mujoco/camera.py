@@ -88,8 +88,13 @@ class MujocoVisionSensor(PerObserverSensor):
         self.config = config or VisionSensorConfig()
         self.spec = spec if spec is not None else world.spec
         self.camera = world.camera_model
-        self.detector = fc.MarkDetector(self.camera.to_fc(), self.spec)
-        self.half_fov = math.atan2(0.5 * self.camera.width, self.camera.fx)
+        # each camera read with its own calibration: one detector per distinct model
+        detectors = {}
+        self.detectors = {c.name: detectors.setdefault(id(c.model), fc.MarkDetector(c.model.to_fc(), self.spec))
+                          for c in world.cameras}
+        self.detector = self.detectors[world.cameras[0].name]
+        self.half_fovs = {c.name: math.atan2(0.5 * c.model.width, c.model.fx) for c in world.cameras}
+        self.half_fov = max(self.half_fovs.values())
         self.frames = 0            #: images rendered and read so far
         self.ambiguous = 0         #: reads dropped for their azimuth margin
         self.detect_time = 0.0     #: [s] in the detector, all frames
@@ -110,14 +115,15 @@ class MujocoVisionSensor(PerObserverSensor):
             rel = geo.relative(geo.compose(me, mount), truth.poses[others])
             dist = np.hypot(rel[:, 0], rel[:, 1])
             margin = np.arcsin(np.minimum(1.0, truth.radius / np.maximum(dist, 1e-9)))
-            if not (np.abs(np.arctan2(rel[:, 1], rel[:, 0])) <= self.half_fov + margin).any():
+            if not (np.abs(np.arctan2(rel[:, 1], rel[:, 0])) <= self.half_fovs[cam.name] + margin).any():
                 continue    # nobody in view: a render could only give false detections
             t0 = time.perf_counter()
             image = self.world.render(observer, cam.name, rng=rng)
             self.render_time += time.perf_counter() - t0
-            dets = self.detector.detect(image)
+            detector = self.detectors[cam.name]
+            dets = detector.detect(image)
             self.frames += 1
-            self.detect_time += self.detector.last_time
+            self.detect_time += detector.last_time
             for d in dets:
                 if d.azimuth_margin < c.min_azimuth_margin:
                     self.ambiguous += 1

@@ -51,7 +51,7 @@ class MujocoWorld:
     def __init__(self, ids, poses, limits: list[ActuatorLimits], radius: float = ROBOT_RADIUS_M,
                  twists=None, *, config: MujocoConfig | None = None, spec=None, camera_model=None,
                  mounts=((0.0, 0.0, 0.0),), camera_height: float | None = None, region=None, seed: int = 0,
-                 camera_names=None):
+                 camera_names=None, camera_models=None):
         import formation_cpp as fc  # noqa: PLC0415
         from formation.render import CameraModel  # noqa: PLC0415
 
@@ -67,15 +67,23 @@ class MujocoWorld:
         self.radius = float(radius)
         self.spec = spec if spec is not None else fc.MarkSpec()
         self.camera_model = camera_model if camera_model is not None else CameraModel()
-        self.lens = Lens(self.camera_model)
+        # per mount its own model (camera_models[k], None: camera_model); one lens per model
+        own = list(camera_models) if camera_models is not None else []
+        if own and len(own) != len(mounts):
+            raise ValueError(f"camera_models: one per mount ({len(mounts)}) or none, got {len(own)}")
+        models = [m if m is not None else self.camera_model for m in own] if own else [self.camera_model] * len(mounts)
+        lenses: dict = {}
+        mount_lenses = [lenses.setdefault(id(m), Lens(m)) for m in models]
+        self.lens = mount_lenses[0]
         height = camera_height if camera_height is not None else self.spec.base_height_m + 0.5 * self.spec.height_m
         names = list(camera_names) if camera_names is not None else [f"cam{k}" for k in range(len(mounts))]
         if len(names) != len(mounts) or len(set(names)) != len(names) or not all(
                 isinstance(x, str) and x.replace("_", "").isalnum() for x in names):
             raise ValueError(f"camera_names: one distinct name (letters, digits, _) per mount, got {names!r}")
-        self.cameras = [CameraSpec(name, float(x), float(y), float(yaw), float(height), self.camera_model,
-                                   self.lens.render_size, self.lens.principal)
-                        for name, (x, y, yaw) in zip(names, mounts)]
+        self.cameras = [CameraSpec(name, float(x), float(y), float(yaw), float(height), lens.model,
+                                   lens.render_size, lens.principal)
+                        for name, (x, y, yaw), lens in zip(names, mounts, mount_lenses)]
+        self._lens = {c.name: lens for c, lens in zip(self.cameras, mount_lenses)}
         lim = np.array([[l.v_min, l.v_max, l.omega_max, l.a_max, l.alpha_max] for l in limits], float)
         self.v_min, self.v_max, self.omega_max, self.a_max, self.alpha_max = lim.T
         if region is None:
@@ -98,14 +106,16 @@ class MujocoWorld:
     @classmethod
     def from_scenario(cls, sc, ids, poses) -> "MujocoWorld":
         """The world of a scenario with ``world: mujoco``: its drive, room and seed, the
-        cameras of ``sensor: {model: vision}`` (default one forward at the centre), the
-        camera model of ``world.camera_info`` (default VGA, f = 525 px)."""
+        cameras of ``sensor: {model: vision}`` (default one forward at the centre), each with
+        its own ``camera_info`` if it gives one, else the camera model of
+        ``world.camera_info`` (default VGA, f = 525 px)."""
         from formation.sim.mujoco.config import camera_from_info  # noqa: PLC0415
 
         cfg = sc.world if sc.world is not None else MujocoConfig()
         vision = sc.vision
         model = camera_from_info(cfg.camera_info) if cfg.camera_info else getattr(vision, "camera", None)
         return cls(ids, poses, [sc.limits] * len(ids), config=cfg, camera_model=model,
+                   camera_models=getattr(vision, "camera_models", None) or None,
                    mounts=vision.cameras if vision is not None else ((0.0, 0.0, 0.0),),
                    camera_height=getattr(vision, "camera_height", None), region=driving_region(sc, poses),
                    seed=sc.seed)
@@ -124,7 +134,8 @@ class MujocoWorld:
         acts = "".join(actuators_xml(int(rid), self.drive) for rid in self.ids)
         ext = self.room.extent + 1.0
         cx, cy = self.room.centre
-        w, h = self.lens.render_size
+        w = max(c.render_size[0] for c in self.cameras)
+        h = max(c.render_size[1] for c in self.cameras)
         xml = (f'<mujoco model="formation"><compiler angle="radian"/>'
                f'<option timestep="{self.config.timestep:.6g}" integrator="implicitfast"/>'
                f'<statistic extent="{ext:.6g}" center="{cx:.6g} {cy:.6g} 0.5"/>'
@@ -297,12 +308,13 @@ class MujocoWorld:
         alpha = m.geom_rgba[own, 3].copy()
         m.geom_rgba[own, 3] = 0.0        # MuJoCo skips geoms with alpha 0
         try:
-            r = self._renderer(self.lens.render_size)
+            lens = self._lens[name]
+            r = self._renderer(lens.render_size)
             r.update_scene(self.data, camera=cam)
             rgb = r.render()
         finally:
             m.geom_rgba[own, 3] = alpha
-        image = self.lens.apply(np.ascontiguousarray(rgb[..., ::-1]))
+        image = lens.apply(np.ascontiguousarray(rgb[..., ::-1]))
         return self._noise(image, rng or self._noise_rng)
 
     def _noise(self, image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
