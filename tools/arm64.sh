@@ -40,7 +40,7 @@ say() { printf '\n== %s\n' "$*"; }
 declare -a timings=()
 part_start=0
 part() { part_start=$SECONDS; say "$1"; current_part=$1; }
-part_done() { timings+=("$(printf '%-34s %5d s' "$current_part" $((SECONDS - part_start)))"); }
+part_done() { timings+=("$(printf '%-26s %5d s' "$current_part" $((SECONDS - part_start)))"); }
 
 # 1. Host tools (Debian names). Only missing ones are installed.
 part "host tools"
@@ -51,7 +51,7 @@ apt_install_missing "${host_pkgs[@]}"
 part_done
 
 # 2. The arm64 sysroot, made once per package list.
-part "sysroot ($sysroot)"
+part "sysroot"; echo "$sysroot"
 stamp="$suite ${sysroot_pkgs[*]}"
 if [ -f "$sysroot/.formation-sysroot" ] && [ "$(cat "$sysroot/.formation-sysroot")" = "$stamp" ]; then
   echo "cached: $stamp"
@@ -87,7 +87,7 @@ part_done
 
 # 3. Configure: the toolchain file points every find_package() at the sysroot and makes
 # qemu-aarch64 -L sysroot the emulator of every test binary.
-part "configure ($build)"
+part "configure"; echo "$build"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_TOOLCHAIN_FILE="$root/cmake/toolchain-aarch64.cmake" \
   -DFORMATION_ARM64_SYSROOT="$sysroot" -DFORMATION_BUILD_PYTHON=OFF >/dev/null
