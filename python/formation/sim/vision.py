@@ -51,6 +51,24 @@ class VisionSensorConfig:
     room_margin: float = 4.0
 
 
+def keep_best_reads(best: dict, dets, mount, min_azimuth_margin: float) -> int:
+    """Adds one camera's detections to ``best`` (id -> (quality, (distance, bearing,
+    azimuth) in the robot's frame)), keeping each mark's best read across cameras; reads
+    under ``min_azimuth_margin`` are dropped. Returns how many were dropped."""
+    dropped = 0
+    for d in dets:
+        if d.azimuth_margin < min_azimuth_margin:
+            dropped += 1
+            continue
+        # the mark's pose in the camera's frame, then in the robot's
+        in_cam = geo.relative_pose_from_mark(d.distance, d.bearing, d.azimuth)
+        in_robot = geo.compose(np.asarray(mount, dtype=float), np.asarray(in_cam, dtype=float))
+        reading = tuple(float(x) for x in geo.mark_from_relative(in_robot))
+        if d.id not in best or d.quality > best[d.id][0]:
+            best[d.id] = (d.quality, reading)
+    return dropped
+
+
 def camera_models(config: VisionSensorConfig, default) -> list:
     """The camera model of each mount of ``config``: its own, else ``default``."""
     own = list(config.camera_models)
@@ -122,14 +140,5 @@ class VisionSensor(PerObserverSensor):
             dets = detector.detect(image)
             self.frames += 1
             self.detect_time += detector.last_time
-            for d in dets:
-                if d.azimuth_margin < c.min_azimuth_margin:
-                    self.ambiguous += 1
-                    continue
-                # the leader's pose in the camera's frame, then in the robot's
-                in_cam = geo.relative_pose_from_mark(d.distance, d.bearing, d.azimuth)
-                in_robot = geo.compose(np.asarray(mount, dtype=float), np.asarray(in_cam, dtype=float))
-                reading = tuple(float(x) for x in geo.mark_from_relative(in_robot))
-                if d.id not in best or d.quality > best[d.id][0]:
-                    best[d.id] = (d.quality, reading)
+            self.ambiguous += keep_best_reads(best, dets, mount, c.min_azimuth_margin)
         return [(rid,) + r for rid, (_, r) in best.items()]

@@ -21,6 +21,7 @@ import numpy as np
 
 from formation.sim import geometry as geo
 from formation.sim.sensors import PerObserverSensor, Truth
+from formation.sim.vision import keep_best_reads
 
 #: a pinhole render is at most this many times the output's size per side (a fisheye
 #: needs another model; plumb_bob this strong is out of its range anyway)
@@ -124,13 +125,5 @@ class MujocoVisionSensor(PerObserverSensor):
             dets = detector.detect(image)
             self.frames += 1
             self.detect_time += detector.last_time
-            for d in dets:
-                if d.azimuth_margin < c.min_azimuth_margin:
-                    self.ambiguous += 1
-                    continue
-                in_cam = geo.relative_pose_from_mark(d.distance, d.bearing, d.azimuth)
-                in_robot = geo.compose(mount, np.asarray(in_cam, dtype=float))
-                reading = tuple(float(x) for x in geo.mark_from_relative(in_robot))
-                if d.id not in best or d.quality > best[d.id][0]:
-                    best[d.id] = (d.quality, reading)
+            self.ambiguous += keep_best_reads(best, dets, mount, c.min_azimuth_margin)
         return [(rid,) + r for rid, (_, r) in best.items()]
