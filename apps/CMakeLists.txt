@@ -111,10 +111,10 @@ add_executable(formation-robot src/main.cpp)
 target_link_libraries(formation-robot PRIVATE formation_robot_objs)
 target_compile_definitions(formation-robot PRIVATE FORMATION_VERSION="${PROJECT_VERSION}")
 install(TARGETS formation-robot RUNTIME DESTINATION bin)
-# The systemd unit's Documentation= (apps/systemd/formation-robot@.service) and the page
-# it links to for DDS Security.
+# The systemd unit's Documentation= (apps/systemd/formation-robot@.service) and the pages
+# it links to (DDS Security, ARM64).
 install(FILES ${PROJECT_SOURCE_DIR}/docs/deployment.md ${PROJECT_SOURCE_DIR}/docs/security.md
-        DESTINATION share/doc/formation)
+              ${PROJECT_SOURCE_DIR}/docs/arm64.md DESTINATION share/doc/formation)
 
 if(FORMATION_BUILD_TESTS)
   enable_testing()
