@@ -86,17 +86,16 @@ def controller_section(sc) -> dict:
 
 
 def generations_below(sc) -> dict[int, int]:
-    """Robot ID -> generations of followers below it in the first phase's tree (0: none)."""
-    below = {rid: 0 for rid in sc.robot_ids}
-    for _ in range(len(sc.edges)):   # a tree of N edges settles within N sweeps
-        changed = False
-        for e in sc.edges:
-            if below.get(e.leader, 0) < below[e.follower] + 1:
-                below[e.leader] = below[e.follower] + 1
-                changed = True
-        if not changed:
-            break
-    return below
+    """Robot ID -> generations of followers below it in the first phase's tree (0: none),
+    as the simulator counts them (formation.sim.run.generations_below)."""
+    import numpy as np  # noqa: PLC0415
+
+    from formation.sim.run import generations_below as below  # noqa: PLC0415
+
+    ids = sc.robot_ids
+    at = {rid: k for k, rid in enumerate(ids)}
+    gen = below(len(ids), np.array([at[e.follower] for e in sc.edges]), np.array([at[e.leader] for e in sc.edges]))
+    return {rid: int(gen[k]) for k, rid in enumerate(ids)}
 
 
 def avoidance_section(sc) -> dict:

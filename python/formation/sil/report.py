@@ -14,15 +14,6 @@ STOPPED_V = 0.02
 STAGES = ("grab", "detect", "comm", "control", "driver", "publish", "total")
 
 
-def capability_warnings(sc, checked: dict) -> list[str]:
-    """What the scenario asks that the robots' resolved configs (--check) cannot do."""
-    out = []
-    if sc.avoidance.enabled and not any("avoidance" in text for text in checked.values()):
-        out.append("the scenario enables collision avoidance, which this formation-robot has no setting "
-                   "for: the robots run without it")
-    return out
-
-
 def read_log(path: Path) -> tuple[list[dict], list[dict]]:
     periods, events = [], []
     if not path.is_file():

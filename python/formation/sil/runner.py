@@ -308,8 +308,9 @@ def run(opts: SilOptions) -> dict:
                 p.log.unlink()   # the robot appends: a second run into DIR starts afresh
         cfgs.write_configs(sc, plans, files.out, domain=domain, cyclone_xml=cyclone, spec=spec,
                            camera_model=model, drive=drive)
-        checked = {p.id: _check_config(binary, p) for p in plans}
-        warnings = report.capability_warnings(sc, checked) + ([buffer_note] if buffer_note else [])
+        for p in plans:
+            _check_config(binary, p)
+        warnings = [buffer_note] if buffer_note else []
         world_spec = {
             "scenario": opts.scenario if not Path(opts.scenario).is_file() else str(Path(opts.scenario).resolve()),
             "seed": seed, "duration": duration, "rate": opts.rate, "cameras": opts.cameras, "substeps": opts.substeps, "domain": domain,

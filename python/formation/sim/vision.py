@@ -69,13 +69,13 @@ def keep_best_reads(best: dict, dets, mount, min_azimuth_margin: float) -> int:
     return dropped
 
 
-def camera_models(config: VisionSensorConfig, default) -> list:
-    """The camera model of each mount of ``config``: its own, else ``default``."""
-    own = list(config.camera_models)
-    if own and len(own) != len(config.cameras):
-        raise ValueError(f"VisionSensorConfig.camera_models: one per mount ({len(config.cameras)}) or none, "
-                         f"got {len(own)}")
-    return [m if m is not None else default for m in own] if own else [default] * len(config.cameras)
+def per_mount_models(own, n_mounts: int, default) -> list:
+    """The camera model of each of ``n_mounts`` mounts: ``own[k]`` where given (a camera's
+    own camera_info), else ``default``; ``own`` empty or None: ``default`` everywhere."""
+    own = list(own or [])
+    if own and len(own) != n_mounts:
+        raise ValueError(f"camera models: one per mount ({n_mounts}) or none, got {len(own)}")
+    return [m if m is not None else default for m in own] if own else [default] * n_mounts
 
 
 class VisionSensor(PerObserverSensor):
@@ -96,7 +96,7 @@ class VisionSensor(PerObserverSensor):
         self._render = render
         self.spec = spec if spec is not None else fc.MarkSpec()
         self.camera = c.camera if c.camera is not None else render.CameraModel()
-        self.models = camera_models(c, self.camera)
+        self.models = per_mount_models(c.camera_models, len(c.cameras), self.camera)
         # one detector per distinct model: each camera is read with its own calibration
         detectors = {}
         self.detectors = [detectors.setdefault(id(m), fc.MarkDetector(m.to_fc(), self.spec)) for m in self.models]

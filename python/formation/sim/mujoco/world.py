@@ -15,6 +15,7 @@ from formation.sim.mujoco.camera import Lens
 from formation.sim.mujoco.config import DriveParams, MujocoConfig
 from formation.sim.mujoco.model import CameraSpec, actuators_xml, mark_assets, mark_mesh_xml, robot_xml
 from formation.sim.mujoco.room import Room, room_for, room_xml
+from formation.sim.vision import per_mount_models
 from formation.sim.world import ROBOT_RADIUS_M, ActuatorLimits, neighbour_pairs
 
 #: [s] the robots settle on their wheels and casters this long before time 0
@@ -68,10 +69,7 @@ class MujocoWorld:
         self.spec = spec if spec is not None else fc.MarkSpec()
         self.camera_model = camera_model if camera_model is not None else CameraModel()
         # per mount its own model (camera_models[k], None: camera_model); one lens per model
-        own = list(camera_models) if camera_models is not None else []
-        if own and len(own) != len(mounts):
-            raise ValueError(f"camera_models: one per mount ({len(mounts)}) or none, got {len(own)}")
-        models = [m if m is not None else self.camera_model for m in own] if own else [self.camera_model] * len(mounts)
+        models = per_mount_models(camera_models, len(mounts), self.camera_model)
         lenses: dict = {}
         mount_lenses = [lenses.setdefault(id(m), Lens(m)) for m in models]
         self.lens = mount_lenses[0]
