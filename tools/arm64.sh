@@ -76,8 +76,8 @@ else
   for lib in blas/libblas.so.3 lapack/liblapack.so.3; do
     [ -e "$multiarch/$(basename "$lib")" ] || ln -s "$lib" "$multiarch/$(basename "$lib")"
   done
-  # qemu-aarch64 -L looks up absolute paths in the sysroot first: its dev/ (mmdebstrap's
-  # placeholder files) would hide the host's /dev/ptmx and /dev/null from the tests.
+  # qemu-aarch64 -L looks up absolute paths in the sysroot first: its dev/ (the empty
+  # device nodes mmdebstrap leaves) would hide the host's /dev/ptmx and /dev/null from the tests.
   rm -rf "$sysroot.partial/dev" "$sysroot.partial/proc" "$sysroot.partial/sys"
   echo "$stamp" > "$sysroot.partial/.formation-sysroot"
   mv "$sysroot.partial" "$sysroot"

@@ -32,7 +32,8 @@ def raw_type(ros_type: str):
     """A cyclonedds topic type named as rmw_cyclonedds names `ros_type`
     ("nav_msgs/msg/Odometry" -> nav_msgs::msg::dds_::Odometry_) whose samples come back as
     the raw CDR bytes. The robot announces no type information, so the topics match by
-    name and the placeholder field below never meets the robot's data."""
+    name, and `opaque`, the one field an IdlStruct needs, is never decoded: deserialize
+    returns the bytes as they arrived."""
     from cyclonedds.idl import IdlStruct
     from cyclonedds.idl.types import int32
 
@@ -41,7 +42,7 @@ def raw_type(ros_type: str):
 
     @dataclass
     class Raw(IdlStruct, typename=typename):
-        placeholder: int32 = 0
+        opaque: int32 = 0
 
         @classmethod
         def deserialize(cls, data, has_header=True, use_version_2=None):
