@@ -10,7 +10,7 @@ add_library(formation_core STATIC
   src/controller_kernel_generic.cpp
   src/camera.cpp src/mark.cpp src/detector.cpp src/colour_blobs.cpp
   src/detector/parameters.cpp src/detector/debug.cpp src/detector/ring_decoder.cpp
-  src/detector/zones.cpp src/detector/seeds.cpp src/detector/suppress.cpp src/detector/extent.cpp
+  src/detector/zones.cpp src/detector/seeds.cpp src/detector/ring_seeds.cpp src/detector/suppress.cpp src/detector/extent.cpp
   src/detector/silhouette.cpp src/detector/columns.cpp src/detector/ring_code.cpp src/detector/far_model.cpp
   src/detector/range.cpp src/detector/luma_limbs.cpp src/detector/azimuth.cpp
   src/text_file.cpp src/file_storage.cpp

@@ -191,6 +191,7 @@ void MarkDetector::Impl::detect(const cv::Mat& bgr, std::vector<Detection>& out)
       case SeedPass::Pairs: seed_pairs(); break;
       case SeedPass::LoneBottoms: seed_lone_bottoms(); break;
       case SeedPass::MergedZones: seed_merged_zones(); break;
+      case SeedPass::Rings: seed_rings(); break;
     }
   }
   enter(Stage::Suppression);

@@ -130,3 +130,73 @@ TEST(DetectorStages, SuppressionKeepsTheBestOfOverlappingBoxes) {
   EXPECT_EQ(out[1].id, 4);
   EXPECT_EQ(out[2].id, 3);
 }
+
+// A faded mark (its colours an eighth of the print's saturation, as under a strong cast
+// or a washed-out print): its zones fail the colour masks' saturation, and the ring pass
+// (ring_seeds.cpp) finds it from the rings alone, with the extent fitted to the layout
+// (extent.cpp, zone_edges_fit).
+TEST(DetectorStages, RingSeedsFindAFadedMarkTheColourPassesMiss) {
+  for (double d : {1.0, 2.0}) {
+    Crop k = crop(93, d, cv::Rect(230, 130, 180, 220));
+    for (int y = 0; y < k.img.rows; ++y)
+      for (int x = 0; x < k.img.cols; ++x) {
+        cv::Vec3b& p = k.img.at<cv::Vec3b>(y, x);
+        const double g = 0.114 * p[0] + 0.587 * p[1] + 0.299 * p[2];
+        for (int c = 0; c < 3; ++c) p[c] = cv::saturate_cast<uchar>(0.875 * g + 0.125 * p[c]);
+      }
+    MarkDetector det(k.cam, MarkSpec());
+    auto& im = DetectorStages::impl(det);
+    ASSERT_EQ(det.detect(k.img).size(), 1u) << d;  // sizes the buffers
+    im.img = &k.img;
+    im.classify(k.img);
+    im.find_blobs(im.mask_top, im.tops);
+    im.find_blobs(im.mask_bottom, im.bottoms);
+    EXPECT_TRUE(im.tops.empty() && im.bottoms.empty()) << d << ": the zones fail the masks";
+    im.cand.clear();
+    im.seed_rings();
+    ASSERT_EQ(im.cand.size(), 1u) << d;
+    EXPECT_EQ(im.cand[0].id, 93);
+    EXPECT_NEAR(im.cand[0].distance, d, 0.02 * d);
+    im.img = nullptr;
+  }
+}
+
+// The fitted extent finds the zones' inner edges as the blob-driven one does, from seeds
+// placed only roughly (the ring pass's), in full light and at a fifth of it.
+TEST(DetectorStages, FittedExtentFindsTheEdgesFromARoughSeed) {
+  const MarkSpec s;
+  for (double gain : {1.0, 0.2})
+    for (double d : {1.0, 2.0, 3.0}) {
+      Crop k = crop(140, d, cv::Rect(250, 150, 140, 180));
+      k.img.convertTo(k.img, -1, gain, 0.0);
+      MarkDetector det(k.cam, s);
+      auto& im = DetectorStages::impl(det);
+      im.img = &k.img;
+      const double h = k.cam.fy * s.height_m / (d - s.radius_m);
+      const double top = k.cam.cy - 0.5 * h;
+      // A seed 15 % too short and 5 % of the height low, as the ring regions give.
+      det::Blob T, B;
+      T.x0 = B.x0 = static_cast<int>(k.cam.cx - 0.3 * h);
+      T.x1 = B.x1 = static_cast<int>(k.cam.cx + 0.3 * h);
+      T.cx = B.cx = k.cam.cx;
+      T.y0 = static_cast<int>(top - 0.05 * h);
+      T.y1 = static_cast<int>(top + 0.15 * h);
+      B.y1 = static_cast<int>(T.y0 + 0.85 * h);
+      B.y0 = static_cast<int>(B.y1 - 0.1 * h);
+      T.cy = 0.5 * (T.y0 + T.y1);
+      B.cy = 0.5 * (B.y0 + B.y1);
+      DetectorStages::Impl::ZoneEdges e;
+      ASSERT_FALSE(im.zone_edges_fit(T, B, e).has_value()) << d << " gain " << gain;
+      EXPECT_NEAR(e.v_rb, k.cam.cy + (s.top_colour - 0.5) * h, 0.8) << d << " gain " << gain;
+      EXPECT_NEAR(e.v_bt, k.cam.cy + (0.5 - s.bottom_colour) * h, 0.8) << d << " gain " << gain;
+      EXPECT_GT(e.contrast_top, 0.0);
+      EXPECT_GT(e.contrast_bottom, 0.0);
+      // Where there is no mark (the seed moved off it, onto the background), no extent.
+      det::Blob T2 = T, B2 = B;
+      T2.x0 = B2.x0 = 0;
+      T2.x1 = B2.x1 = 12;
+      T2.cx = B2.cx = 6;
+      EXPECT_TRUE(im.zone_edges_fit(T2, B2, e).has_value()) << d;
+      im.img = nullptr;
+    }
+}

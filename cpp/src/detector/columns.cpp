@@ -55,11 +55,15 @@ bool MarkDetector::Impl::sample_column(const Pass& p, Column& col, double zr, in
   const int ib0 = std::max(0, static_cast<int>(idx(yn_top + (Yb + 0.015) * span)));
   const int ib1 = std::min(nsamp - 1, static_cast<int>(idx(yn_top + 0.985 * span)));
   if (ir1 <= ir0 || ib1 <= ib0) return false;
+  // A zone is there at the plateau chroma, or at half the contrast the extent measured
+  // for it where it was fitted (a dim mark's zones read a few grey levels).
   const float min_plateau = plateau_chroma();
+  const float min_r = p.contrast_top > 0 ? std::min(min_plateau, static_cast<float>(0.5 * p.contrast_top)) : min_plateau;
+  const float min_b = p.contrast_bottom > 0 ? std::min(min_plateau, static_cast<float>(0.5 * p.contrast_bottom)) : min_plateau;
   float pr = 0, pb = 0;
   for (int i = ir0; i <= ir1; ++i) pr = std::max(pr, col.red[i]);
   for (int i = ib0; i <= ib1; ++i) pb = std::max(pb, col.blue[i]);
-  if (pr < min_plateau || pb < min_plateau) return false;
+  if (pr < min_r || pb < min_b) return false;
   // Red: scan down from the red plateau's maximum to the first sample below half.
   int imax = ir0;
   for (int i = ir0; i <= ir1; ++i) if (col.red[i] > col.red[imax]) imax = i;

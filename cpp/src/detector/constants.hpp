@@ -25,11 +25,27 @@ constexpr double kLoneNarrow = 1.2;
 constexpr double kLoneTaller = 3.2;
 constexpr int kMergedSeeds = 6;  // measure() calls for merged-zone seeds per frame (12 read no more)
 constexpr int kRestSeeds = 2;    // ... and for what a mark found in a merged stretch leaves free
+// Ring seeds: horizontal-edge energy over a window of kRingWinRows x kRingWinCols bins of
+// 2 x 2 pixels, relative to the window's luma plus kRingLumaFloor, at least kRingEnergy;
+// the region's height is about kRingShare of the mark's.
+constexpr int kRingWinRows = 5;
+constexpr int kRingWinCols = 5;
+constexpr float kRingLumaFloor = 8.0f;
+constexpr float kRingEnergy = 0.4f;
+constexpr double kRingShare = 0.68;
+constexpr int kRingSeeds = 8;  // measured per frame at most, the largest regions first
 
 // --- Extent [extent] -----------------------------------------------------------------
 // Chroma / luma of colour print at least: white print under coloured light reads
 // 0.1-0.2, a colour zone 1 or more.
 constexpr float kPrintSaturation = 0.5f;
+constexpr int kExtentRows = 1024;          // rows of a seed's profile window
+constexpr double kExtentColumnShare = 0.15;  // half-width of the profile, of the zones' width
+constexpr double kExtentEdgeShare = 0.012;   // rows left out either side of an edge, of the height
+constexpr double kExtentHeightLo = 0.55;     // heights tried, of the seed's
+constexpr double kExtentHeightHi = 1.5;
+constexpr double kExtentZ = 4.0;             // a zone's contrast in noise standard errors at least
+constexpr double kExtentMinContrast = 2.0;   // [grey levels] and at least this
 
 // --- Columns [columns] ---------------------------------------------------------------
 // One vertical mapping for all columns of a far mark: rings under this many pixels, and

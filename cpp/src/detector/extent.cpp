@@ -12,6 +12,127 @@
 namespace formation {
 using namespace det;
 
+// The zones' inner edges as one fit of the mark's layout to the seed's column profiles:
+// the red and blue chroma averaged over the central part of the zones' width, and every
+// (red edge, blue edge) pair the seed allows scored by the lesser of the two zones'
+// contrasts against the rows between them (both zones must be there). The contrasts are
+// tested against the profiles' own noise, so a dim mark counts as much as a bright one.
+std::optional<Rejection> MarkDetector::Impl::zone_edges_fit(const Blob& T, const Blob& B, ZoneEdges& e) const {
+  const MarkSpec& s = spec;
+  const int W = img->cols, Hh = img->rows;
+  const double h_seed = B.y1 - T.y0;
+  const int uc = static_cast<int>(std::lround(0.5 * (T.cx + B.cx)));
+  if (uc < 2 || uc > W - 3) return Rejection::SeedAtBorder;
+  const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
+  // Heights the seed allows: from its zones' distance and from its widest zone's width
+  // (a dim zone's blob is narrower than its mark: up to kLoneTaller times).
+  const int wz = std::max(2, std::min(T.x1 - T.x0, B.x1 - B.x0));
+  const double h_w = std::max(T.x1 - T.x0, B.x1 - B.x0) * height_per_width();
+  const double H_lo = std::max(cfg.min_height_px * 0.8, kExtentHeightLo * std::min(h_seed, h_w));
+  const double H_hi = std::max(kExtentHeightHi * h_seed, kLoneTaller * h_w);
+  if (H_hi < H_lo) return Rejection::TooSmall;  // every height the seed allows is under the least
+  const int v_from = std::max(1, static_cast<int>(T.y0 - Yr * H_hi) - 2);
+  const int v_to = std::min(Hh - 2, static_cast<int>(T.y1 + H_hi) + 2);
+  if (v_to - v_from < 8) return Rejection::SeedTooShort;
+  const int nv = std::min(kExtentRows, v_to - v_from + 1);
+  const int hw = std::clamp(static_cast<int>(kExtentColumnShare * wz), 1, std::min(uc - 1, W - 2 - uc));
+  // Prefix sums of the profiles: P[i] is the sum over rows [0, i).
+  double PR[kExtentRows + 1], PB[kExtentRows + 1];
+  float rs[kExtentRows], bs[kExtentRows];
+  PR[0] = PB[0] = 0;
+  const float inv = 1.0f / (2 * hw + 1);
+  for (int i = 0; i < nv; ++i) {
+    const uint8_t* p = img->ptr<uint8_t>(v_from + i) + 3 * (uc - hw);
+    int ra = 0, ba = 0;
+    for (int k = 0; k < 2 * hw + 1; ++k, p += 3) {
+      ra += red_chroma(p);
+      ba += blue_chroma(p);
+    }
+    rs[i] = ra * inv;
+    bs[i] = ba * inv;
+    PR[i + 1] = PR[i] + rs[i];
+    PB[i + 1] = PB[i] + bs[i];
+  }
+  auto mean = [](const double* P, int a, int b) { return (P[b] - P[a]) / (b - a); };  // rows [a, b)
+  // Noise of one row of a profile: the robust spread of its row-to-row steps.
+  auto noise = [&](const float* x) {
+    float d[kExtentRows];
+    int n = 0;
+    for (int i = 1; i < nv; ++i) d[n++] = std::abs(x[i] - x[i - 1]);
+    std::nth_element(d, d + n / 2, d + n);
+    return std::max(0.5f, 1.4826f * d[n / 2] / 1.41421356f);
+  };
+  struct Fit { double score = -1e9, cr = 0, cb = 0; int i_rb = -1, i_bt = -1; };
+  // One hypothesis: the red zone ends above row i_rb, the blue one starts at row i_bt.
+  auto score = [&](int i_rb, int i_bt, Fit& f) {
+    const double H = (i_bt - i_rb) / (Yb - Yr);
+    const int g = 1 + static_cast<int>(kExtentEdgeShare * H);
+    const int r0 = static_cast<int>(std::lround(i_rb - Yr * H)) + g, r1 = i_rb - g;
+    const int b0 = i_bt + g, b1 = static_cast<int>(std::lround(i_bt + (1.0 - Yb) * H)) - g;
+    const int n0 = i_rb + g, n1 = i_bt - g;
+    if (r0 < 0 || b1 > nv || r1 <= r0 || b1 <= b0 || n1 <= n0) return;
+    const double cr = mean(PR, r0, r1) - mean(PR, n0, n1), cb = mean(PB, b0, b1) - mean(PB, n0, n1);
+    const double sc = std::min(cr, cb);
+    if (sc > f.score) f = {sc, cr, cb, i_rb, i_bt};
+  };
+  // The red edge near the top zone's bottom, the heights the seed allows.
+  const int i_lo = std::max(1, static_cast<int>(T.y0 - v_from)), i_hi = std::min(nv - 2, static_cast<int>(T.y1 + 0.12 * h_seed) + 2 - v_from);
+  const int step = std::max(1, static_cast<int>(H_hi / 80));
+  Fit best;
+  for (int i_rb = i_lo; i_rb <= i_hi; i_rb += step)
+    for (int i_bt = i_rb + static_cast<int>((Yb - Yr) * H_lo); i_bt <= std::min(nv - 2, i_rb + static_cast<int>((Yb - Yr) * H_hi)); i_bt += step)
+      score(i_rb, i_bt, best);
+  if (best.i_rb < 0) return Rejection::NoBottomZone;
+  if (step > 1) {
+    const Fit coarse = best;
+    for (int i_rb = coarse.i_rb - step + 1; i_rb < coarse.i_rb + step; ++i_rb)
+      for (int i_bt = coarse.i_bt - step + 1; i_bt < coarse.i_bt + step; ++i_bt) score(i_rb, i_bt, best);
+  }
+  // Both contrasts must stand out of the profiles' noise: a z-test on the difference of a
+  // zone's mean and the inner rows' mean, each row's noise from the profile itself.
+  const double H = (best.i_bt - best.i_rb) / (Yb - Yr);
+  const double rows_r = std::max(1.0, s.top_colour * H), rows_b = std::max(1.0, s.bottom_colour * H);
+  const double rows_in = std::max(1.0, (Yb - Yr) * H);
+  const double se_r = noise(rs) * std::sqrt(1.0 / rows_r + 1.0 / rows_in);
+  const double se_b = noise(bs) * std::sqrt(1.0 / rows_b + 1.0 / rows_in);
+  if (debug_)
+    say("extent fit: red %.1f blue %.1f (standard errors %.2f %.2f) rows %d %d", best.cr, best.cb, se_r, se_b,
+        best.i_rb + v_from, best.i_bt + v_from);
+  if (best.cr < kExtentZ * se_r || best.cr < kExtentMinContrast) return Rejection::NoTopZone;
+  if (best.cb < kExtentZ * se_b || best.cb < kExtentMinContrast) return Rejection::NoBottomZone;
+  // Sub-pixel edges: the half level between each zone and the rows between, crossed
+  // nearest the fit's row.
+  const double Hb = H;
+  const int g = 1 + static_cast<int>(kExtentEdgeShare * Hb);
+  const double in_r = mean(PR, best.i_rb + g, best.i_bt - g), in_b = mean(PB, best.i_rb + g, best.i_bt - g);
+  const double zr = mean(PR, std::max(0, static_cast<int>(std::lround(best.i_rb - Yr * Hb)) + g), best.i_rb - g);
+  const double zb = mean(PB, best.i_bt + g, std::min(nv, static_cast<int>(std::lround(best.i_bt + (1.0 - Yb) * Hb)) - g));
+  // The crossing of `level` nearest row i0 between rows lo and hi: going down from the
+  // zone above (dir +1) or up from the zone below (dir -1), at row centres i + 0.5.
+  auto crossing = [&](const float* x, int i0, int lo, int hi, double level, int dir) {
+    double bestv = -1, bestd = 1e9;
+    for (int i = std::max(1, lo); i <= std::min(nv - 1, hi); ++i) {
+      const double a = x[i - 1] - level, b = x[i] - level;
+      if (!(dir > 0 ? (a >= 0 && b < 0) : (a < 0 && b >= 0))) continue;
+      const double v = (i - 1) + a / (a - b) + 0.5;
+      if (std::abs(v - i0) < bestd) bestd = std::abs(v - i0), bestv = v;
+    }
+    return bestv;
+  };
+  // From the middle of each zone to the middle of the guard and the ring next to it.
+  const int zone_half = static_cast<int>(0.5 * s.top_colour * Hb) + 1, inner_reach = static_cast<int>(0.06 * Hb) + 2;
+  const double v_rb = crossing(rs, best.i_rb, best.i_rb - zone_half, best.i_rb + inner_reach, 0.5 * (zr + in_r), +1);
+  const double v_bt = crossing(bs, best.i_bt, best.i_bt - inner_reach, best.i_bt + zone_half, 0.5 * (zb + in_b), -1);
+  if (v_rb < 0) return Rejection::NoTopEdge;
+  if (v_bt < 0) return Rejection::NoBottomEdge;
+  e.uc = uc;
+  e.v_rb = v_rb - 0.5 + v_from;
+  e.v_bt = v_bt - 0.5 + v_from;
+  e.contrast_top = best.cr;
+  e.contrast_bottom = best.cb;
+  return std::nullopt;
+}
+
 std::optional<Rejection> MarkDetector::Impl::zone_edges(const Blob& T, const Blob& B, ZoneEdges& e) const {
   const MarkSpec& s = spec;
   const double r = s.radius_m, Hm = s.height_m;
@@ -137,7 +258,7 @@ std::optional<Rejection> MarkDetector::Impl::vertical_extent(Pass& p) {
     say("measure: top [%d,%d]x[%d,%d] bottom [%d,%d]x[%d,%d]%s", T.x0, T.x1, T.y0, T.y1, B.x0, B.x1, B.y0, B.y1,
         p.mapping == Mapping::OwnEdges ? " (own edges)" : "");
   ZoneEdges edges;
-  if (const std::optional<Rejection> why = zone_edges(T, B, edges)) return why;
+  if (const std::optional<Rejection> why = ring_seed_ ? zone_edges_fit(T, B, edges) : zone_edges(T, B, edges)) return why;
   const int uc = edges.uc;
   const double v_rb = edges.v_rb, v_bt = edges.v_bt;
   const double Yr = s.top_colour, Yb = 1.0 - s.bottom_colour;
@@ -146,6 +267,8 @@ std::optional<Rejection> MarkDetector::Impl::vertical_extent(Pass& p) {
   cam.undistort_pixel(uc, v_bt, &tmp, &yn_bt);
   p.uc = uc;
   p.v_rb = v_rb;
+  p.contrast_top = edges.contrast_top;
+  p.contrast_bottom = edges.contrast_bottom;
   p.v_bt = v_bt;
   p.yn_rb = yn_rb;
   if (!(yn_bt > yn_rb)) return Rejection::EdgesOutOfOrder;

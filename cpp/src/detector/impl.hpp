@@ -115,6 +115,10 @@ struct MarkDetector::Impl {
   // the columns' own edges too (measure_candidate).
   bool far_retry_ = false;
   bool merged_seed_ = false;  // the seeds being measured are stretches of merged zones (seeds.cpp)
+  bool ring_seed_ = false;    // ... are ring regions (ring_seeds.cpp): their extent is fitted
+  std::vector<float> ring_luma_, ring_energy_, ring_sum_e_, ring_sum_l_;  // ring_seeds.cpp scratch
+  cv::Mat ring_mask_;
+  std::vector<Blob> ring_blobs_;
   // Extents that failed in this frame. A mark's red and blue blobs seed up to three
   // candidates (the pair, and each blob alone with its partner placed), and the extent
   // along the central column is the same for all whose centres round to one column:
@@ -275,18 +279,23 @@ struct MarkDetector::Impl {
     int uc = 0;          // the column
     double v_rb = 0;     // top zone -> guard
     double v_bt = 0;     // guard -> bottom zone
+    // The zones' chroma over the rows between them [grey levels], where the extent was
+    // fitted (zone_edges_fit); 0: not measured.
+    double contrast_top = 0, contrast_bottom = 0;
   };
   std::optional<Rejection> zone_edges(const Blob& T, const Blob& B, ZoneEdges& e) const;
+  std::optional<Rejection> zone_edges_fit(const Blob& T, const Blob& B, ZoneEdges& e) const;
 
   // Seeds (detector/seeds.cpp): the passes over the blobs, in this order.
-  enum class SeedPass { Pairs, LoneBottoms, MergedZones };
-  static constexpr SeedPass kSeedPasses[] = {SeedPass::Pairs, SeedPass::LoneBottoms, SeedPass::MergedZones};
+  enum class SeedPass { Pairs, LoneBottoms, MergedZones, Rings };
+  static constexpr SeedPass kSeedPasses[] = {SeedPass::Pairs, SeedPass::LoneBottoms, SeedPass::MergedZones, SeedPass::Rings};
   static const char* pass_name(SeedPass p) {
-    return p == SeedPass::Pairs ? "pairs" : p == SeedPass::LoneBottoms ? "lone bottoms" : "merged zones";
+    return p == SeedPass::Pairs ? "pairs" : p == SeedPass::LoneBottoms ? "lone bottoms" : p == SeedPass::MergedZones ? "merged zones" : "rings";
   }
   void seed_pairs();
   void seed_lone_bottoms();
   void seed_merged_zones();
+  void seed_rings();  // ring_seeds.cpp
   bool covered(double x, double y) const;  // inside a candidate's box
   bool partner_run(int u, int from, int to, bool red, int* row) const;
   bool rings_between(int u, int v0, int v1) const;

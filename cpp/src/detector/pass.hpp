@@ -49,6 +49,7 @@ struct Pass {
   // the mark's top and bottom in normalised y and in rows, and its height [px].
   int uc = -1;
   double v_rb = 0, v_bt = 0;
+  double contrast_top = 0, contrast_bottom = 0;  // the zones' chroma, where fitted (0: not)
   double yn_rb = 0, yn_top = 0, yn_bot = 0;
   double height_px = 0;
   double v_top_px = 0, v_bot_px = 0;
