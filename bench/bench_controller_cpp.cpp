@@ -1,6 +1,8 @@
 // Microseconds per follower step of the C++ controller, single thread, on varied
 // realistic inputs. Usage: bench_controller_cpp [steps_per_config]
 // Prints one line per configuration: name, us/step (median of 7 repetitions), evaluations.
+// The "nb K near/far" configs (refined 21x21 m=10) pass K neighbours to step(): near ones
+// 0.4-1.0 m from the follower (inside safe_distance of many plans), far ones 3-5 m away.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,6 +22,7 @@ struct Input {
   Pose2 leader;
   Twist2 leader_twist, own_twist;
   Slot slot;
+  Neighbour near[8], far[8];
 };
 
 std::vector<Input> make_inputs(int n, unsigned seed) {
@@ -32,17 +35,29 @@ std::vector<Input> make_inputs(int n, unsigned seed) {
     s.leader_twist = Twist2{0.3 * u(rng), -0.3 + 0.6 * u(rng)};
     s.own_twist = Twist2{0.6 * u(rng), -1.0 + 2.0 * u(rng)};
     s.slot = Slot{0.8, (u(rng) < 0.5 ? 150.0 : 220.0) * M_PI / 180.0};
+    for (int o = 0; o < 8; ++o) {
+      const double bn = 6.2832 * u(rng), bf = 6.2832 * u(rng);
+      const double rn = 0.4 + 0.6 * u(rng), rf = 3.0 + 2.0 * u(rng);
+      const Twist2 tw{0.3 * u(rng), -0.3 + 0.6 * u(rng)};
+      s.near[o] = Neighbour{Pose2{rn * std::cos(bn), rn * std::sin(bn), 6.2832 * u(rng)}, tw};
+      s.far[o] = Neighbour{Pose2{rf * std::cos(bf), rf * std::sin(bf), 6.2832 * u(rng)}, tw};
+    }
   }
   return in;
 }
 
-double us_per_step(FormationController& c, const std::vector<Input>& in, int* evals) {
+// n_nb > 0: that many neighbours, near or far ones.
+double us_per_step(FormationController& c, const std::vector<Input>& in, int* evals,
+                   int n_nb = 0, bool far = false) {
   std::vector<double> reps;
   double sink = 0.0;
   for (int rep = 0; rep < 7; ++rep) {
     const auto t0 = std::chrono::steady_clock::now();
     for (const auto& s : in) {
-      const StepResult r = c.step(s.leader, s.leader_twist, s.own_twist, s.slot);
+      const StepResult r =
+          n_nb > 0 ? c.step(s.leader, s.leader_twist, s.own_twist, s.slot, nullptr, 0,
+                            far ? s.far : s.near, n_nb)
+                   : c.step(s.leader, s.leader_twist, s.own_twist, s.slot);
       sink += r.twist.v;
       *evals = r.evaluations;
     }
@@ -76,6 +91,16 @@ int main(int argc, char** argv) {
     int evals = 0;
     const double us = us_per_step(c, inputs, &evals);
     std::printf("%-20s %10.2f %12d\n", k.name, us, evals);
+  }
+  for (const bool far : {false, true}) {
+    for (const int n_nb : {1, 3, 8}) {
+      FormationController c{ControllerConfig{}};
+      int evals = 0;
+      const double us = us_per_step(c, inputs, &evals, n_nb, far);
+      char name[32];
+      std::snprintf(name, sizeof name, "nb %d %s", n_nb, far ? "far" : "near");
+      std::printf("%-20s %10.2f %12d\n", name, us, evals);
+    }
   }
   return 0;
 }

@@ -73,9 +73,13 @@ struct ScoreArgs {
   float* cost = nullptr;  // out [n_w * pa]
 };
 
-#define FORMATION_DECLARE_KERNELS(suffix)                  \
-  void fill_plans_##suffix(const PlanArgs& p) noexcept;    \
-  void score_plans_##suffix(const ScoreArgs& g) noexcept;
+// score_plans_ref_* is the loop before its rows were register-blocked and its far
+// neighbours culled, kept for tests/cpp/test_controller_kernel.cpp: score_plans_* must
+// match it bit for bit in each variant (same operations in the same order per lane).
+#define FORMATION_DECLARE_KERNELS(suffix)                    \
+  void fill_plans_##suffix(const PlanArgs& p) noexcept;      \
+  void score_plans_##suffix(const ScoreArgs& g) noexcept;    \
+  void score_plans_ref_##suffix(const ScoreArgs& g) noexcept;
 
 FORMATION_DECLARE_KERNELS(generic)
 #if defined(__x86_64__) && defined(__GNUC__)

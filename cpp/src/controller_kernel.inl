@@ -85,7 +85,161 @@ void FORMATION_CAT(fill_plans_, FORMATION_KERNEL_SUFFIX)(const PlanArgs& p) noex
   }
 }
 
+namespace {
+
+// Separation culling. A neighbour adds w_sep * max(0, safe - d)^2 + w_contact *
+// max(0, contact - d)^2 to a lane: exactly +0 when d >= safe >= contact (or d is NaN),
+// and cost + 0 is the cost unchanged (costs are sums of non-negative terms, never -0).
+// So a neighbour that no plan can come within safe of at step i is skipped there without
+// changing a bit. Every plan's position after step i lies in |x| <= X_i, |y| <= Y_i with
+// X_i = (X_{i-1} + max|v_i| max|dx_i|) (1 + 2^-18): the factor covers the lanes' own two
+// roundings per step and this bound's three. A neighbour whose gaps gx = |ox| - X_i,
+// gy = |oy| - Y_i (each >= 0) have gx^2 + gy^2 > (safe (1 + 2^-10))^2 is then, in float
+// and whatever the rounding or FMA contraction of a lane's d, at d >= safe from every
+// lane: each operation errs by a relative 2^-24 at most. The test costs one comparison
+// per neighbour and step for the whole grid; far neighbours cost next to nothing.
+constexpr int kMaxCullSteps = 1000;  // the horizon's upper bound (ControllerConfig)
+constexpr int kMaxCullNeighbours = 64;  // one bit each in a step's mask
+
+// keep[i]: bit o set when neighbour o may come within safe of some plan at step i.
+// Returns false (cull nothing) when the masks do not apply.
+inline bool cull_masks(const ScoreArgs& g, unsigned long long* keep) noexcept {
+  const int steps = g.steps, n_nb = g.n_nb, pa = g.pa, pw = g.pw, n_w = g.n_w;
+  if (n_nb <= 0 || n_nb > kMaxCullNeighbours || steps > kMaxCullSteps) return false;
+  if (!(g.safe >= 1e-15f && g.contact <= g.safe)) return false;
+  const float s = g.safe * 1.0009765625f, safe2 = s * s;
+  if (!std::isfinite(safe2)) return false;
+  const unsigned long long all = n_nb == 64 ? ~0ull : (1ull << n_nb) - 1ull;
+  float bx = 0.0f, by = 0.0f;
+  for (int i = 0; i < steps; ++i) {
+    // Maxima that skip NaN entries: a NaN position is NaN from then on and adds 0.
+    float vm = 0.0f, xm = 0.0f, ym = 0.0f;
+    for (int k = 0; k < pa; ++k) {
+      const float a = std::fabs(g.v[i * pa + k]);
+      vm = a > vm ? a : vm;
+    }
+    for (int j = 0; j < n_w; ++j) {
+      const float ax = std::fabs(g.dx[i * pw + j]), ay = std::fabs(g.dy[i * pw + j]);
+      xm = ax > xm ? ax : xm;
+      ym = ay > ym ? ay : ym;
+    }
+    bx = (bx + vm * xm) * 1.000003814697265625f;  // 1 + 2^-18
+    by = (by + vm * ym) * 1.000003814697265625f;
+    const float ws = g.step_w[i] * g.w_sep, wc = g.step_w[i] * g.w_contact;
+    keep[i] = all;
+    if (!(std::isfinite(ws) && std::isfinite(wc) && std::isfinite(bx) && std::isfinite(by)))
+      continue;  // 0 * inf is not 0: nothing may be skipped
+    for (int o = 0; o < n_nb; ++o) {
+      float gx = std::fabs(g.nb_x[i * n_nb + o]) - bx;
+      float gy = std::fabs(g.nb_y[i * n_nb + o]) - by;
+      gx = gx > 0.0f ? gx : 0.0f;
+      gy = gy > 0.0f ? gy : 0.0f;
+      if (gx * gx + gy * gy > safe2) keep[i] &= ~(1ull << o);
+    }
+  }
+  return true;
+}
+
+// Step i's separation over a row of n lanes (the reference loop's arithmetic, unchanged)
+// from the neighbours in keep (keep == nullptr: all of them).
+inline void separation(const ScoreArgs& g, const unsigned long long* keep, int i, float wi,
+                       const float* __restrict xr, const float* __restrict yr,
+                       float* __restrict cr, int n) noexcept {
+  const float safe = g.safe, contact = g.contact, ws = wi * g.w_sep, wc = wi * g.w_contact;
+  const float* nx = g.nb_x + i * g.n_nb;
+  const float* ny = g.nb_y + i * g.n_nb;
+  unsigned long long todo = keep ? keep[i] : 0ull;
+  for (int o = 0; keep ? todo != 0ull : o < g.n_nb; ++o) {
+    if (keep) {
+      o = __builtin_ctzll(todo);
+      todo &= todo - 1ull;
+    }
+    const float ox = nx[o], oy = ny[o];
+#pragma GCC ivdep
+    for (int k = 0; k < n; ++k) {
+      const float ddx = xr[k] - ox, ddy = yr[k] - oy;
+      const float d = std::sqrt(ddx * ddx + ddy * ddy);
+      const float in = safe - d > 0.0f ? safe - d : 0.0f;
+      const float touch = contact - d > 0.0f ? contact - d : 0.0f;
+      cr[k] += ws * in * in + wc * touch * touch;
+    }
+  }
+}
+
+// One plan-step over n lanes: the follower's arc, the slot error terms and the per-row
+// term, added to cr (the reference loop's arithmetic, unchanged).
+inline void advance(const ScoreArgs& g, int i, int j, const float* __restrict v,
+                    float* __restrict xr, float* __restrict yr, float* __restrict cr,
+                    int n) noexcept {
+  const int pw = g.pw;
+  const float l_d = g.l_d, w_l = g.w_l, w_phi = g.w_phi;
+  const float dx = g.dx[i * pw + j], dy = g.dy[i * pw + j], ot = g.wt[i * pw + j];
+  const float fx = g.fx[i], fy = g.fy[i], fc = g.fc[i], fs = g.fs[i], wi = g.step_w[i];
+#pragma GCC ivdep
+  for (int k = 0; k < n; ++k) {
+    // Follower: exact arcs (eq. 4), linear in the speed for a given heading sequence.
+    const float xf = xr[k] + v[k] * dx;
+    const float yf = yr[k] + v[k] * dy;
+    xr[k] = xf;
+    yr[k] = yf;
+    // F's centre in the frame of the desired direction at k+i (one rotation and an
+    // offset: the leader's frame turned by phi_d).
+    const float qx = fc * xf + fs * yf - fx;
+    const float qy = fc * yf - fs * xf - fy;
+    const float l = std::sqrt(qx * qx + qy * qy);
+    const float e_l = l_d - l;
+    // e_phi = wrap(phi_d - phi): the signed angle from q to the desired direction.
+    const float e_phi = fast::atan2(-qy, qx);
+    cr[k] += wi * (w_l * e_l * e_l + w_phi * e_phi * e_phi + ot);
+  }
+}
+
+// A row of L = NV * kBlock lanes (pa == L) rolled through all steps in local arrays of a
+// fixed size: the compiler unrolls the lanes into straight vector code and keeps the row
+// out of the caller's scratch; the per-step scalars are loaded once per row and step.
+template <int NV>
+void score_row_fixed(const ScoreArgs& g, const unsigned long long* keep, int j) noexcept {
+  constexpr int L = NV * kBlock;
+  alignas(64) float xs[L], ys[L], cs[L];
+  for (int k = 0; k < L; ++k) { xs[k] = 0.0f; ys[k] = 0.0f; cs[k] = 0.0f; }
+  for (int i = 0; i < g.steps; ++i) {
+    advance(g, i, j, g.v + i * L, xs, ys, cs, L);
+    if (keep ? keep[i] != 0ull : g.n_nb > 0) separation(g, keep, i, g.step_w[i], xs, ys, cs, L);
+  }
+  float* __restrict cr = g.cost + j * L;
+  for (int k = 0; k < L; ++k) cr[k] = cs[k];
+}
+
+}  // namespace
+
 void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) noexcept {
+  const int pa = g.pa, n_w = g.n_w;
+  unsigned long long keep_store[kMaxCullSteps];
+  const unsigned long long* keep = cull_masks(g, keep_store) ? keep_store : nullptr;
+  // Rows of 1-4 vectors (the 5-point refinement grids: 1, the default 21-point grid: 3)
+  // take the fixed-size path; other widths the same arithmetic over the scratch rows.
+  switch (pa) {
+    case 1 * kBlock: for (int j = 0; j < n_w; ++j) score_row_fixed<1>(g, keep, j); return;
+    case 2 * kBlock: for (int j = 0; j < n_w; ++j) score_row_fixed<2>(g, keep, j); return;
+    case 3 * kBlock: for (int j = 0; j < n_w; ++j) score_row_fixed<3>(g, keep, j); return;
+    case 4 * kBlock: for (int j = 0; j < n_w; ++j) score_row_fixed<4>(g, keep, j); return;
+    default: break;
+  }
+  for (int j = 0; j < n_w; ++j) {
+    float* __restrict xr = g.x + j * pa;
+    float* __restrict yr = g.y + j * pa;
+    float* __restrict cr = g.cost + j * pa;
+    for (int k = 0; k < pa; ++k) { xr[k] = 0.0f; yr[k] = 0.0f; cr[k] = 0.0f; }
+    for (int i = 0; i < g.steps; ++i) {
+      advance(g, i, j, g.v + i * pa, xr, yr, cr, pa);
+      if (keep ? keep[i] != 0ull : g.n_nb > 0) separation(g, keep, i, g.step_w[i], xr, yr, cr, pa);
+    }
+  }
+}
+
+// The loop as it was before the register-blocked rows and the culled separation: the
+// reference the tests compare score_plans with, bit for bit, in every variant.
+void FORMATION_CAT(score_plans_ref_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) noexcept {
   float* __restrict x = g.x;
   float* __restrict y = g.y;
   float* __restrict cost = g.cost;
