@@ -166,48 +166,75 @@ inline void separation(const ScoreArgs& g, const unsigned long long* keep, int i
   }
 }
 
-// One plan-step over n lanes: the follower's arc, the slot error terms and the per-row
-// term, added to cr (the reference loop's arithmetic, unchanged).
-inline void advance(const ScoreArgs& g, int i, int j, const float* __restrict v,
-                    float* __restrict xr, float* __restrict yr, float* __restrict cr,
-                    int n) noexcept {
+// The terms of one step shared by all plans.
+struct StepTerms {
+  float fx, fy, fc, fs, wi, l_d, w_l, w_phi;
+};
+
+inline StepTerms step_terms(const ScoreArgs& g, int i) noexcept {
+  return {g.fx[i], g.fy[i], g.fc[i], g.fs[i], g.step_w[i], g.l_d, g.w_l, g.w_phi};
+}
+
+// One plan-step of one lane: the follower's arc, the slot error terms and the per-row
+// term ot, added to its cost (the reference loop's arithmetic, unchanged).
+inline void lane_step(float& x, float& y, float& cost, float v, float dx, float dy, float ot,
+                      const StepTerms& s) noexcept {
+  // Follower: exact arcs (eq. 4), linear in the speed for a given heading sequence.
+  const float xf = x + v * dx;
+  const float yf = y + v * dy;
+  x = xf;
+  y = yf;
+  // F's centre in the frame of the desired direction at k+i (one rotation and an
+  // offset: the leader's frame turned by phi_d).
+  const float qx = s.fc * xf + s.fs * yf - s.fx;
+  const float qy = s.fc * yf - s.fs * xf - s.fy;
+  const float l = std::sqrt(qx * qx + qy * qy);
+  const float e_l = s.l_d - l;
+  // e_phi = wrap(phi_d - phi): the signed angle from q to the desired direction.
+  const float e_phi = fast::atan2(-qy, qx);
+  cost += s.wi * (s.w_l * e_l * e_l + s.w_phi * e_phi * e_phi + ot);
+}
+
+// R rows of L = NV * kBlock lanes each (pa == L) rolled through all steps together, in
+// local arrays of a fixed size: the compiler unrolls the lanes into straight vector
+// code, and the R rows' independent chains (sqrt, division, polynomial) interleave, which
+// a single 1-vector row (the 5-point refinement grids) leaves latency-bound.
+template <int NV, int R>
+void score_rows_fixed(const ScoreArgs& g, const unsigned long long* keep, int j0) noexcept {
+  constexpr int L = NV * kBlock;
+  alignas(64) float xs[R][L], ys[R][L], cs[R][L];
+  for (int r = 0; r < R; ++r)
+    for (int k = 0; k < L; ++k) { xs[r][k] = 0.0f; ys[r][k] = 0.0f; cs[r][k] = 0.0f; }
   const int pw = g.pw;
-  const float l_d = g.l_d, w_l = g.w_l, w_phi = g.w_phi;
-  const float dx = g.dx[i * pw + j], dy = g.dy[i * pw + j], ot = g.wt[i * pw + j];
-  const float fx = g.fx[i], fy = g.fy[i], fc = g.fc[i], fs = g.fs[i], wi = g.step_w[i];
+  for (int i = 0; i < g.steps; ++i) {
+    const float* __restrict v = g.v + i * L;
+    const StepTerms st = step_terms(g, i);
+    float dx[R], dy[R], ot[R];
+    for (int r = 0; r < R; ++r) {
+      dx[r] = g.dx[i * pw + j0 + r];
+      dy[r] = g.dy[i * pw + j0 + r];
+      ot[r] = g.wt[i * pw + j0 + r];
+    }
 #pragma GCC ivdep
-  for (int k = 0; k < n; ++k) {
-    // Follower: exact arcs (eq. 4), linear in the speed for a given heading sequence.
-    const float xf = xr[k] + v[k] * dx;
-    const float yf = yr[k] + v[k] * dy;
-    xr[k] = xf;
-    yr[k] = yf;
-    // F's centre in the frame of the desired direction at k+i (one rotation and an
-    // offset: the leader's frame turned by phi_d).
-    const float qx = fc * xf + fs * yf - fx;
-    const float qy = fc * yf - fs * xf - fy;
-    const float l = std::sqrt(qx * qx + qy * qy);
-    const float e_l = l_d - l;
-    // e_phi = wrap(phi_d - phi): the signed angle from q to the desired direction.
-    const float e_phi = fast::atan2(-qy, qx);
-    cr[k] += wi * (w_l * e_l * e_l + w_phi * e_phi * e_phi + ot);
+    for (int k = 0; k < L; ++k) {
+#pragma GCC unroll 8
+      for (int r = 0; r < R; ++r) lane_step(xs[r][k], ys[r][k], cs[r][k], v[k], dx[r], dy[r], ot[r], st);
+    }
+    if (keep ? keep[i] != 0ull : g.n_nb > 0)
+      for (int r = 0; r < R; ++r) separation(g, keep, i, st.wi, xs[r], ys[r], cs[r], L);
+  }
+  for (int r = 0; r < R; ++r) {
+    float* __restrict cr = g.cost + (j0 + r) * L;
+    for (int k = 0; k < L; ++k) cr[k] = cs[r][k];
   }
 }
 
-// A row of L = NV * kBlock lanes (pa == L) rolled through all steps in local arrays of a
-// fixed size: the compiler unrolls the lanes into straight vector code and keeps the row
-// out of the caller's scratch; the per-step scalars are loaded once per row and step.
-template <int NV>
-void score_row_fixed(const ScoreArgs& g, const unsigned long long* keep, int j) noexcept {
-  constexpr int L = NV * kBlock;
-  alignas(64) float xs[L], ys[L], cs[L];
-  for (int k = 0; k < L; ++k) { xs[k] = 0.0f; ys[k] = 0.0f; cs[k] = 0.0f; }
-  for (int i = 0; i < g.steps; ++i) {
-    advance(g, i, j, g.v + i * L, xs, ys, cs, L);
-    if (keep ? keep[i] != 0ull : g.n_nb > 0) separation(g, keep, i, g.step_w[i], xs, ys, cs, L);
-  }
-  float* __restrict cr = g.cost + j * L;
-  for (int k = 0; k < L; ++k) cr[k] = cs[k];
+// Rows j0.. of width NV vectors, R at a time, the remainder one by one.
+template <int NV, int R>
+void score_fixed(const ScoreArgs& g, const unsigned long long* keep) noexcept {
+  int j = 0;
+  for (; j + R <= g.n_w; j += R) score_rows_fixed<NV, R>(g, keep, j);
+  for (; j < g.n_w; ++j) score_rows_fixed<NV, 1>(g, keep, j);
 }
 
 }  // namespace
@@ -217,12 +244,14 @@ void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) no
   unsigned long long keep_store[kMaxCullSteps];
   const unsigned long long* keep = cull_masks(g, keep_store) ? keep_store : nullptr;
   // Rows of 1-4 vectors (the 5-point refinement grids: 1, the default 21-point grid: 3)
-  // take the fixed-size path; other widths the same arithmetic over the scratch rows.
+  // take the fixed-size path, 1-vector rows five at a time (a refinement level's five
+  // rows together: 6 % fewer instructions than one by one); other widths the same
+  // arithmetic over the scratch rows.
   switch (pa) {
-    case 1 * kBlock: for (int j = 0; j < n_w; ++j) score_row_fixed<1>(g, keep, j); return;
-    case 2 * kBlock: for (int j = 0; j < n_w; ++j) score_row_fixed<2>(g, keep, j); return;
-    case 3 * kBlock: for (int j = 0; j < n_w; ++j) score_row_fixed<3>(g, keep, j); return;
-    case 4 * kBlock: for (int j = 0; j < n_w; ++j) score_row_fixed<4>(g, keep, j); return;
+    case 1 * kBlock: score_fixed<1, 5>(g, keep); return;
+    case 2 * kBlock: score_fixed<2, 1>(g, keep); return;
+    case 3 * kBlock: score_fixed<3, 1>(g, keep); return;
+    case 4 * kBlock: score_fixed<4, 1>(g, keep); return;
     default: break;
   }
   for (int j = 0; j < n_w; ++j) {
@@ -231,8 +260,12 @@ void FORMATION_CAT(score_plans_, FORMATION_KERNEL_SUFFIX)(const ScoreArgs& g) no
     float* __restrict cr = g.cost + j * pa;
     for (int k = 0; k < pa; ++k) { xr[k] = 0.0f; yr[k] = 0.0f; cr[k] = 0.0f; }
     for (int i = 0; i < g.steps; ++i) {
-      advance(g, i, j, g.v + i * pa, xr, yr, cr, pa);
-      if (keep ? keep[i] != 0ull : g.n_nb > 0) separation(g, keep, i, g.step_w[i], xr, yr, cr, pa);
+      const float* __restrict v = g.v + i * pa;
+      const StepTerms st = step_terms(g, i);
+      const float dx = g.dx[i * g.pw + j], dy = g.dy[i * g.pw + j], ot = g.wt[i * g.pw + j];
+#pragma GCC ivdep
+      for (int k = 0; k < pa; ++k) lane_step(xr[k], yr[k], cr[k], v[k], dx, dy, ot, st);
+      if (keep ? keep[i] != 0ull : g.n_nb > 0) separation(g, keep, i, st.wi, xr, yr, cr, pa);
     }
   }
 }
