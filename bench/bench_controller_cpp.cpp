@@ -1,6 +1,7 @@
 // Microseconds per follower step of the C++ controller, single thread, on varied
-// realistic inputs. Usage: bench_controller_cpp [steps_per_config]
-// Prints one line per configuration: name, us/step (median of 7 repetitions), evaluations.
+// realistic inputs. Usage: bench_controller_cpp [steps_per_config] [--markdown]
+// Prints one line per configuration: name, us/step (median of 7 repetitions), evaluations
+// (--markdown: the same as a markdown table, for bench/results/).
 // The "nb K near/far" configs (refined 21x21 m=10) pass K neighbours to step(): near ones
 // 0.4-1.0 m from the follower (inside safe_distance of many plans), far ones 3-5 m away.
 #include <algorithm>
@@ -8,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -72,16 +74,43 @@ double us_per_step(FormationController& c, const std::vector<Input>& in, int* ev
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int n = argc > 1 ? std::max(10, std::atoi(argv[1])) : 2000;
+  int n = 2000;
+  bool markdown = false;
+  for (int a = 1; a < argc; ++a) {
+    if (std::strcmp(argv[a], "--markdown") == 0) {
+      markdown = true;
+    } else {
+      char* end = nullptr;
+      const long v = std::strtol(argv[a], &end, 10);
+      if (end == argv[a] || *end != '\0') {
+        std::fprintf(stderr, "bench_controller_cpp: argument '%s' is neither a step count nor "
+                     "--markdown\n", argv[a]);
+        return 2;
+      }
+      n = static_cast<int>(std::max(10L, std::min(v, 1000000L)));
+    }
+  }
   const auto inputs = make_inputs(n, 7);
+  auto row = [markdown](const char* name, double us, int evals) {
+    if (markdown)
+      std::printf("| %s | %.2f | %d |\n", name, us, evals);
+    else
+      std::printf("%-20s %10.2f %12d\n", name, us, evals);
+  };
   struct Case { const char* name; Method method; int m, samples; };
   const Case cases[] = {
       {"refined 21x21 m=10", Method::Refined, 10, 21}, {"paper   21x21 m=10", Method::Paper, 10, 21},
       {"refined 21x21 m=1 ", Method::Refined, 1, 21},  {"refined 21x21 m=3 ", Method::Refined, 3, 21},
       {"refined 21x21 m=20", Method::Refined, 20, 21}, {"paper   11x11 m=10", Method::Paper, 10, 11},
   };
-  std::printf("kernels: %s\n", formation::kernel_variants_line().c_str());
-  std::printf("%-20s %10s %12s\n", "config", "us/step", "evaluations");
+  if (markdown) {
+    std::printf("kernels: %s; %d inputs per config, median of 7 repetitions\n\n",
+                formation::kernel_variants_line().c_str(), n);
+    std::printf("| config | us/step | evaluations |\n|---|---|---|\n");
+  } else {
+    std::printf("kernels: %s\n", formation::kernel_variants_line().c_str());
+    std::printf("%-20s %10s %12s\n", "config", "us/step", "evaluations");
+  }
   for (const Case& k : cases) {
     ControllerConfig cfg;
     cfg.method = k.method;
@@ -90,7 +119,7 @@ int main(int argc, char** argv) {
     FormationController c(cfg);
     int evals = 0;
     const double us = us_per_step(c, inputs, &evals);
-    std::printf("%-20s %10.2f %12d\n", k.name, us, evals);
+    row(k.name, us, evals);
   }
   for (const bool far : {false, true}) {
     for (const int n_nb : {1, 3, 8}) {
@@ -99,7 +128,7 @@ int main(int argc, char** argv) {
       const double us = us_per_step(c, inputs, &evals, n_nb, far);
       char name[32];
       std::snprintf(name, sizeof name, "nb %d %s", n_nb, far ? "far" : "near");
-      std::printf("%-20s %10.2f %12d\n", name, us, evals);
+      row(name, us, evals);
     }
   }
   return 0;

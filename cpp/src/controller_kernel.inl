@@ -1,6 +1,9 @@
 // Body of the candidate loop; included by controller_kernel_{generic,avx2,avx512}.cpp,
 // each compiled with its own instruction set. FORMATION_KERNEL_SUFFIX names the variant.
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "controller_kernel.hpp"
 #include "formation/fast_math.hpp"
@@ -101,6 +104,18 @@ namespace {
 constexpr int kMaxCullSteps = 1000;  // the horizon's upper bound (ControllerConfig)
 constexpr int kMaxCullNeighbours = 64;  // one bit each in a step's mask
 
+inline std::uint32_t abs_bits(float x) noexcept {
+  std::uint32_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b & 0x7fffffffu;
+}
+
+inline float from_bits(std::uint32_t b) noexcept {
+  float x;
+  std::memcpy(&x, &b, sizeof x);
+  return x;
+}
+
 // keep[i]: bit o set when neighbour o may come within safe of some plan at step i.
 // Returns false (cull nothing) when the masks do not apply.
 inline bool cull_masks(const ScoreArgs& g, unsigned long long* keep) noexcept {
@@ -112,17 +127,17 @@ inline bool cull_masks(const ScoreArgs& g, unsigned long long* keep) noexcept {
   const unsigned long long all = n_nb == 64 ? ~0ull : (1ull << n_nb) - 1ull;
   float bx = 0.0f, by = 0.0f;
   for (int i = 0; i < steps; ++i) {
-    // Maxima that skip NaN entries: a NaN position is NaN from then on and adds 0.
-    float vm = 0.0f, xm = 0.0f, ym = 0.0f;
-    for (int k = 0; k < pa; ++k) {
-      const float a = std::fabs(g.v[i * pa + k]);
-      vm = a > vm ? a : vm;
-    }
+    // Maxima of |v|, |dx|, |dy| as integers: the bits of non-negative floats order as
+    // the floats do, and an integer max reduction vectorises (a float one, with its NaN
+    // rules, stays a compare and branch per entry). A NaN entry wins the max and makes
+    // the bound NaN: nothing is culled at that step.
+    std::uint32_t vb = 0, xb = 0, yb = 0;
+    for (int k = 0; k < pa; ++k) vb = std::max(vb, abs_bits(g.v[i * pa + k]));
     for (int j = 0; j < n_w; ++j) {
-      const float ax = std::fabs(g.dx[i * pw + j]), ay = std::fabs(g.dy[i * pw + j]);
-      xm = ax > xm ? ax : xm;
-      ym = ay > ym ? ay : ym;
+      xb = std::max(xb, abs_bits(g.dx[i * pw + j]));
+      yb = std::max(yb, abs_bits(g.dy[i * pw + j]));
     }
+    const float vm = from_bits(vb), xm = from_bits(xb), ym = from_bits(yb);
     bx = (bx + vm * xm) * 1.000003814697265625f;  // 1 + 2^-18
     by = (by + vm * ym) * 1.000003814697265625f;
     const float ws = g.step_w[i] * g.w_sep, wc = g.step_w[i] * g.w_contact;
