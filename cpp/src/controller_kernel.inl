@@ -121,6 +121,8 @@ inline float from_bits(std::uint32_t b) noexcept {
 inline bool cull_masks(const ScoreArgs& g, unsigned long long* keep) noexcept {
   const int steps = g.steps, n_nb = g.n_nb, pa = g.pa, pw = g.pw, n_w = g.n_w;
   if (n_nb <= 0 || n_nb > kMaxCullNeighbours || steps > kMaxCullSteps) return false;
+  // safe >= 1e-15: squares near safe^2 are normal floats (relative rounding) and the
+  // margin dwarfs any subnormal rounding of a bound.
   if (!(g.safe >= 1e-15f && g.contact <= g.safe)) return false;
   const float s = g.safe * 1.0009765625f, safe2 = s * s;
   if (!std::isfinite(safe2)) return false;
@@ -130,7 +132,7 @@ inline bool cull_masks(const ScoreArgs& g, unsigned long long* keep) noexcept {
     // Maxima of |v|, |dx|, |dy| as integers: the bits of non-negative floats order as
     // the floats do, and an integer max reduction vectorises (a float one, with its NaN
     // rules, stays a compare and branch per entry). A NaN entry wins the max and makes
-    // the bound NaN: nothing is culled at that step.
+    // the bound NaN: nothing is culled from that step on.
     std::uint32_t vb = 0, xb = 0, yb = 0;
     for (int k = 0; k < pa; ++k) vb = std::max(vb, abs_bits(g.v[i * pa + k]));
     for (int j = 0; j < n_w; ++j) {
