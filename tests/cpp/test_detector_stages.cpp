@@ -131,20 +131,17 @@ TEST(DetectorStages, SuppressionKeepsTheBestOfOverlappingBoxes) {
   EXPECT_EQ(out[2].id, 3);
 }
 
-// A faded mark (its colours an eighth of the print's saturation, as under a strong cast
-// or a washed-out print): its zones fail the colour masks' saturation, and the ring pass
-// (ring_seeds.cpp) finds it from the rings alone, with the extent fitted to the layout
-// (extent.cpp, zone_edges_fit).
-TEST(DetectorStages, RingSeedsFindAFadedMarkTheColourPassesMiss) {
+// A dim mark (a quarter of the exposure) under a chroma floor set above its zones'
+// chroma: the colour masks miss it, and the ring pass (ring_seeds.cpp) finds it from the
+// rings alone, with the extent fitted to the layout (extent.cpp, zone_edges_fit), whose
+// test scales with the image instead.
+TEST(DetectorStages, RingSeedsFindADimMarkTheColourPassesMiss) {
+  DetectorParameters params;
+  params.min_chroma = 60;
   for (double d : {1.0, 2.0}) {
     Crop k = crop(93, d, cv::Rect(230, 130, 180, 220));
-    for (int y = 0; y < k.img.rows; ++y)
-      for (int x = 0; x < k.img.cols; ++x) {
-        cv::Vec3b& p = k.img.at<cv::Vec3b>(y, x);
-        const double g = 0.114 * p[0] + 0.587 * p[1] + 0.299 * p[2];
-        for (int c = 0; c < 3; ++c) p[c] = cv::saturate_cast<uchar>(0.875 * g + 0.125 * p[c]);
-      }
-    MarkDetector det(k.cam, MarkSpec());
+    k.img.convertTo(k.img, -1, 0.25, 0.0);
+    MarkDetector det(k.cam, MarkSpec(), params);
     auto& im = DetectorStages::impl(det);
     ASSERT_EQ(det.detect(k.img).size(), 1u) << d;  // sizes the buffers
     im.img = &k.img;
@@ -197,6 +194,17 @@ TEST(DetectorStages, FittedExtentFindsTheEdgesFromARoughSeed) {
       T2.x1 = B2.x1 = 12;
       T2.cx = B2.cx = 6;
       EXPECT_TRUE(im.zone_edges_fit(T2, B2, e).has_value()) << d;
+      // Tints are not zones: the same mark faded to an eighth of its saturation (beige and
+      // greyish blue, as on a striped poster) has no zone of either colour.
+      cv::Mat faded = k.img.clone();
+      for (int y = 0; y < faded.rows; ++y)
+        for (int x = 0; x < faded.cols; ++x) {
+          cv::Vec3b& q = faded.at<cv::Vec3b>(y, x);
+          const double g = 0.114 * q[0] + 0.587 * q[1] + 0.299 * q[2];
+          for (int c = 0; c < 3; ++c) q[c] = cv::saturate_cast<uchar>(0.875 * g + 0.125 * q[c]);
+        }
+      im.img = &faded;
+      EXPECT_TRUE(im.zone_edges_fit(T, B, e).has_value()) << d << " gain " << gain;
       im.img = nullptr;
     }
 }

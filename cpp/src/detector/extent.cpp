@@ -45,8 +45,15 @@ std::optional<Rejection> MarkDetector::Impl::zone_edges_fit(const Blob& T, const
     const uint8_t* p = img->ptr<uint8_t>(v_from + i) + 3 * (uc - hw);
     int ra = 0, ba = 0;
     for (int k = 0; k < 2 * hw + 1; ++k, p += 3) {
-      ra += red_chroma(p);
-      ba += blue_chroma(p);
+      // The zones' colour as the masks define it (zones.cpp), less their chroma floor,
+      // which the noise test below replaces: only saturated pixels count (chroma at least
+      // half the maximum), so tinted walls, beige stripes and white under coloured light
+      // add nothing.
+      const int mx = std::max({p[0], p[1], p[2]}), mn = std::min({p[0], p[1], p[2]});
+      if (2 * (mx - mn) >= mx) {
+        ra += red_chroma(p);
+        ba += blue_chroma(p);
+      }
     }
     rs[i] = ra * inv;
     bs[i] = ba * inv;
