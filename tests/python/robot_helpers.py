@@ -34,6 +34,27 @@ def robot_binary() -> Path:
     return exe
 
 
+def sil_configs(sc, tmp: Path, layout: str = "all_round") -> list:
+    """Every robot's config of scenario `sc` written under tmp/configs as `formation sil`
+    writes them (cameras from backends.camera_setup(sc, layout), loopback Cyclone DDS,
+    the shipped mark); returns the robots' configs.RobotPlan list."""
+    import formation_cpp as fc
+    from formation.sil import backends, configs, runner
+
+    model, _, per_follower = backends.camera_setup(sc, layout)
+    plans = []
+    for rid in sc.robot_ids:
+        ns = f"robot{rid}"
+        cams = [(name, m, f"/{ns}/{name}/image_raw") for name, m in per_follower.get(rid, [])]
+        plans.append(configs.RobotPlan(rid, "leader" if rid == sc.leader_id else "follower", ns, "/dev/null",
+                                       tmp / f"{ns}.yaml", tmp / f"{ns}.jsonl", cams))
+    cyclone, _ = runner.sil_cyclone_config(tmp)
+    configs.write_configs(sc, plans, tmp, domain=0, cyclone_xml=cyclone,
+                          spec=fc.MarkSpec.from_json(str(REPO / "apps" / "config" / "mark.json")),
+                          camera_model=model, drive=backends.drive_of(sc))
+    return plans
+
+
 def write_config(path: Path, cfg: dict) -> Path:
     """YAML is a superset of JSON: a dict written as JSON is a valid robot config."""
     path.write_text(json.dumps(cfg, indent=2))

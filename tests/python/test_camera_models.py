@@ -18,11 +18,11 @@ import pytest
 import formation_cpp as fc
 from formation.errors import UserError
 from formation.render import CameraModel
-from formation.sil import backends, configs, runner
+from formation.sil import configs
 from formation.sim import scenario as scn
 from formation.sim.sensors import Truth
 from formation.sim.vision import VisionSensor
-from robot_helpers import REPO, robot_binary
+from robot_helpers import robot_binary, sil_configs
 
 WIDE = CameraModel(fx=320.0, fy=320.0, cx=159.5, cy=119.5, width=320, height=240)
 SCENARIO = """name: two_lenses
@@ -94,17 +94,7 @@ def test_the_mujoco_world_renders_and_reads_each_camera_with_its_model(scenario)
 
 
 def test_sil_writes_each_cameras_own_camera_info(scenario, tmp_path):
-    model, _, per_follower = backends.camera_setup(scenario)
-    plans = []
-    for rid in scenario.robot_ids:
-        ns = f"robot{rid}"
-        cams = [(name, m, f"/{ns}/{name}/image_raw") for name, m in per_follower.get(rid, [])]
-        plans.append(configs.RobotPlan(rid, "leader" if rid == scenario.leader_id else "follower", ns, "/dev/null",
-                                       tmp_path / f"{ns}.yaml", tmp_path / f"{ns}.jsonl", cams))
-    cyclone, _ = runner.sil_cyclone_config(tmp_path)
-    configs.write_configs(scenario, plans, tmp_path, domain=0, cyclone_xml=cyclone,
-                          spec=fc.MarkSpec.from_json(str(REPO / "apps" / "config" / "mark.json")),
-                          camera_model=model, drive=backends.drive_of(scenario))
+    plans = sil_configs(scenario, tmp_path)
     own = tmp_path / "configs" / "camera_info_cam0.yaml"
     assert own.is_file() and not (tmp_path / "configs" / "camera_info_cam1.yaml").exists()
     assert fc.Camera.from_yaml(str(own)).fx == 320.0

@@ -8,12 +8,11 @@ from __future__ import annotations
 import math
 import subprocess
 
-import formation_cpp as fc
 import yaml
 
-from formation.sil import backends, configs, runner
+from formation.sil import configs
 from formation.sim import scenario as scn
-from robot_helpers import REPO, robot_binary
+from robot_helpers import robot_binary, sil_configs
 
 TREE = """name: tree
 description: a column of three with a side follower on the second robot
@@ -40,18 +39,7 @@ initial:
 def written(tmp_path, text):
     (tmp_path / "tree.yaml").write_text(text)
     sc = scn.load(str(tmp_path / "tree.yaml"))
-    model, _, per_follower = backends.camera_setup(sc, "one")
-    spec = fc.MarkSpec.from_json(str(REPO / "apps" / "config" / "mark.json"))
-    plans = []
-    for rid in sc.robot_ids:
-        ns = f"robot{rid}"
-        cams = [(name, m, f"/{ns}/{name}/image_raw") for name, m in per_follower.get(rid, [])]
-        plans.append(configs.RobotPlan(rid, "leader" if rid == sc.leader_id else "follower", ns, "/dev/null",
-                                       tmp_path / f"{ns}.yaml", tmp_path / f"{ns}.jsonl", cams))
-    cyclone, _ = runner.sil_cyclone_config(tmp_path)
-    configs.write_configs(sc, plans, tmp_path, domain=0, cyclone_xml=cyclone, spec=spec,
-                          camera_model=model, drive=backends.drive_of(sc))
-    return sc, plans
+    return sc, sil_configs(sc, tmp_path, "one")
 
 
 def test_generations_below_follow_the_tree(tmp_path):
